@@ -118,7 +118,11 @@ class ControllerConfig:
         check.positive("T", self.T)
         for name in ("k1", "k2", "v_max", "omega_max", "d_stop"):
             check.positive(name, getattr(self, name))
-        check.number("brake", self.brake, low=0.0, high=1.0 / self.T, low_open=True, high_open=True)
+        check.positive("brake", self.brake)
+        if not self.brake * self.T < 1.0:  # one step of the brake limit must not overshoot d_stop
+            raise ValueError(f"brake T must be < 1 (brake {self.brake:g} 1/s, T {self.T:g} s give "
+                             f"{self.brake * self.T:g}): brake must be < 1/T = {1.0 / self.T:g} 1/s "
+                             f"or T < 1/brake = {1.0 / self.brake:g} s")
         check.number("e_switch", self.e_switch, low=0.0)
         check.number("stop_margin", self.stop_margin, low=0.0)
         check.number("v_walk_min", self.v_walk_min, low=0.0)
@@ -152,6 +156,13 @@ class Command(NamedTuple):
     bearing: float  #: bearing of the person now, rad
     saturation: float  #: the common factor lambda in (0, 1] applied to (v, omega)
     horizon: float  #: the prediction horizon used, s
+
+
+#: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
+#: below where squares of positions overflow.
+MAX_POSITION = 1e4
+#: The largest |vtx_R|, |vty_R| the controller takes, m/s: twice a sprinter's speed.
+MAX_SPEED = 20.0
 
 
 @dataclass
@@ -197,10 +208,31 @@ class InterceptionController:
         self._stopped = False
 
     def __call__(self, xi1, xi2, vtx_R, vty_R):
-        """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R."""
-        state = [check.number(n, x) for n, x in (("xi1", xi1), ("xi2", xi2), ("vtx_R", vtx_R), ("vty_R", vty_R))]
+        """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
+
+        Raises
+        ------
+        ValueError
+            An input outside its physical range: ``|xi1|, |xi2| <= MAX_POSITION``
+            (1e4 m) and ``|vtx_R|, |vty_R| <= MAX_SPEED`` (20 m/s), each finite.
+            Within them the command is finite.
+        """
+        state = [_bounded(n, x, b, unit) for n, x, b, unit in (
+            ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
+            ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
         out = [float(o) for o in self._function(*state, *self._last, float(self._stopped), *self._parameters)]
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
         return cmd
+
+
+def _bounded(name, value, bound, unit):
+    """``value`` as a float, or a ValueError naming ``name`` and its range ``|name| <= bound``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if not abs(x) <= bound:  # also nan
+        raise ValueError(f"{name} must be a finite number with |{name}| <= {bound:g} {unit}, got {value!r}")
+    return x
