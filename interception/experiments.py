@@ -181,19 +181,24 @@ def table_text(rows, markdown=False):
 
 
 # ---------------------------------------------------------------- pedestrians
-def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES, progress=True):
-    """Every person of an ``obsmat`` file whose track lasts ``min_duration`` s
-    or more, intercepted from the recorded-person start (seed = person id).
+def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES, progress=True,
+                     frame_period=None):
+    """Every person of an ``obsmat`` file (or shipped recording, by name) whose
+    track lasts ``min_duration`` s or more, intercepted from the
+    recorded-person start (seed = person id); the file's clock inferred, or
+    ``frame_period`` s per frame.
 
-    Returns ``{"file", "episodes", "success_rate", "min_distance_m",
+    Returns ``{"file", "frame_period_s", "clock", "episodes", "success_rate", "min_distance_m",
     "arrival_time_s": distribution, "approach_angle_error_deg": distribution,
     "failures": [{"person", "reason"}, ...], "failure_counts", "min_duration_s",
     "sensing", "people": [per-person results]}``.
     """
     from . import pedestrians
 
-    ids = pedestrians.people(path, min_duration)
-    recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids)
+    clock = pedestrians.clock(path, frame_period)
+    ids = pedestrians.people(path, min_duration, frame_period)
+    recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration, frame_period=frame_period)
+                for p in ids)
     tasks = [(s, s.controller, perfect) for s in recorded]
     results = run_many(tasks, processes, os.path.basename(str(path)), progress)
     summary = metrics.aggregate(results)
@@ -204,6 +209,8 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
                        "min_distance_m": r["min_distance_m"], "duration_s": r["duration_s"]})
     return {
         "file": str(path),
+        "frame_period_s": clock.frame_period_s,
+        "clock": clock.as_dict(),
         "episodes": summary["episodes"],
         "success_rate": summary["success_rate"],
         "min_distance_m": summary["min_distance_m"],
@@ -221,7 +228,7 @@ def pedestrian_text(report):
     """The sweep's report as a few lines of text."""
     a, e = report["arrival_time_s"], report["approach_angle_error_deg"]
     lines = [f"{report['file']}: {report['episodes']} people with tracks of {report['min_duration_s']:g} s or more "
-             f"({report['sensing']})"]
+             f"({report['sensing']}; frame period {report['frame_period_s']:.4g} s, {report['clock']['source']})"]
     if not report["episodes"]:
         return lines[0] + ": none"
     lines.append(f"  success rate {100 * report['success_rate']:.1f} % "

@@ -3,17 +3,31 @@
 An ``obsmat`` file has one row of eight whitespace-separated numbers per
 (frame, person): ``frame person_id pos_x pos_z pos_y vel_x vel_z vel_y``, in
 metres and m/s on the ground plane (``pos_z`` and ``vel_z`` are the vertical
-axis, always 0, and are ignored; so are the recorded velocities, which the
-spline's derivative replaces). A person's rows need not be contiguous: they
-are grouped by id and sorted by frame. The frame counter advances by 10 per
-0.4 s (``SECONDS_PER_FRAME``). Each track becomes a
+axis, always 0, and are ignored). A person's rows need not be contiguous:
+they are grouped by id and sorted by frame. Each track becomes a
 :class:`~interception.walkers.RecordedWalker`: a cubic spline through the
 samples, its velocity the spline's derivative, at any simulation rate.
 
-Data sets (see ``shared/data/pedestrians/README.md``): ETH "Hotel" (Pellegrini
-et al., ICCV 2009) and UCY "Zara01" (Lerner et al., Computer Graphics Forum
-2007). The package ships one Zara01 track (``RECORDED_TRACK``) so that the
-``recorded`` scenario needs no data folder.
+The clock (:func:`clock`). The files are annotated every
+``ANNOTATION_INTERVAL`` = 0.4 s, but the frame counter does not advance by the
+same amount in every file (by 10 per annotation in ETH "Hotel" and UCY
+"Zara01", by 6 in ETH "Univ"). Each file's seconds per frame are inferred
+from its own data, twice: from the frame spacing (0.4 s over the most common
+advance of the counter between a person's consecutive rows), and from the
+velocity columns (the median over a file's steps of displacement over
+velocity times frame advance, for steps of at least ``CLOCK_MIN_SPEED``).
+The two must agree within ``CLOCK_TOLERANCE`` (10 %), or the file is refused
+with both figures; the period used is the frame spacing's, exact when the
+check passes. A file whose velocity columns are all zero is timed by its
+frame spacing alone. ``frame_period`` (``--frame-period S``) sets the period
+and skips the inference.
+
+The recordings (:data:`RECORDINGS`, see ``data/pedestrians/README.md``),
+shipped with the package and named by :func:`recording`: ETH "Hotel"
+(``eth_hotel``, Pellegrini et al., ICCV 2009) and UCY "Zara01"
+(``ucy_zara01``, Lerner et al., Computer Graphics Forum 2007). Every function
+here takes such a name or the path of an obsmat file of one's own. The
+``recorded`` scenario is person ``RECORDED_PERSON`` of Zara01.
 
 Where the robot starts (:func:`robot_start`): ``AHEAD`` m ahead of the
 person's first position along their initial walking direction and ``SIDE`` m
@@ -25,22 +39,66 @@ first ``LOOK`` s (of the whole track, for a person who barely moves then).
 
 import functools
 import pathlib
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import validation as check
 from .walkers import RecordedWalker
 
-#: Seconds per unit of the frame counter (10 frames per 0.4 s).
-SECONDS_PER_FRAME = 0.04
+#: Time between two annotations of a person in the ETH/UCY recordings, s (2.5 Hz).
+ANNOTATION_INTERVAL = 0.4
+#: Largest relative difference between the clock of the velocity columns and that of the frame spacing.
+CLOCK_TOLERANCE = 0.1
+#: Steps with a recorded speed below this (m/s) do not enter the velocity clock: there the ratio is noise.
+CLOCK_MIN_SPEED = 0.3
+#: Fewest such steps for a velocity clock; with fewer, the frame spacing alone times the file.
+CLOCK_MIN_STEPS = 5
 #: Shortest track a robot can be expected to intercept from :func:`robot_start`, s:
 #: a person at 1.3 m/s passes the robot's start, AHEAD m ahead, after about 7 s.
 MIN_TRACK_DURATION = 8.0
 #: The robot start rule: m ahead of the person, m to their left, s of walking that set "ahead".
 AHEAD, SIDE, LOOK = 9.0, 3.0, 2.0
-#: The shipped track: one person of UCY Zara01.
-RECORDED_TRACK = pathlib.Path(__file__).parent / "data" / "zara01_person.obsmat.txt"
+#: The folder of the shipped recordings.
+DATA = pathlib.Path(__file__).parent / "data" / "pedestrians"
+#: The shipped recordings by name.
+RECORDINGS = {"eth_hotel": DATA / "eth_hotel.obsmat.txt", "ucy_zara01": DATA / "ucy_zara01.obsmat.txt"}
+#: The ``recorded`` scenario's person: 14.4 s of UCY Zara01 on a path that bends by about 40 deg.
+RECORDED_TRACK = RECORDINGS["ucy_zara01"]
 RECORDED_PERSON = 143
+
+
+def recording(name):
+    """The path of the shipped recording ``name`` (a key of :data:`RECORDINGS`).
+
+    Examples
+    --------
+    >>> recording("eth_hotel").name
+    'eth_hotel.obsmat.txt'
+    """
+    try:
+        return RECORDINGS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"recording must be one of {', '.join(RECORDINGS)}, got {name!r}") from None
+
+
+def resolve(source):
+    """The file of ``source``: a shipped recording's name, or a path."""
+    return RECORDINGS[source] if isinstance(source, str) and source in RECORDINGS else pathlib.Path(source)
+
+
+@dataclass(frozen=True)
+class Clock:
+    """How a file's frame counter maps to time, and the figures it was inferred from."""
+
+    frame_period_s: float  #: seconds per unit of the frame counter
+    source: str  #: "frame spacing, checked by the velocity columns", "frame spacing" or "given"
+    frame_step: float | None  #: most common advance of the counter between a person's rows
+    velocity_period_s: float | None  #: seconds per frame implied by the velocity columns
+    steps: int  #: steps of at least CLOCK_MIN_SPEED behind velocity_period_s
+
+    def as_dict(self):
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -51,6 +109,7 @@ class Track:
     person: int
     t: np.ndarray
     xy: np.ndarray
+    frame_period_s: float = ANNOTATION_INTERVAL / 10
 
     @property
     def duration(self):
@@ -64,25 +123,47 @@ class Track:
         return RecordedWalker(self.t, self.xy, label=self.label)
 
 
-def load(path):
+def load(path, frame_period=None):
     """All tracks of an ``obsmat`` file, ``{person_id: Track}``, ids ascending.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A shipped recording's name (:data:`RECORDINGS`) or an obsmat file.
+    frame_period : float, optional
+        Seconds per frame; inferred from the file (:func:`clock`) if not given.
 
     Raises
     ------
     ValueError
         The file is missing or unreadable, a row does not have eight finite
-        numbers, a person appears twice in one frame, or there are no rows.
+        numbers, a person appears twice in one frame, there are no rows, or
+        the clock of the velocity columns and that of the frame spacing disagree.
     """
-    return dict(_load(str(pathlib.Path(path))))
+    return dict(_load(str(resolve(path)), _period(frame_period))[1])
 
 
-@functools.lru_cache(maxsize=8)
-def _load(path):
+def clock(path, frame_period=None):
+    """The file's :class:`Clock`: inferred (module docstring), or ``frame_period`` s per frame if given.
+
+    Raises
+    ------
+    ValueError
+        As :func:`load`; for an inconsistent file the message names both clocks.
+    """
+    return _load(str(resolve(path)), _period(frame_period))[0]
+
+
+def _period(frame_period):
+    return None if frame_period is None else check.positive("frame_period", frame_period)
+
+
+def _rows(path):
     name = pathlib.Path(path).name
     try:
         text = pathlib.Path(path).read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"track file {path} cannot be read: {exc.strerror or exc}") from None
+        raise ValueError(f"track file {path} cannot be read: {getattr(exc, 'strerror', None) or exc}") from None
     rows = []
     for number, line in enumerate(text.splitlines(), 1):
         fields = line.split()
@@ -99,34 +180,80 @@ def _load(path):
     if not rows:
         raise ValueError(f"{name}: no rows; expected the obsmat format "
                          f"(frame person_id pos_x pos_z pos_y vel_x vel_z vel_y)")
-    data = np.array(rows)
-    tracks = []
+    return np.array(rows)
+
+
+def _people(name, data):
+    """Each person's rows, sorted by frame: ``[(id, rows)]``."""
+    out = []
     for person in np.unique(data[:, 1]):
         r = data[data[:, 1] == person]
         r = r[np.argsort(r[:, 0], kind="stable")]
         if np.any(np.diff(r[:, 0]) == 0):
             raise ValueError(f"{name}: person {int(person)} appears twice in frame "
                              f"{int(r[np.argmax(np.diff(r[:, 0]) == 0), 0])}")
-        t = (r[:, 0] - r[0, 0]) * SECONDS_PER_FRAME
-        tracks.append((int(person), Track(name, int(person), t, r[:, [2, 4]].copy())))
-    return tuple(tracks)
+        out.append((int(person), r))
+    return out
 
 
-def track(path, person, min_duration=MIN_TRACK_DURATION):
+def infer_clock(name, people):
+    """The :class:`Clock` of a file from its people's rows (module docstring)."""
+    steps = [np.diff(r[:, 0]) for _, r in people if len(r) > 1]
+    if not steps:  # nobody seen twice: no time passes in any track
+        return Clock(ANNOTATION_INTERVAL / 10, "frame spacing (no person seen twice; assumed)", None, None, 0)
+    advance = np.concatenate(steps)
+    values, counts = np.unique(advance, return_counts=True)
+    step = float(values[np.argmax(counts)])
+    spacing = ANNOTATION_INTERVAL / step
+    ratios = []
+    for _, r in people:
+        frames, displacement = np.diff(r[:, 0]), np.diff(r[:, [2, 4]], axis=0)
+        velocity = 0.5 * (r[1:, [5, 7]] + r[:-1, [5, 7]])  # either end's convention, to first order
+        speed2 = np.sum(velocity ** 2, axis=1)
+        moving = speed2 >= CLOCK_MIN_SPEED ** 2
+        ratios.append(np.sum(displacement * velocity, axis=1)[moving] / (speed2[moving] * frames[moving]))
+    ratios = np.concatenate(ratios)
+    if ratios.size < CLOCK_MIN_STEPS:
+        return Clock(spacing, "frame spacing", step, None, int(ratios.size))
+    measured = float(np.median(ratios))
+    if not abs(measured / spacing - 1.0) <= CLOCK_TOLERANCE:
+        raise ValueError(
+            f"{name}: inconsistent clock: the velocity columns give {measured:.4g} s per frame "
+            f"(median over {ratios.size} steps), the frame spacing {spacing:.4g} s "
+            f"({step:g} frames per {ANNOTATION_INTERVAL:g} s annotation): "
+            f"{100 * abs(measured / spacing - 1):.0f} % apart, more than {100 * CLOCK_TOLERANCE:.0f} %; "
+            f"give the frame period (--frame-period S)")
+    return Clock(spacing, "frame spacing, checked by the velocity columns", step, measured, int(ratios.size))
+
+
+@functools.lru_cache(maxsize=8)
+def _load(path, frame_period):
+    name = pathlib.Path(path).name
+    people = _people(name, _rows(path))
+    if frame_period is None:
+        timing = infer_clock(name, people)
+    else:
+        timing = Clock(frame_period, "given", None, None, 0)
+    tracks = tuple((p, Track(name, p, (r[:, 0] - r[0, 0]) * timing.frame_period_s, r[:, [2, 4]].copy(),
+                             timing.frame_period_s)) for p, r in people)
+    return timing, tracks
+
+
+def track(path, person, min_duration=MIN_TRACK_DURATION, frame_period=None):
     """The track of ``person`` in the file, at least ``min_duration`` s long.
 
     Raises
     ------
     ValueError
-        Unknown id (naming the range of ids in the file), or a track too short
-        to intercept (naming its duration and the minimum).
+        As :func:`load`; an unknown id (naming the range of ids in the file),
+        or a track too short to intercept (naming its duration and the minimum).
     """
-    tracks = load(path)
+    tracks = load(path, frame_period)
     try:
         tr = tracks[int(person)]
     except (KeyError, ValueError, TypeError):
         ids = sorted(tracks)
-        raise ValueError(f"{pathlib.Path(path).name}: no person {person!r}; its {len(ids)} ids run from "
+        raise ValueError(f"{resolve(path).name}: no person {person!r}; its {len(ids)} ids run from "
                          f"{ids[0]} to {ids[-1]}") from None
     if tr.duration < min_duration or tr.t.size < 4:
         raise ValueError(f"{tr.label}: the track lasts {tr.duration:.1f} s ({tr.t.size} samples); "
@@ -134,9 +261,9 @@ def track(path, person, min_duration=MIN_TRACK_DURATION):
     return tr
 
 
-def people(path, min_duration=MIN_TRACK_DURATION):
+def people(path, min_duration=MIN_TRACK_DURATION, frame_period=None):
     """The ids of the people of the file whose tracks last at least ``min_duration`` s."""
-    return [p for p, tr in load(path).items() if tr.duration >= min_duration and tr.t.size >= 4]
+    return [p for p, tr in load(path, frame_period).items() if tr.duration >= min_duration and tr.t.size >= 4]
 
 
 def walking_direction(walker):

@@ -33,7 +33,7 @@ import numpy as np
 
 from .controller import ControllerConfig
 from .sensing import EstimationConfig
-from .walkers import (CircleWalker, SineWalker, StandingPerson, StopAndGoWalker, StraightWalker,
+from .walkers import (CircleWalker, RecordedWalker, SineWalker, StandingPerson, StopAndGoWalker, StraightWalker,
                       UTurnWalker)
 
 
@@ -62,8 +62,13 @@ class Scenario:
         return PerfectSensing() if perfect else CameraEKF(self.estimation, seed=self.seed)
 
     def with_speed(self, speed):
-        """The same scenario with the person walking at ``speed`` m/s."""
-        return replace(self, walker=self.walker.with_speed(speed))
+        """The same scenario with the person walking at ``speed`` m/s (a recorded
+        person's episode, which lasts as long as their track, stretched with it)."""
+        walker = self.walker.with_speed(speed)
+        duration = self.duration
+        if isinstance(self.walker, RecordedWalker) and duration == self.walker.duration:
+            duration = walker.duration
+        return replace(self, walker=walker, duration=duration)
 
 
 #: The mean heading of the Table I walkers, rad (that of ``straight``).
@@ -141,25 +146,29 @@ DEFAULT = "straight"
 TABLE_I = ("straight", "sine-low", "sine-high", "circle")
 
 
-def recorded(path, person, robot_start=None, seed=0, min_duration=None):
-    """A recorded person of an ETH/UCY ``obsmat`` file as a scenario.
+def recorded(path, person, robot_start=None, seed=0, min_duration=None, frame_period=None):
+    """A recorded person of an ETH/UCY ``obsmat`` file (or of a shipped
+    recording, by name: ``"eth_hotel"``, ``"ucy_zara01"``) as a scenario.
 
-    The person walks their track (see :mod:`interception.pedestrians`); the
-    episode lasts as long as the track (then they have left the scene). The
-    robot starts at ``robot_start`` (x, y, theta), or by the documented rule
+    The person walks their track (see :mod:`interception.pedestrians`), timed
+    by the file's clock (:func:`~interception.pedestrians.clock`, or
+    ``frame_period`` s per frame if given); the episode lasts as long as the
+    track (then they have left the scene). The robot starts at
+    ``robot_start`` (x, y, theta), or by the documented rule
     :func:`~interception.pedestrians.robot_start` (ahead of the person and to
     their left, facing across their path). Controller and camera: the common settings.
 
     Raises
     ------
     ValueError
-        Invalid file, unknown person, a track too short to intercept, or a
-        robot start that is not three finite numbers.
+        Invalid file (or an inconsistent clock), unknown person, a track too
+        short to intercept, or a robot start that is not three finite numbers.
     """
     from . import pedestrians
     from . import validation as check
 
-    tr = pedestrians.track(path, person, pedestrians.MIN_TRACK_DURATION if min_duration is None else min_duration)
+    tr = pedestrians.track(path, person, pedestrians.MIN_TRACK_DURATION if min_duration is None else min_duration,
+                           frame_period)
     walker = tr.walker()
     if robot_start is None:
         start = pedestrians.robot_start(walker)
@@ -169,7 +178,8 @@ def recorded(path, person, robot_start=None, seed=0, min_duration=None):
             raise ValueError(f"robot_start must be three numbers x, y, theta (m, m, rad), got {robot_start!r}")
     return Scenario(
         f"{tr.file}#{tr.person}",
-        f"Recorded person {tr.person} of {tr.file}: {tr.duration:.1f} s, mean speed {walker.speed:.2f} m/s; "
+        f"Recorded person {tr.person} of {tr.file}: {tr.duration:.1f} s (frame period {tr.frame_period_s:.4g} s), "
+        f"mean speed {walker.speed:.2f} m/s; "
         f"robot start ({start[0]:.2f}, {start[1]:.2f}, {np.rad2deg(start[2]):.0f} deg).",
         robot_start=start, walker=walker, duration=tr.duration, seed=seed,
     )
@@ -181,8 +191,9 @@ def _shipped_recorded():
     s = recorded(pedestrians.RECORDED_TRACK, pedestrians.RECORDED_PERSON, seed=7)
     return s.replace(
         name="recorded",
-        description="A real pedestrian: person 143 of the UCY Zara01 recording (shipped with the package), "
-                    "14.4 s at 1.06 m/s on a path that bends by about 40 deg, interpolated by a cubic spline. "
+        description="A real pedestrian: person 143 of the UCY Zara01 recording (shipped with the package; "
+                    "frame period 0.04 s), 14.4 s at 1.06 m/s on a path that bends by about 40 deg, interpolated by "
+                    "a cubic spline. "
                     "The robot starts by the recorded-person rule: 9 m ahead of the person and 3 m to their "
                     "left, facing across their path. The episode ends with the track.",
     )

@@ -1,10 +1,13 @@
-"""Recorded pedestrians: the obsmat loader, the spline and its derivative, the
-robot start rule, clear errors, the command line, and the success rate on the
-two recorded scenes (a regression guard)."""
+"""Recorded pedestrians: the obsmat loader, each file's clock, the shipped
+recordings, the spline and its derivative, the robot start rule, clear
+errors, the command line, and the success rate on the two recorded scenes (a
+regression guard)."""
 
+import fnmatch
 import json
-import os
 import pathlib
+import subprocess
+import tomllib
 
 import numpy as np
 import pytest
@@ -12,27 +15,21 @@ import pytest
 from interception import experiments, pedestrians, scenarios, simulation
 from interception.cli import main
 
-#: The data sets live in shared/ beside the repository (../shared from its root).
-DATA = pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "pedestrians"
-FILES = ("eth_hotel.obsmat.txt", "ucy_zara01.obsmat.txt")
-
-
-def data_file(name):
-    path = DATA / name
-    if not path.exists():
-        if os.environ.get("CI"):
-            pytest.fail(f"the recorded pedestrians are missing under CI: {path}")
-        pytest.skip(f"recorded pedestrians not found at {path} (shared/ beside the repository)")
-    return path
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+#: The shipped recordings, by name (the regression guard below runs on both).
+FILES = tuple(pedestrians.RECORDINGS)
 
 
 def obsmat(rows):
-    """Rows (frame, id, x, y) as obsmat text, with a non-zero z that must be ignored."""
-    return "\n".join(f"{f:.7e} {p:.7e} {x:.7e} 9.0 {y:.7e} 0.5 0.0 0.1" for f, p, x, y in rows) + "\n"
+    """Rows (frame, id, x, y, vx, vy) as obsmat text, with non-zero vertical columns that must be ignored."""
+    return "\n".join(f"{f:.7e} {p:.7e} {x:.7e} 9.0 {y:.7e} {vx:.7e} -3.0 {vy:.7e}"
+                     for f, p, x, y, vx, vy in rows) + "\n"
 
 
-def straight_rows(person, x0, y0, vx, vy, samples, frame0=1):
-    return [(frame0 + 10 * k, person, x0 + vx * 0.4 * k, y0 + vy * 0.4 * k) for k in range(samples)]
+def straight_rows(person, x0, y0, vx, vy, samples, frame0=1, frames_per_annotation=10):
+    """A person walking at (vx, vy) m/s, annotated every 0.4 s, the counter advancing by ``frames_per_annotation``."""
+    return [(frame0 + frames_per_annotation * k, person, x0 + vx * 0.4 * k, y0 + vy * 0.4 * k, vx, vy)
+            for k in range(samples)]
 
 
 @pytest.fixture
@@ -162,6 +159,150 @@ def test_pedestrians_command_reports_the_issue_shape(scene, capsys):
     assert ">= 8" in capsys.readouterr().err
 
 
+# ---------------------------------------------------------------- the clock of a file
+def walkers_file(tmp_path, frames_per_annotation, name="clock.obsmat.txt", velocity_scale=1.0):
+    """Two people annotated every 0.4 s, 1.2 m/s along +x for 12 s and 1.0 m/s along +y for 10 s,
+    the frame counter advancing by ``frames_per_annotation``; the velocity columns scaled by ``velocity_scale``."""
+    rows = straight_rows(1, 0.0, 0.0, 1.2, 0.0, 31, 1, frames_per_annotation)
+    rows += straight_rows(2, 3.0, -4.0, 0.0, 1.0, 26, 7, frames_per_annotation)
+    rows = [(f, p, x, y, velocity_scale * vx, velocity_scale * vy) for f, p, x, y, vx, vy in rows]
+    path = tmp_path / name
+    path.write_text(obsmat(sorted(rows)))
+    return path
+
+
+@pytest.mark.parametrize("frames", [10, 6])
+def test_the_frame_period_is_inferred_from_the_file(tmp_path, frames):
+    """Read with 0.04 s per frame, a file at 6 frames per 0.4 s lasted 0.6 times as long and
+    its people walked 10/6 times as fast, without an error."""
+    path = walkers_file(tmp_path, frames)
+    clock = pedestrians.clock(path)
+    assert clock.frame_period_s == pytest.approx(0.4 / frames, rel=1e-12)
+    assert clock.frame_step == frames and clock.velocity_period_s == pytest.approx(0.4 / frames, rel=1e-9)
+    assert clock.steps == 30 + 25 and "checked by the velocity columns" in clock.source
+    tracks = pedestrians.load(path)
+    assert tracks[1].duration == pytest.approx(12.0) and tracks[2].duration == pytest.approx(10.0)
+    np.testing.assert_allclose(np.diff(tracks[1].t), 0.4)
+    assert tracks[1].walker().speed == pytest.approx(1.2) and tracks[2].walker().speed == pytest.approx(1.0)
+    s = scenarios.recorded(path, 1)
+    assert s.duration == pytest.approx(12.0) and f"frame period {0.4 / frames:.4g} s" in s.description
+
+
+def test_an_inconsistent_clock_is_refused_with_both_figures(tmp_path):
+    """The counter says 10 frames per 0.4 s, the velocity columns 6 (they are 10/6 too large)."""
+    path = walkers_file(tmp_path, 10, "odd.obsmat.txt", velocity_scale=10 / 6)
+    message = (r"odd.obsmat.txt: inconsistent clock: the velocity columns give 0.024 s per frame \(median over "
+               r"55 steps\), the frame spacing 0.04 s \(10 frames per 0.4 s annotation\): 40 % apart, more than "
+               r"10 %; give the frame period \(--frame-period S\)")
+    with pytest.raises(ValueError, match=message):
+        pedestrians.load(path)
+    with pytest.raises(ValueError, match="inconsistent clock"):
+        scenarios.recorded(path, 1)
+    # Given explicitly, the period is used as it is.
+    clock = pedestrians.clock(path, frame_period=0.024)
+    assert clock.frame_period_s == 0.024 and clock.source == "given"
+    assert pedestrians.load(path, 0.024)[1].duration == pytest.approx(0.6 * 12.0)
+
+
+def test_within_the_tolerance_the_clock_is_accepted(tmp_path):
+    """Velocity columns 8 % off (noise, a smoothing filter): within the 10 % tolerance."""
+    clock = pedestrians.clock(walkers_file(tmp_path, 10, velocity_scale=1 / 1.08))
+    assert clock.frame_period_s == 0.04 and clock.velocity_period_s == pytest.approx(0.04 * 1.08)
+
+
+def test_without_velocity_columns_the_frame_spacing_times_the_file(tmp_path):
+    path = walkers_file(tmp_path, 6, velocity_scale=0.0)
+    clock = pedestrians.clock(path)
+    assert clock.frame_period_s == pytest.approx(0.4 / 6) and clock.source == "frame spacing"
+    assert clock.velocity_period_s is None and clock.steps == 0
+
+
+@pytest.mark.parametrize("period", [0, -0.04, float("nan"), "x"])
+def test_a_bad_frame_period_is_refused(scene, period):
+    with pytest.raises(ValueError, match="frame_period must be a (finite )?number > 0, got "):
+        pedestrians.load(scene, period)
+
+
+def test_the_clock_on_the_command_line(tmp_path, capsys):
+    path = walkers_file(tmp_path, 6)
+    assert main(["pedestrians", str(path), "--min-duration", "8", "--json", "--processes", "1",
+                 "--perfect-sensing"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["frame_period_s"] == pytest.approx(0.4 / 6) and r["episodes"] == 2
+    assert [p["duration_s"] for p in r["people"]] <= [12.0 + 1e-9, 10.0 + 1e-9]
+    assert main(["simulate", "--track", str(path), "--person", "1", "--json", "--perfect-sensing"]) == 0
+    assert json.loads(capsys.readouterr().out)["frame_period_s"] == pytest.approx(0.4 / 6)
+    odd = walkers_file(tmp_path, 10, "odd.obsmat.txt", velocity_scale=10 / 6)
+    for argv in (["pedestrians", str(odd)], ["simulate", "--track", str(odd), "--person", "1"]):
+        assert run(argv) == 2
+        err = capsys.readouterr().err
+        assert "inconsistent clock" in err and "0.024 s per frame" in err and err.count("\n") == 1
+    # The user who knows the counter is right (and the velocity columns wrong) says so.
+    assert main(["simulate", "--track", str(odd), "--person", "1", "--frame-period", "0.04", "--json",
+                 "--perfect-sensing"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["frame_period_s"] == 0.04 and r["intercepted"]
+    for argv, message in [(["simulate", "--frame-period", "0.04"], "--frame-period needs --track FILE"),
+                          (["simulate", "--track", str(path), "--person", "1", "--frame-period", "0"],
+                           "argument --frame-period: must be a finite number > 0"),
+                          (["pedestrians", str(path), "--frame-period", "-1"], "must be a finite number > 0")]:
+        assert run(argv) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1
+
+
+def test_the_clocks_of_the_shipped_recordings():
+    """Measured: ETH Hotel 0.04009 s per frame from its velocity columns, UCY Zara01 0.04000; both 10 frames
+    per annotation."""
+    for name, measured, steps in (("eth_hotel", 0.040086, 4493), ("ucy_zara01", 0.040000, 4614)):
+        clock = pedestrians.clock(name)
+        assert clock.frame_period_s == 0.04 and clock.frame_step == 10 and clock.steps == steps
+        assert clock.velocity_period_s == pytest.approx(measured, abs=1e-6)
+
+
+# ---------------------------------------------------------------- the shipped recordings
+def test_the_recordings_are_shipped_and_named():
+    for name, path in pedestrians.RECORDINGS.items():
+        assert pedestrians.recording(name) == path and path.is_file() and path.name == f"{name}.obsmat.txt"
+        assert pedestrians.load(name) == pedestrians.load(path)
+    assert len(pedestrians.load("eth_hotel")) == 390 and len(pedestrians.load("ucy_zara01")) == 148
+    with pytest.raises(ValueError, match="recording must be one of eth_hotel, ucy_zara01, got 'zara'"):
+        pedestrians.recording("zara")
+    # The recorded scenario is a person of the shipped Zara01 file.
+    assert pedestrians.RECORDED_TRACK == pedestrians.recording("ucy_zara01")
+    assert scenarios.get("recorded").walker.duration == pytest.approx(14.4)
+
+
+def test_the_recordings_and_their_readme_are_package_data():
+    """Every file of the data folder is matched by pyproject's package-data, so a wheel carries it."""
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["interception"]
+    package = ROOT / "interception"
+    files = [f.relative_to(package).as_posix() for f in (package / "data").rglob("*") if f.is_file()]
+    assert "data/pedestrians/README.md" in files and len(files) == 3
+    assert all(any(fnmatch.fnmatch(f, g) for g in globs) for f in files), (files, globs)
+
+
+def test_the_project_reads_nothing_outside_its_tree():
+    """No tracked file refers to a folder beside the repository."""
+    try:
+        tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    outside = "../" + "shared"
+    hits = [f for f in tracked.split() if (ROOT / f).is_file() and (ROOT / f).stat().st_size < 2_000_000
+            and outside in (ROOT / f).read_text(errors="ignore")]
+    assert hits == []
+
+
+def test_the_shipped_recordings_by_name_on_the_command_line(capsys):
+    assert main(["simulate", "--track", "ucy_zara01", "--person", "12", "--json", "--perfect-sensing"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["scenario"] == "ucy_zara01.obsmat.txt#12" and r["frame_period_s"] == 0.04
+    assert main(["pedestrians", "eth_hotel", "--min-duration", "30", "--json", "--processes", "1"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["file"] == "eth_hotel" and r["episodes"] == 3 and r["frame_period_s"] == 0.04
+
+
 # ---------------------------------------------------------------- the recorded scenes
 #: Success rates measured on the two scenes (people with tracks of 12 s or more,
 #: camera + EKF, seed = person id, the recorded-person start rule), and the
@@ -175,11 +316,11 @@ MARGIN = 0.05
 
 @pytest.fixture(scope="module", params=FILES)
 def sweep(request):
-    return experiments.pedestrian_sweep(data_file(request.param), 12.0, progress=False)
+    return experiments.pedestrian_sweep(request.param, 12.0, progress=False)
 
 
 def test_success_rate_on_the_recorded_scenes(sweep):
-    name = pathlib.Path(sweep["file"]).name
+    name = pedestrians.recording(sweep["file"]).name
     rate = sweep["success_rate"]
     reasons = {f["reason"] for f in sweep["failures"]}
     print(f"{name}: success {rate:.3f} over {sweep['episodes']} people; failures {sweep['failure_counts']}")
@@ -187,3 +328,4 @@ def test_success_rate_on_the_recorded_scenes(sweep):
     assert rate >= MEASURED[name] - MARGIN, (rate, sweep["failure_counts"])
     assert reasons <= {"out of reach", "lost track", "timeout", "approach angle"}
     assert sweep["min_distance_m"] >= 1.0 - 0.05
+    assert sweep["frame_period_s"] == 0.04 and sweep["clock"]["frame_step"] == 10
