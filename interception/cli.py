@@ -3,7 +3,7 @@
     interception simulate [options]     one closed-loop episode
     interception table [--seeds N]      the paper's Table I, measured
     interception figures DIR            Fig. 4 and Figs. 6-8 equivalents (PNG and SVG)
-    interception pedestrians FILE       every recorded person of an obsmat file
+    interception pedestrians FILE       every recorded person of an obsmat file (or eth_hotel, ucy_zara01)
     interception sweep --param K=V ...  many episodes over a grid or sample of parameters (batch engine)
     interception regenerate [--check]   rewrite (or check) the generated casadi functions
 
@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import pathlib
 import sys
 
 
@@ -114,14 +115,19 @@ def build_parser():
     sim.add_argument("--omega-max", type=pos, help="angular speed limit, rad/s, > 0")
     sim.add_argument("--d-stop", type=pos, help="stand-off distance, m, > 0")
     sim.add_argument("--duration", type=pos, help="time limit, s, > 0")
+    sim.add_argument("--speed", type=_number(0.0, low_open=True, high=3.0),
+                     help="the person's walking speed, m/s, in (0, 3] (not for a standing person)")
     sim.add_argument("--seed", type=_seed, help="random seed (sensing noise)")
     sim.add_argument("--perfect-sensing", action="store_true",
                      help="give the controller the true relative state instead of the camera + EKF estimate")
-    sim.add_argument("--track", metavar="FILE", help="a recorded person instead of --target: an ETH/UCY obsmat file")
+    sim.add_argument("--track", metavar="FILE", help="a recorded person instead of --target: an ETH/UCY obsmat file "
+                                                     "or a shipped recording (eth_hotel, ucy_zara01)")
     sim.add_argument("--person", type=_seed, metavar="ID", help="the person id in --track")
     sim.add_argument("--robot-start", type=_pose, metavar="X,Y,THETA",
                      help="the robot's start pose, m, m, rad (default: the scenario's; for --track, "
                           "9 m ahead of the person and 3 m to their left, facing across their path)")
+    sim.add_argument("--frame-period", type=pos, metavar="S",
+                     help="seconds per frame of --track, > 0 (default: inferred from the file)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
 
@@ -148,10 +154,12 @@ def build_parser():
                          description="Run every person of an ETH/UCY obsmat file whose track is long enough and "
                                      "report the success rate, the arrival-time and approach-angle-error "
                                      "distributions, the closest approach and the failures with their reason.")
-    ped.add_argument("file", metavar="FILE", help="an ETH/UCY obsmat file")
+    ped.add_argument("file", metavar="FILE", help="an ETH/UCY obsmat file, or a shipped recording: eth_hotel, ucy_zara01")
     ped.add_argument("--min-duration", type=_number(8.0, what="a number of seconds"), default=12.0,
                      help="only people whose track lasts at least this long, s, >= 8 (default: %(default)s)")
     ped.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
+    ped.add_argument("--frame-period", type=pos, metavar="S",
+                     help="seconds per frame, > 0 (default: inferred from the file)")
     ped.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     ped.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -188,19 +196,52 @@ def build_parser():
     return parser
 
 
+def _plot_file(path):
+    """A ValueError unless a plot can be written to ``path`` (checked before the episode runs)."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise ValueError(f"--plot must name a file, got the folder {str(path)!r}")
+    folder = path.parent
+    if not folder.is_dir():
+        what = "is a file, not a folder" if folder.exists() else "does not exist"
+        raise ValueError(f"--plot {str(path)!r}: the folder {str(folder)!r} {what}")
+
+
+def _figures_folder(path):
+    """``path`` as a folder that exists (created if missing), or a ValueError saying why it cannot be."""
+    path = pathlib.Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"DIR must be a folder, got the file {str(path)!r}")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"DIR {str(path)!r} cannot be created: {exc.strerror or exc}") from None
+    return path
+
+
 def _simulate(args):
     from . import scenarios, simulation
+    from .walkers import StandingPerson
 
+    if args.plot:
+        _plot_file(args.plot)
     if args.track is not None:
         if args.person is None:
             raise ValueError("--track needs --person ID")
-        scenario = scenarios.recorded(args.track, args.person, robot_start=args.robot_start)
+        scenario = scenarios.recorded(args.track, args.person, robot_start=args.robot_start,
+                                      frame_period=args.frame_period)
     elif args.person is not None:
         raise ValueError("--person needs --track FILE")
+    elif args.frame_period is not None:
+        raise ValueError("--frame-period needs --track FILE")
     else:
         scenario = scenarios.get(args.target)
         if args.robot_start is not None:
             scenario = scenario.replace(robot_start=args.robot_start)
+    if args.speed is not None:
+        if isinstance(scenario.walker, StandingPerson):
+            raise ValueError(f"--speed: the person of {scenario.name} stands still; choose a walking --target")
+        scenario = scenario.with_speed(args.speed)
     changes = {k: getattr(args, a) for k, a in (
         ("beta", "beta"), ("k1", "k1"), ("k2", "k2"), ("v_max", "v_max"), ("omega_max", "omega_max"),
         ("d_stop", "d_stop"), ("goal", "goal"), ("labels", "labels")) if getattr(args, a) is not None}
@@ -216,7 +257,14 @@ def _simulate(args):
         scenario = scenario.replace(seed=args.seed)
     sensing = scenario.sensing(perfect=args.perfect_sensing)
     episode = simulation.simulate(scenario, config, sensing=sensing, duration=args.duration)
+    if episode.arrival_index == 0:
+        raise ValueError(f"the person starts {episode.distance[0]:.2f} m from the robot, within the stand-off "
+                         f"(d_stop {config.d_stop:g} m and its margins): nothing to intercept; "
+                         "choose a smaller --d-stop or another --robot-start")
     report = dict(episode.metrics)
+    if args.track is not None:
+        from . import pedestrians
+        report["frame_period_s"] = pedestrians.clock(args.track, args.frame_period).frame_period_s
     report["controller"] = config.as_dict()
     report["sensing"] = episode.sensing.get("sensing")
     if not args.perfect_sensing:
@@ -226,10 +274,21 @@ def _simulate(args):
         plotting.plot_episode(episode, args.plot)
         report["plot"] = args.plot
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json.dumps(_finite(report), indent=2))
     else:
         print(_summary(report))
     return 0
+
+
+def _finite(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _summary(r):
@@ -241,18 +300,25 @@ def _summary(r):
                      + f" (tolerance {r['angle_tolerance_deg']:.0f} deg)")
     else:
         lines.append(f"  did not reach the stand-off within {r['duration_s']:.1f} s")
-    lines.append(f"  facing error after the final turn {r['heading_error_deg']:+.2f} deg; "
+    lines.append(f"  facing error {'after the final turn' if r['arrived'] else 'at the end'} "
+                 f"{r['heading_error_deg']:+.2f} deg; "
                  f"closest {r['min_distance_m']:.3f} m (stand-off {r['d_stop_m']:.2f} m); "
                  f"path {r['path_length_m']:.1f} m")
     if "estimation" in r:
         s = r["estimation"]
-        lines.append(f"  camera + EKF: RMS error {s['rms_position_error']:.2f} m, {s['rms_velocity_error']:.2f} m/s; "
-                     f"mean NEES {s['mean_nees']:.1f}, NIS {s['mean_nis']:.1f} "
+        lines.append(f"  camera + EKF: RMS error {_fmt(s['rms_position_error'], '.2f')} m, "
+                     f"{_fmt(s['rms_velocity_error'], '.2f')} m/s; "
+                     f"mean NEES {_fmt(s['mean_nees'], '.1f')}, NIS {_fmt(s['mean_nis'], '.1f')} "
                      f"({100 * s['nis_outside_gate']:.1f} % outside the gate); "
                      f"{s['rejected']} detections rejected, {s['rejected_outliers']} of {s['outliers']} false ones")
     if "plot" in r:
         lines.append(f"  plot written to {r['plot']}")
     return "\n".join(lines)
+
+
+def _fmt(x, spec):
+    """``x`` formatted, or "n/a" where it is undefined (e.g. no detection accepted yet)."""
+    return "n/a" if x is None or not math.isfinite(x) else format(x, spec)
 
 
 def _table(args):
@@ -270,7 +336,7 @@ def _table(args):
 def _figures(args):
     from . import experiments
 
-    for path in experiments.write_figures(args.directory, seed=args.seed):
+    for path in experiments.write_figures(_figures_folder(args.directory), seed=args.seed):
         print(path)
     return 0
 
@@ -278,9 +344,9 @@ def _figures(args):
 def _pedestrians(args):
     from . import experiments, pedestrians
 
-    pedestrians.load(args.file)  # a bad file fails here, before any worker starts
+    pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
-                                          processes=args.processes)
+                                          processes=args.processes, frame_period=args.frame_period)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -334,6 +400,10 @@ def main(argv=None):
     except BrokenPipeError:  # the reader closed the pipe (e.g. `| head`): not an error
         sys.stdout = open(os.devnull, "w")
         return 0
+    except OSError as exc:  # a file that cannot be written after all (e.g. under /proc)
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"interception {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

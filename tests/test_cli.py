@@ -51,6 +51,10 @@ def test_options_reach_the_controller(capsys):
     ("--horizon", "soon", "--horizon: must be 'time-to-go' or a whole number"),
     ("--seed", "-1", "--seed: must be a whole number >= 0"),
     ("--duration", "0", "--duration: must be a finite number > 0"),
+    ("--speed", "0", "--speed: must be a finite number > 0 and <= 3"),
+    ("--speed", "nan", "--speed: must be a finite number > 0 and <= 3"),
+    ("--speed", "4", "--speed: must be a finite number > 0 and <= 3"),
+    ("--frame-period", "0", "--frame-period: must be a finite number > 0"),
     ("--target", "nobody", "--target: invalid choice: 'nobody'"),
 ])
 def test_bad_values_exit_2_with_one_line(option, value, expected, capsys):
@@ -69,3 +73,87 @@ def test_console_script_runs_and_check_passes():
     run = subprocess.run([sys.executable, "-m", "interception.cli", "simulate", "--k1", "nan"],
                          capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr
+
+
+def run(argv):
+    """The exit status of the command line (argparse's errors exit, the others return)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
+def one_line_error(capsys, *phrases):
+    err = capsys.readouterr().err
+    assert all(p in err for p in phrases), err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.fixture
+def a_file(tmp_path):
+    path = tmp_path / "a_file"
+    path.write_text("not a folder")
+    return path
+
+
+def test_unwritable_plot_and_figure_paths_exit_2_with_one_line(tmp_path, a_file, capsys):
+    """They gave tracebacks (FileNotFoundError, NotADirectoryError, FileExistsError)."""
+    cases = [
+        (["simulate", "--plot", str(tmp_path / "nonexistent" / "dir" / "x.png")], "does not exist"),
+        (["simulate", "--plot", str(a_file / "x.png")], "is a file, not a folder"),
+        (["simulate", "--plot", str(tmp_path)], "--plot must name a file"),
+        (["figures", "/proc/x"], "DIR '/proc/x' cannot be created"),
+        (["figures", str(a_file)], "DIR must be a folder, got the file"),
+    ]
+    for argv, phrase in cases:
+        assert run(argv) == 2, argv
+        one_line_error(capsys, f"interception {argv[0]}: error: ", phrase)
+    assert not (tmp_path / "nonexistent").exists()
+
+
+def test_a_plot_that_cannot_be_written_after_all_is_one_line(capsys):
+    assert run(["simulate", "--duration", "0.5", "--plot", "/proc/x.png"]) == 2
+    one_line_error(capsys, "interception simulate: error: ", "/proc/x.png")
+
+
+def test_speed_sets_the_persons_speed(capsys):
+    """simulate had no way to set the person's speed; a standing person refuses it."""
+    assert main(["simulate", "--perfect-sensing", "--speed", "0.6", "--json", "--duration", "0.1"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"] == "straight"
+    from interception import scenarios
+    from interception.cli import build_parser
+    args = build_parser().parse_args(["simulate", "--speed", "0.6"])
+    assert args.speed == 0.6 and scenarios.get("straight").with_speed(args.speed).walker.speed == 0.6
+    assert run(["simulate", "--target", "stationary", "--speed", "1.0"]) == 2
+    one_line_error(capsys, "--speed: the person of stationary stands still")
+
+
+def test_speed_of_a_recorded_person_stretches_the_episode():
+    from interception import scenarios
+    s = scenarios.get("recorded")
+    slow = s.with_speed(s.walker.speed / 2)
+    assert slow.duration == pytest.approx(2 * s.duration) == pytest.approx(slow.walker.duration)
+    assert scenarios.get("straight").with_speed(0.5).duration == scenarios.get("straight").duration
+
+
+def test_a_person_within_the_stand_off_is_refused_not_intercepted(capsys):
+    """--d-stop 20 counted as intercepted at 0.00 s without moving."""
+    assert run(["simulate", "--d-stop", "20"]) == 2
+    one_line_error(capsys, "the person starts 12.04 m from the robot, within the stand-off (d_stop 20 m")
+    assert run(["simulate", "--robot-start=8.5,7.5,0", "--json"]) == 2
+    one_line_error(capsys, "within the stand-off (d_stop 1 m")
+
+
+def test_a_short_run_reports_nothing_undefined(capsys):
+    """--duration 0.01 printed "NIS nan" (and the JSON held NaN, which is not JSON) and a
+    "facing error after the final turn" that never happened."""
+    assert main(["simulate", "--duration", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower() and "NIS n/a" in out
+    assert "after the final turn" not in out and "facing error at the end" in out
+    assert main(["simulate", "--duration", "0.01", "--json"]) == 0
+    text = capsys.readouterr().out
+    report = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert report["estimation"]["mean_nis"] is None and not report["arrived"]
+    assert main(["simulate", "--target", "stationary"]) == 0
+    assert "facing error after the final turn" in capsys.readouterr().out
