@@ -91,7 +91,7 @@ def _count(low):
 
 
 def build_parser():
-    from . import scenarios
+    from . import pedestrians, scenarios
 
     parser = _Parser(prog="interception", description="Prediction-based interception with a specified approach angle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -120,8 +120,9 @@ def build_parser():
     sim.add_argument("--seed", type=_seed, help="random seed (sensing noise)")
     sim.add_argument("--perfect-sensing", action="store_true",
                      help="give the controller the true relative state instead of the camera + EKF estimate")
+    recordings = ", ".join(pedestrians.RECORDINGS)
     sim.add_argument("--track", metavar="FILE", help="a recorded person instead of --target: an ETH/UCY obsmat file "
-                                                     "or a shipped recording (eth_hotel, ucy_zara01)")
+                                                     f"or a shipped recording ({recordings})")
     sim.add_argument("--person", type=_seed, metavar="ID", help="the person id in --track")
     sim.add_argument("--robot-start", type=_pose, metavar="X,Y,THETA",
                      help="the robot's start pose, m, m, rad (default: the scenario's; for --track, "
@@ -154,7 +155,7 @@ def build_parser():
                          description="Run every person of an ETH/UCY obsmat file whose track is long enough and "
                                      "report the success rate, the arrival-time and approach-angle-error "
                                      "distributions, the closest approach and the failures with their reason.")
-    ped.add_argument("file", metavar="FILE", help="an ETH/UCY obsmat file, or a shipped recording: eth_hotel, ucy_zara01")
+    ped.add_argument("file", metavar="FILE", help=f"an ETH/UCY obsmat file, or a shipped recording: {recordings}")
     ped.add_argument("--min-duration", type=_number(8.0, what="a number of seconds"), default=12.0,
                      help="only people whose track lasts at least this long, s, >= 8 (default: %(default)s)")
     ped.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
@@ -348,7 +349,7 @@ def _pedestrians(args):
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
                                           processes=args.processes, frame_period=args.frame_period)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json.dumps(_finite(report), indent=2))
     else:
         print(experiments.pedestrian_text(report))
     return 0

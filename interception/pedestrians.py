@@ -109,7 +109,7 @@ class Track:
     person: int
     t: np.ndarray
     xy: np.ndarray
-    frame_period_s: float = ANNOTATION_INTERVAL / 10
+    frame_period_s: float  #: the clock the times were computed with, s per frame
 
     @property
     def duration(self):
