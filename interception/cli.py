@@ -6,6 +6,7 @@
     interception pedestrians FILE       every recorded person of an obsmat file
     interception sweep --param K=V ...  many episodes over a grid or sample of parameters (batch engine)
     interception regenerate [--check]   rewrite (or check) the generated casadi functions
+    interception export c DIR           the controller and its filter as a C99 library
 
 Invalid values exit with status 2 and one line naming the parameter and the
 allowed range.
@@ -185,6 +186,15 @@ def build_parser():
     reg = sub.add_parser("regenerate", help="rewrite the generated casadi functions from derivations/",
                          description="Rewrite interception/generated/ from the sympy derivations.")
     reg.add_argument("--check", action="store_true", help="exit 1 and name what is stale instead of writing")
+
+    exp = sub.add_parser("export", help="the controller and its filter as a C99 library",
+                         description="Write the controller and the EKF as a C99 library: the casadi Functions the "
+                                     "package runs, generated to C, with interception.h (the API), a Makefile "
+                                     "building libinterception.a and an example that replays one default episode "
+                                     "(episode.csv) and compares its commands with the Python path's.")
+    exp.add_argument("language", choices=("c",), help="the language (c)")
+    exp.add_argument("directory", metavar="DIR", help="where to write the library (created if missing)")
+    exp.add_argument("--build", action="store_true", help="also run make there and the example")
     return parser
 
 
@@ -298,6 +308,21 @@ def _regenerate(args):
     return derive(["--check"] if args.check else [])
 
 
+def _export(args):
+    from .export import c
+
+    names = c.export(args.directory, build=args.build)
+    print(f"wrote {len(names)} files to {args.directory}: {', '.join(names)}")
+    if args.build:
+        import subprocess
+
+        run = subprocess.run(["./example", "episode.csv"], cwd=args.directory, capture_output=True, text=True)
+        print(f"built libinterception.a and example; ./example episode.csv: {run.stderr.strip()}")
+        return 0 if run.returncode == 0 else 1
+    print(f"build with: make -C {args.directory}; run the example with: make -C {args.directory} run")
+    return 0
+
+
 def _sweep(args):
     from . import scenarios, sweep
 
@@ -327,6 +352,8 @@ def main(argv=None):
             return _pedestrians(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "export":
+            return _export(args)
         return _regenerate(args)
     except ValueError as exc:  # a parameter out of range that only the model can tell
         print(f"interception {args.command}: error: {exc}", file=sys.stderr)

@@ -1,0 +1,495 @@
+"""The controller and the estimator as a C99 library: ``interception export c DIR``.
+
+One control step of a robot loop is one casadi Function, :func:`step_function`:
+the filter's step of :func:`~interception.episode_step.filter_function` (predict
+over the last period with the odometry's (v, omega), then initialise, or gate
+and update, with the latest detection) followed by the controller of
+:func:`~interception.episode_step.control_function` (the policy of
+:mod:`~interception.policy`, eqs. 8-14, with the latched stop). They are the
+Functions the batch engine runs and the tests hold equal to the readable
+:class:`~interception.sensing.CameraEKF` + :class:`~interception.InterceptionController`.
+The camera itself (pointing, frames) is the robot's: the library takes the
+detections the robot's detector reports.
+
+The composition is wired by the Functions' input and output names, and the
+configuration by the names of their parameter layouts, so that an input or a
+parameter appended to the policy or the filter appears in the C library's
+configuration struct and state without changes here.
+
+What :func:`export` writes into DIR:
+
+* generated from the Functions (the C part of ``interception regenerate
+  --check``, see :func:`check`): ``interception_casadi_step.c/.h`` (casadi's
+  ``CodeGenerator``; the step has no heap allocation, its work arrays are
+  sized here and live in the caller's struct) and ``interception_config.h/.c``
+  (the configuration struct, its defaults, its checks, the initial state);
+* hand-written (``templates/``): ``interception.h`` (the API), ``interception.c``,
+  ``example.c`` and a ``Makefile`` building ``libinterception.a`` and the
+  example with ``-std=c99 -Wall -Wextra -Werror -O2``, needing only libm;
+* ``episode.csv``: one default episode of the Python simulation (camera + EKF),
+  the detections and odometry of each control step and the commands the Python
+  path computed; the example replays it through the library and reports the
+  largest difference.
+"""
+
+import functools
+import hashlib
+import json
+import math
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+import casadi as ca
+import numpy as np
+
+from .. import batch, episode_step, scenarios
+from .. import policy as _policy
+from ..episode_step import CONTROL_PARAMETERS, FILTER_PARAMETERS, FILTER_STATE, Layout
+
+#: The casadi Function's (and its C symbol's) name.
+NAME = "interception_casadi_step"
+TEMPLATES = pathlib.Path(__file__).resolve().parent / "templates"
+#: The hashes of the generated C, checked by ``interception regenerate --check``.
+MANIFEST = pathlib.Path(__file__).resolve().parent / "manifest.json"
+#: Files generated from the Functions.
+GENERATED = (f"{NAME}.c", f"{NAME}.h", "interception_config.h", "interception_config.c")
+#: Files copied from ``templates/``.
+HAND_WRITTEN = ("interception.h", "interception.c", "example.c", "Makefile")
+#: Inputs and outputs of :func:`step_function`, in the order ``interception.c`` passes them.
+INPUTS = ("memory", "detection", "detected", "odometry", "parameters")
+OUTPUTS = ("memory_next", "command", "mode", "estimate", "tracked")
+#: The flags the Makefile builds with.
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
+
+#: What each parameter is, for the comments of the configuration struct.
+DOCS = {
+    "beta": "approach angle, eq. (12), rad, in [-pi, pi]",
+    "tau": "fixed prediction horizon n T, s (used with the fixed horizon)",
+    "k1": "gain of eq. (14), 1/s",
+    "k2": "gain of eq. (14), 1/s",
+    "v_max": "linear speed limit, m/s",
+    "omega_max": "angular speed limit, rad/s",
+    "d_stop": "stand-off distance, m",
+    "e_switch": "below this distance to the goal the switch law replaces eq. (14), m",
+    "v_walk_min": "slower targets are approached along the line of sight, m/s",
+    "T": "control period, s",
+    "v_plan": "speed assumed for the time to go, m/s",
+    "tau_max": "longest prediction, s (0: no prediction)",
+    "brake": "near the person |v| <= brake (distance - d_stop), 1/s; brake T < 1",
+    "stop_margin": "allowance for the error of the estimated distance, m",
+    "q": "intensity of the person's white acceleration per axis, m^2/s^3",
+    "gate": "NIS threshold of the chi-square gate",
+    "sigma_velocity0": "initial velocity standard deviation per axis, m/s",
+    "reinit_after": "a track without an accepted detection for this long is lost, s",
+    "max_rejections": "so many rejected detections in a row lose the track",
+    "filter_sigma_depth0": "depth noise floor of the detector, m",
+    "filter_depth_fraction": "depth noise per metre of range",
+    "filter_sigma_bearing": "bearing noise of the detector, rad",
+}
+#: Allowed ranges (low, low excluded, high, high excluded) checked by
+#: ``interception_config_check``; the configuration dataclasses check the same.
+#: A parameter not named here must be finite.
+BOUNDS = {
+    "beta": (-math.pi, False, math.pi, False),
+    "tau": (0.0, False, None, False),
+    "k1": (0.0, True, None, False), "k2": (0.0, True, None, False),
+    "v_max": (0.0, True, None, False), "omega_max": (0.0, True, None, False),
+    "d_stop": (0.0, True, None, False), "T": (0.0, True, None, False),
+    "e_switch": (0.0, False, None, False), "v_walk_min": (0.0, False, None, False),
+    "v_plan": (0.0, True, None, False), "tau_max": (0.0, False, None, False),
+    "brake": (0.0, True, "1 / T", True), "stop_margin": (0.0, False, None, False),
+    "q": (0.0, False, None, False), "gate": (0.0, True, None, False),
+    "sigma_velocity0": (0.0, True, None, False), "reinit_after": (0.0, True, None, False),
+    "max_rejections": (1.0, False, None, False),
+    "filter_sigma_depth0": (0.0, False, None, False), "filter_depth_fraction": (0.0, False, None, False),
+    "filter_sigma_bearing": (0.0, True, None, False),
+}
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile "
+    "while".split())
+
+
+def variant(scenario=None):
+    """The structural choices of ``scenario``'s controller and filter (the default scenario's by default):
+    (labels, prediction, goal, horizon, process, measurement)."""
+    scenario = scenario or scenarios.get(scenarios.DEFAULT)
+    return batch.variant(batch.Task(scenario, scenario.controller))[:6]
+
+
+# ---------------------------------------------------------------- layouts
+def parameter_layout():
+    """The configuration: the controller's parameters, then the filter's not already among them."""
+    fields = list(CONTROL_PARAMETERS.fields)
+    fields += [f for f in FILTER_PARAMETERS.fields if f[0] not in CONTROL_PARAMETERS.names]
+    for name, _ in fields:
+        if not re.fullmatch(r"[A-Za-z_]\w*", name) or name in _C_KEYWORDS:
+            raise ValueError(f"parameter {name!r} cannot be a field of the C configuration struct")
+    return Layout(*fields)
+
+
+def memory_layout(control):
+    """What the step carries: the filter's state, the policy's last output, the latched stop."""
+    return Layout(*FILTER_STATE.fields, ("last", control.numel_in(control.index_in("last"))), ("stopped", 1))
+
+
+def _call(function, sources, what):
+    """``function``'s outputs by name, its inputs taken from ``sources`` by name."""
+    missing = [n for n in function.name_in() if n not in sources]
+    if missing:
+        raise ValueError(f"the C export does not know where {what}'s input(s) {', '.join(missing)} come from")
+    return dict(zip(function.name_out(), function.call([sources[n] for n in function.name_in()])))
+
+
+@functools.cache
+def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+                  process="derived", measurement="range-bearing"):
+    """One control step as a casadi Function.
+
+    ``(memory, detection, detected, odometry, parameters) -> (memory_next,
+    command, mode, estimate, tracked)``: ``detection`` = (depth m, bearing rad
+    in the base frame), used when ``detected`` is 1; ``odometry`` = (v, omega),
+    the robot's velocity over the last control period; ``command`` = (v, omega)
+    to apply now; ``mode`` as ``policy.MODES``; ``estimate`` = (xi1, xi2,
+    vtx_R, vty_R); ``tracked`` 1 while the track is not lost. Layouts:
+    :func:`memory_layout`, :func:`parameter_layout`.
+    """
+    filt = episode_step.filter_function(process, measurement)
+    control = episode_step.control_function(labels, prediction, goal, horizon)
+    memory, params = memory_layout(control), parameter_layout()
+    M, P = ca.SX.sym("memory", memory.size), ca.SX.sym("parameters", params.size)
+    z, detected, odometry = ca.SX.sym("detection", 2), ca.SX.sym("detected"), ca.SX.sym("odometry", 2)
+    m, p = memory.split(M), params.split(P)
+
+    f = _call(filt, {"filter_state": FILTER_STATE.join(m), "z": z, "detected": detected, "applied": odometry,
+                     "parameters": FILTER_PARAMETERS.join(p)}, "the filter")
+    c = _call(control, {**f, "last": m["last"], "arrived": m["stopped"],
+                        "parameters": CONTROL_PARAMETERS.join(p)}, "the controller")
+    new = FILTER_STATE.split(f["filter_state_next"])
+    new.update(last=c["last_next"], stopped=ca.logic_or(m["stopped"], c["mode"] == _policy.STOP))
+    return ca.Function(NAME, [M, z, detected, odometry, P],
+                       [memory.join(new), c["command"], c["mode"], f["estimate"], f["tracked"]],
+                       list(INPUTS), list(OUTPUTS))
+
+
+def defaults(scenario=None):
+    """(parameters, initial memory) of ``scenario`` (the default scenario's), as vectors
+    in the layouts of :func:`step_function`: the values the batch engine gives its step."""
+    scenario = scenario or scenarios.get(scenarios.DEFAULT)
+    task = batch.Task(scenario, scenario.controller, False)
+    values, state = batch.parameters(task), batch.initial_state(task)
+    S, Q = episode_step.STATE, episode_step.PARAMETERS
+    control = episode_step.control_function(*variant(scenario)[:4])
+    memory, params = memory_layout(control), parameter_layout()
+    p = np.concatenate([values[Q.slice(n)] for n in params.names])
+    m = np.concatenate([state[S.slice(n)] if n in S.names else np.zeros(size) for n, size in memory.fields])
+    return p, m
+
+
+class Step:
+    """:func:`step_function` called from Python through casadi's ``FunctionBuffer``
+    (no conversion of arguments): the C library's step, in casadi's virtual machine.
+
+    Examples
+    --------
+    >>> step = Step()
+    >>> v, omega, mode = step((6.0, 0.4), (0.0, 0.0))  # the first detection: 6 m at 0.4 rad
+    >>> mode, round(v, 3)
+    ('approach', 1.0)
+    """
+
+    def __init__(self, scenario=None):
+        self.function = step_function(*variant(scenario))
+        self.parameters, self._initial = defaults(scenario)
+        f = self.function
+        self._args = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self._res = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        self._buffer, self._evaluate = f.buffer()
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self._buffer.set_res(i, memoryview(r))
+        self._args[4][:] = self.parameters
+        self.reset()
+
+    def reset(self):
+        """A new interception: no track, the stop released."""
+        self._args[0][:] = self._initial
+
+    @property
+    def estimate(self):
+        """(xi1, xi2, vtx_R, vty_R) after the last step."""
+        return tuple(self._res[3])
+
+    @property
+    def tracked(self):
+        return bool(self._res[4][0])
+
+    def __call__(self, detection, odometry):
+        """(v, omega, mode) for the latest ``detection`` (depth, bearing) or None,
+        and the robot's (v, omega) over the last period. No checks: the robot
+        loop's fast path."""
+        memory, z, detected, odom = self._args[:4]
+        if detection is None:
+            detected[0] = 0.0
+        else:
+            z[0], z[1] = detection
+            detected[0] = 1.0
+        odom[0], odom[1] = odometry
+        self._evaluate()
+        memory[:] = self._res[0]
+        command = self._res[1]
+        return float(command[0]), float(command[1]), _policy.MODES[int(self._res[2][0])]
+
+
+# ---------------------------------------------------------------- C sources
+def _silence_unused(text):
+    """casadi's generated functions do not use every parameter (the work arrays of
+    a function that needs none, ``mem``): mark them used, for -Wextra -Werror."""
+    definition = re.compile(r"^((?:static |CASADI_SYMBOL_EXPORT )[^\n;]*?\b\w+\(([^()]*)\)) \{$", re.M)
+
+    def mark(match):
+        params = [p.strip() for p in match.group(2).split(",") if p.strip() not in ("", "void")]
+        names = [re.findall(r"\w+", p)[-1] for p in params]
+        return match.group(0) + "".join(f"\n  (void){n};" for n in names)
+
+    return definition.sub(mark, text)
+
+
+def _literal(x):
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"a default parameter must be finite, got {x!r}")
+    text = repr(x)
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _bound_check(name, bound):
+    low, low_open, high, high_open = bound
+    x = f"c->{name}"
+    tests, words = [f"!isfinite({x})"], []
+    if low is not None:
+        tests.append(f"{x} {'<=' if low_open else '<'} {_literal(low)}")
+        words.append(f"{'>' if low_open else '>='} {'-pi' if low == -math.pi else format(low, 'g')}")
+    if high == "1 / T":  # brake: one sample never covers the clearance
+        tests.append(f"{x} {'>=' if high_open else '>'} 1.0 / c->T")
+        words.append(f"{'<' if high_open else '<='} 1/T")
+    elif high is not None:
+        tests.append(f"{x} {'>=' if high_open else '>'} {_literal(high)}")
+        words.append(f"{'<' if high_open else '<='} {'pi' if high == math.pi else format(high, 'g')}")
+    message = f"{name} must be a finite number{' ' + ' and '.join(words) if words else ''}"
+    return f"    if ({' || '.join(tests)}) return \"{message}\";"
+
+
+def _config_sources(function, params, memory, p0, m0):
+    fields, packs, sets = [], [], []
+    for name, size in params.fields:
+        a, b = params.offsets[name]
+        doc = DOCS.get(name, "see the Python package's configuration")
+        if size == 1:
+            fields.append(f"    double {name};  /* {doc} */")
+            packs.append(f"    p[{a}] = c->{name};")
+            sets.append(f"    c->{name} = {_literal(p0[a])};")
+        else:
+            fields.append(f"    double {name}[{size}];  /* {doc} */")
+            packs += [f"    p[{a + i}] = c->{name}[{i}];" for i in range(size)]
+            sets += [f"    c->{name}[{i}] = {_literal(p0[a + i])};" for i in range(size)]
+    checks = [_bound_check(n, BOUNDS.get(n, (None, False, None, False))) for n, s in params.fields if s == 1]
+    modes = "\n".join(f"#define INTERCEPTION_{m.upper()} {i}  /* mode {m!r} */" for i, m in enumerate(_policy.MODES))
+    layout = "\n".join(f" *   {name}: {a}..{b - 1}" for name, (a, b) in memory.offsets.items())
+    header = f"""/* Generated by `interception export c` from the package's casadi Functions: do not edit. */
+#ifndef INTERCEPTION_CONFIG_H
+#define INTERCEPTION_CONFIG_H
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
+/* The configuration: the controller's parameters, then the filter's. SI units, radians. */
+typedef struct interception_config {{
+{chr(10).join(fields)}
+}} interception_config;
+
+{modes}
+
+#define INTERCEPTION_N_PARAMETERS {params.size}
+/* The step's state (the filter's state, the last command, the latched stop):
+{layout}
+ */
+#define INTERCEPTION_N_MEMORY {memory.size}
+/* Work arrays of the generated step, sized here so that the step allocates nothing. */
+#define INTERCEPTION_SZ_ARG {function.sz_arg()}
+#define INTERCEPTION_SZ_RES {function.sz_res()}
+#define INTERCEPTION_SZ_IW {function.sz_iw()}
+#define INTERCEPTION_SZ_W {function.sz_w()}
+
+/* The defaults: the Python package's default scenario (camera noise model included). */
+void interception_config_default(interception_config *c);
+/* NULL when every field is allowed, else a message naming the first that is not and its range. */
+const char *interception_config_check(const interception_config *c);
+/* The configuration as the step's parameter vector (INTERCEPTION_N_PARAMETERS). */
+void interception_config_pack(const interception_config *c, double *p);
+/* The state of a new interception (INTERCEPTION_N_MEMORY). */
+void interception_memory_initial(double *m);
+
+#ifdef __cplusplus
+}}
+#endif
+
+#endif
+"""
+    initial = "\n".join(f"    m[{i}] = {_literal(x)};" for i, x in enumerate(m0))
+    source = f"""/* Generated by `interception export c` from the package's casadi Functions: do not edit. */
+#include <math.h>
+#include <stddef.h>
+
+#include "interception_config.h"
+
+void interception_config_default(interception_config *c) {{
+{chr(10).join(sets)}
+}}
+
+const char *interception_config_check(const interception_config *c) {{
+{chr(10).join(checks)}
+    return NULL;
+}}
+
+void interception_config_pack(const interception_config *c, double *p) {{
+{chr(10).join(packs)}
+}}
+
+void interception_memory_initial(double *m) {{
+{initial}
+}}
+"""
+    return header, source
+
+
+def sources(scenario=None):
+    """The generated C files, {name: text}, for ``scenario``'s structural choices and defaults."""
+    function = step_function(*variant(scenario))
+    control = episode_step.control_function(*variant(scenario)[:4])
+    p0, m0 = defaults(scenario)
+    with tempfile.TemporaryDirectory() as work:
+        generator = ca.CodeGenerator(f"{NAME}.c", {"with_header": True})
+        generator.add(function)
+        generator.generate(work + "/")
+        files = {name: (pathlib.Path(work) / name).read_text() for name in (f"{NAME}.c", f"{NAME}.h")}
+    files[f"{NAME}.c"] = _silence_unused(files[f"{NAME}.c"])
+    files["interception_config.h"], files["interception_config.c"] = _config_sources(
+        function, parameter_layout(), memory_layout(control), p0, m0)
+    return files
+
+
+# ---------------------------------------------------------------- the episode log
+#: Columns of ``episode.csv``: what the robot gives the step, then what the Python path commanded.
+LOG_COLUMNS = ("t", "detected", "depth", "bearing", "v_odom", "omega_odom", "v", "omega", "mode")
+
+
+def episode_log(scenario=None, seed=None):
+    """One episode of the Python simulation (camera + EKF), as the rows of ``episode.csv``
+    (an array, columns ``LOG_COLUMNS``): per control step, the detection the filter used
+    (or none), the odometry (the command applied over the last period) and the command."""
+    from .record import record
+
+    scenario = scenario or scenarios.get(scenarios.DEFAULT)
+    if seed is not None:
+        scenario = scenario.replace(seed=seed)
+    episode, detections = record(scenario)
+    rows = []
+    previous = (0.0, 0.0)
+    for k, t in enumerate(episode.t):
+        if len(detections[k]) > 1:
+            raise ValueError(f"step {k} has {len(detections[k])} detections; the log holds one per step "
+                             "(camera latency must be 0)")
+        d = detections[k][0] if detections[k] else None
+        v, omega = episode.command[k]
+        rows.append((t, d is not None, d.depth if d else 0.0, d.bearing if d else 0.0, *previous, v, omega,
+                     _policy.MODES.index(episode.mode[k])))
+        previous = (v, omega)
+    return np.array(rows, dtype=float)
+
+
+def write_log(rows, path):
+    with open(path, "w") as out:
+        out.write(",".join(LOG_COLUMNS) + "\n")
+        for row in rows:
+            out.write(",".join(repr(float(x)) if i not in (1, 8) else str(int(x)) for i, x in enumerate(row)) + "\n")
+
+
+# ---------------------------------------------------------------- export and check
+def export(directory, scenario=None, build=False):
+    """Write the C library into ``directory`` (created if missing); with ``build``, run ``make``
+    there. Returns the names of the files written."""
+    directory = pathlib.Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ValueError(f"DIR must be a directory, got the file {str(directory)!r}")
+    directory.mkdir(parents=True, exist_ok=True)
+    files = sources(scenario)
+    for name, text in files.items():
+        (directory / name).write_text(text)
+    for name in HAND_WRITTEN:
+        shutil.copyfile(TEMPLATES / name, directory / name)
+    write_log(episode_log(scenario), directory / "episode.csv")
+    if build:
+        make(directory)
+    return sorted([*files, *HAND_WRITTEN, "episode.csv"])
+
+
+def make(directory, target="all"):
+    """Run ``make`` in ``directory``; a ValueError with the compiler's first error if it fails."""
+    result = subprocess.run(["make", "-s", "-C", str(directory), target], capture_output=True, text=True)
+    if result.returncode != 0:
+        lines = (result.stderr or result.stdout).strip().splitlines()
+        raise ValueError(f"building the C library failed: {lines[0] if lines else result.returncode}")
+
+
+def _digest(text):
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def manifest():
+    """What ``MANIFEST`` records: the casadi version and a hash of each generated file."""
+    return {"generator": "interception regenerate", "casadi_version": ca.__version__,
+            "files": {name: _digest(text) for name, text in sorted(sources().items())}}
+
+
+def write_manifest():
+    MANIFEST.write_text(json.dumps(manifest(), indent=2) + "\n")
+    return MANIFEST
+
+
+def check():
+    """Reasons the exported C is stale (empty when up to date): a generated file
+    whose hash differs from the committed manifest's, or one missing from it."""
+    if not MANIFEST.exists():
+        return [f"{MANIFEST.name} of the C export: missing"]
+    recorded = json.loads(MANIFEST.read_text()).get("files", {})
+    reasons = []
+    for name, digest in manifest()["files"].items():
+        if name not in recorded:
+            reasons.append(f"C export {name}: not in the manifest")
+        elif recorded.pop(name) != digest:
+            reasons.append(f"C export {name}: stale (the Functions it is generated from changed)")
+    reasons += [f"C export {name}: in the manifest but no longer generated" for name in recorded]
+    return reasons
+
+
+def main(argv=None):
+    """``python -m interception.export.c [--check]``: rewrite (or check) the manifest."""
+    argv = sys.argv[1:] if argv is None else argv
+    if "--check" in argv:
+        reasons = check()
+        for r in reasons:
+            print(f"stale: {r}", file=sys.stderr)
+        return 1 if reasons else 0
+    print(f"wrote {write_manifest()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
