@@ -7,6 +7,7 @@
     interception sweep --param K=V ...  many episodes over a grid or sample of parameters (batch engine)
     interception regenerate [--check]   rewrite (or check) the generated casadi functions
     interception export c DIR           the controller and its filter as a C99 library
+    interception replay BAG             the filter and the controller on a ROS 2 bag's detections
 
 Invalid values exit with status 2 and one line naming the parameter and the
 allowed range.
@@ -125,6 +126,9 @@ def build_parser():
                           "9 m ahead of the person and 3 m to their left, facing across their path)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
+    sim.add_argument("--bag", metavar="OUT", help="also write the episode as a ROS 2 bag (a new folder, MCAP): "
+                                                  "/cmd_vel, /odom, /tf, /person/detection, /person/estimate, "
+                                                  "/interception/goal")
 
     tab = sub.add_parser("table", help="the paper's Table I, measured",
                          description="Table I: approach-angle error and arrival time with and without prediction "
@@ -195,6 +199,20 @@ def build_parser():
     exp.add_argument("language", choices=("c",), help="the language (c)")
     exp.add_argument("directory", metavar="DIR", help="where to write the library (created if missing)")
     exp.add_argument("--build", action="store_true", help="also run make there and the example")
+
+    rep = sub.add_parser("replay", help="the filter and the controller on a ROS 2 bag's detections and odometry",
+                         description="Read the person's detections (geometry_msgs/msg/PointStamped in base_link) "
+                                     "and the robot's odometry (nav_msgs/msg/Odometry) from a ROS 2 bag, run the "
+                                     "EKF and the controller offline with the default scenario's settings, one "
+                                     "step per odometry message, and report the commands they would have sent, "
+                                     "beside the bag's /cmd_vel when it has one.")
+    rep.add_argument("bag", metavar="BAG", help="a rosbag2 folder (MCAP or SQLite storage)")
+    rep.add_argument("--out", metavar="FILE.csv", help="write the commands: t, v, omega, mode (and the bag's)")
+    rep.add_argument("--plot", metavar="FILE.png", help="plot the replayed commands beside the bag's /cmd_vel")
+    rep.add_argument("--odom-topic", default="/odom", help="odometry topic (default: %(default)s)")
+    rep.add_argument("--detection-topic", default="/person/detection", help="detection topic (default: %(default)s)")
+    rep.add_argument("--cmd-topic", default="/cmd_vel", help="command topic to compare with (default: %(default)s)")
+    rep.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
@@ -225,6 +243,15 @@ def _simulate(args):
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
     sensing = scenario.sensing(perfect=args.perfect_sensing)
+    if args.bag:
+        from . import bags
+        from .export.record import RecordingCameraEKF
+
+        if args.perfect_sensing:
+            raise ValueError("--bag records the camera's detections; it cannot be used with --perfect-sensing")
+        bags.check_new(args.bag)
+        bags._rosbags()
+        sensing = RecordingCameraEKF(scenario.estimation, seed=scenario.seed)
     episode = simulation.simulate(scenario, config, sensing=sensing, duration=args.duration)
     report = dict(episode.metrics)
     report["controller"] = config.as_dict()
@@ -235,6 +262,11 @@ def _simulate(args):
         from . import plotting
         plotting.plot_episode(episode, args.plot)
         report["plot"] = args.plot
+    if args.bag:
+        from .export.record import Recording
+
+        bags.write(args.bag, Recording(episode, sensing.detections, sensing.covariances))
+        report["bag"] = args.bag
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -262,6 +294,8 @@ def _summary(r):
                      f"{s['rejected']} detections rejected, {s['rejected_outliers']} of {s['outliers']} false ones")
     if "plot" in r:
         lines.append(f"  plot written to {r['plot']}")
+    if "bag" in r:
+        lines.append(f"  bag written to {r['bag']}")
     return "\n".join(lines)
 
 
@@ -323,6 +357,33 @@ def _export(args):
     return 0
 
 
+def _replay(args):
+    from . import bags
+
+    topics = {"odom": args.odom_topic, "detection": args.detection_topic, "cmd_vel": args.cmd_topic}
+    result = bags.replay(args.bag, topics=topics)
+    report = {"bag": args.bag, **result.summary()}
+    if args.out:
+        bags.write_commands(result, args.out)
+        report["out"] = args.out
+    if args.plot:
+        bags.plot(result, args.plot)
+        report["plot"] = args.plot
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    line = (f"replayed {report['steps']} steps ({report['duration_s']:.2f} s) of {args.bag}: "
+            f"{report['detections_used']} detections used, {report['detections_skipped']} skipped; "
+            + ("reached the stop" if report["stopped"] else "did not reach the stop"))
+    if "max_difference_from_recorded" in report:
+        line += f"; largest difference from {args.cmd_topic}: {report['max_difference_from_recorded']:.3g}"
+    print(line)
+    for key in ("out", "plot"):
+        if key in report:
+            print(f"  {key} written to {report[key]}")
+    return 0
+
+
 def _sweep(args):
     from . import scenarios, sweep
 
@@ -354,6 +415,8 @@ def main(argv=None):
             return _sweep(args)
         if args.command == "export":
             return _export(args)
+        if args.command == "replay":
+            return _replay(args)
         return _regenerate(args)
     except ValueError as exc:  # a parameter out of range that only the model can tell
         print(f"interception {args.command}: error: {exc}", file=sys.stderr)

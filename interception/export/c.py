@@ -399,7 +399,7 @@ def episode_log(scenario=None, seed=None):
     scenario = scenario or scenarios.get(scenarios.DEFAULT)
     if seed is not None:
         scenario = scenario.replace(seed=seed)
-    episode, detections = record(scenario)
+    episode, detections, _ = record(scenario)
     rows = []
     previous = (0.0, 0.0)
     for k, t in enumerate(episode.t):

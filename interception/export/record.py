@@ -7,6 +7,8 @@ episode, everything a robot would have logged (a detector's output and the
 odometry), which the C library's example and the ROS 2 bags replay.
 """
 
+from typing import NamedTuple
+
 from ..sensing import CameraEKF
 from ..simulation import simulate
 
@@ -17,19 +19,27 @@ class RecordingCameraEKF(CameraEKF):
     def reset(self, seed=None):
         super().reset(seed)
         self.detections = []  #: per control step, the detections used (in order)
+        self.covariances = []  #: per control step, the filter's P after the step (state order of ekf.STATE)
 
     def estimate(self, t, pose, person_position, person_velocity, command, T):
         self.detections.append([])
-        return super().estimate(t, pose, person_position, person_velocity, command, T)
+        estimate = super().estimate(t, pose, person_position, person_velocity, command, T)
+        self.covariances.append(self.ekf.P)
+        return estimate
 
     def _use(self, detection):
         self.detections[-1].append(detection)
         return super()._use(detection)
 
 
+class Recording(NamedTuple):
+    episode: object  #: the :class:`~interception.simulation.Episode`
+    detections: list  #: per control step, the :class:`~interception.camera.Detection` the filter was given
+    covariances: list  #: per control step, the filter's 4 x 4 covariance after the step
+
+
 def record(scenario, config=None, duration=None):
-    """(episode, detections): ``simulate`` with the camera + EKF, and per step the
-    list of :class:`~interception.camera.Detection` the filter was given."""
+    """``simulate`` with the scenario's camera + EKF, and what its filter was given."""
     sensing = RecordingCameraEKF(scenario.estimation, seed=scenario.seed)
     episode = simulate(scenario, config, sensing=sensing, duration=duration)
-    return episode, sensing.detections
+    return Recording(episode, sensing.detections, sensing.covariances)
