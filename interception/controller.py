@@ -5,9 +5,11 @@ Conventions: SI units, angles in radians, the robot frame F_R with x forward
 and y to the left, commands as (v, omega).
 """
 
+import functools
 from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
+import casadi as ca
 import numpy as np
 
 from . import policy as _policy
@@ -182,6 +184,7 @@ class InterceptionController:
     def __post_init__(self):
         c = self.config
         self._function = _policy.policy(c.labels, c.prediction, c.goal, c.horizon_mode)
+        self._fast = _Buffered(self._function)
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin]
 
@@ -199,8 +202,35 @@ class InterceptionController:
     def __call__(self, xi1, xi2, vtx_R, vty_R):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R."""
         state = [check.number(n, x) for n, x in (("xi1", xi1), ("xi2", xi2), ("vtx_R", vtx_R), ("vty_R", vty_R))]
-        out = [float(o) for o in self._function(*state, *self._last, float(self._stopped), *self._parameters)]
+        out = self._fast(*state, *self._last, float(self._stopped), *self._parameters)
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
         return cmd
+
+
+@functools.lru_cache(maxsize=64)
+def _vector(function):
+    """``function`` (scalar inputs and outputs) with all inputs in one vector and all outputs in one."""
+    x = ca.SX.sym("x", function.n_in())
+    return ca.Function(f"{function.name()}_vector", [x], [ca.vertcat(*function.call(ca.vertsplit(x)))])
+
+
+class _Buffered:
+    """A casadi Function of scalars called through one vector argument and
+    casadi's ``FunctionBuffer``, in place on numpy arrays: casadi converts each
+    argument of a plain call (about 3 us apiece), which for the policy's 21
+    scalar inputs costs ten times the evaluation."""
+
+    def __init__(self, function):
+        vector = _vector(function)
+        self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
+        self._buffer, self._evaluate = vector.buffer()
+        self._buffer.set_arg(0, memoryview(self._args))
+        self._buffer.set_res(0, memoryview(self._res))
+
+    def __call__(self, *args):
+        """The outputs (a list of floats) for the inputs in ``function``'s order."""
+        self._args[:] = args
+        self._evaluate()
+        return self._res.tolist()

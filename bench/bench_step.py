@@ -1,0 +1,156 @@
+"""One control step of a robot loop (the EKF and the controller), from Python
+and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.py`).
+
+* the controller: ``InterceptionController.__call__`` as it is (one vector
+  argument through casadi's FunctionBuffer), against the policy Function
+  called with its 21 scalar arguments as the call was before (plain call);
+* the EKF: ``TargetEKF.predict`` + ``update`` (filterpy, the readable path),
+  and its casadi step (``ekf_step.step_function``) through buffers;
+* both in one step: the C library's step from Python
+  (``interception.export.c.Step``, casadi's virtual machine through a buffer),
+  and in C (``interception export c``, built with the Makefile's flags, timed
+  by a small C program over the default episode's log, repeated).
+
+These machines are shared and noisy: each figure is the best of a few repeats;
+compare the ratios.
+"""
+
+import pathlib
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+from timing import best
+
+from interception import ControllerConfig, InterceptionController, ekf_step
+from interception.ekf import FilterConfig, TargetEKF
+from interception.export import c
+
+TIMER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "interception.h"
+
+#define MAX_STEPS 5000
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+int main(int argc, char **argv) {
+    static double t[MAX_STEPS], depth[MAX_STEPS], bearing[MAX_STEPS], v_odom[MAX_STEPS], w_odom[MAX_STEPS];
+    static int detected[MAX_STEPS];
+    double v, w, best = 1e9, sum = 0.0;
+    int mode, n = 0, r, k;
+    char header[256];
+    FILE *log = fopen(argc > 1 ? argv[1] : "episode.csv", "r");
+    interception_config config;
+    interception_t ctrl;
+    interception_output out;
+    if (log == NULL || fgets(header, sizeof header, log) == NULL) return 2;
+    while (n < MAX_STEPS && fscanf(log, "%lf,%d,%lf,%lf,%lf,%lf,%lf,%lf,%d", &t[n], &detected[n], &depth[n],
+                                   &bearing[n], &v_odom[n], &w_odom[n], &v, &w, &mode) == 9) n++;
+    fclose(log);
+    interception_config_default(&config);
+    if (interception_init(&ctrl, &config) != 0) return 2;
+    for (r = 0; r < 200; r++) {
+        double start = now(), elapsed;
+        interception_reset(&ctrl);
+        for (k = 0; k < n; k++) {
+            interception_detection d;
+            d.depth = depth[k];
+            d.bearing = bearing[k];
+            interception_step(&ctrl, detected[k] ? &d : NULL, v_odom[k], w_odom[k], &out);
+            sum += out.v;
+        }
+        elapsed = (now() - start) / n;
+        if (elapsed < best) best = elapsed;
+    }
+    printf("%.6g %d %g\n", best, n, sum);
+    return 0;
+}
+"""
+
+
+def c_step_time(directory):
+    """Best seconds per step of the C library over the default episode's log, or None without a compiler."""
+    if shutil.which("cc") is None or shutil.which("make") is None:
+        return None
+    c.export(directory, build=True)
+    (directory / "timer.c").write_text(TIMER)
+    subprocess.run(["cc", *c.CFLAGS, "-I", str(directory), "-o", str(directory / "timer"), str(directory / "timer.c"),
+                    str(directory / "libinterception.a"), "-lm"], check=True)
+    out = subprocess.run([str(directory / "timer"), str(directory / "episode.csv")], capture_output=True, text=True,
+                         check=True).stdout.split()
+    return float(out[0])
+
+
+def main():
+    controller = InterceptionController(ControllerConfig())
+    policy = controller._function
+    args = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, *controller.parameters)
+
+    def plain_call():  # the call as it was: casadi converts 21 scalar arguments
+        return [float(o) for o in policy(*args)]
+
+    assert np.allclose(plain_call(), controller._fast(*args), rtol=0, atol=0)
+
+    ekf = TargetEKF(FilterConfig())
+    ekf.update([6.0, 0.4])
+    ekf.predict(0.5, 0.2, 0.02)
+    start = ekf.snapshot()
+
+    def filterpy_step():
+        ekf.restore(start)
+        ekf.predict(0.5, 0.2, 0.02)
+        ekf.update([6.05, 0.41])
+
+    config = FilterConfig()
+    step = ekf_step.NumpyFunction(ekf_step.step_function())
+    x, P = ekf.x, ekf.P
+    z, noise = np.array([6.05, 0.41]), np.array(config.noise)
+    q, gate = config.q, config.gate  # (the gate is a chi-square quantile: computed once, as TargetEKF does)
+
+    log = c.episode_log()
+    python_step = c.Step()
+    detections = [(r[2], r[3]) if r[1] else None for r in log]
+    odometry = [(r[4], r[5]) for r in log]
+
+    def episode_steps():
+        python_step.reset()
+        for d, o in zip(detections, odometry):
+            python_step(d, o)
+
+    rows = [
+        ("controller: InterceptionController call", best(lambda: controller(6.0, 3.0, 0.0, -1.2), repeat=7,
+                                                         number=2000)),
+        ("controller: policy, 21 scalar arguments (before)", best(plain_call, repeat=7, number=2000)),
+        ("EKF: TargetEKF predict + update (filterpy)", best(filterpy_step, repeat=7, number=500)),
+        ("EKF: casadi step through buffers", best(lambda: step(x, P, z, noise, 1.0, 0.5, 0.2, 0.02, q, gate),
+                                              repeat=7, number=2000)),
+    ]
+    per_step = best(episode_steps, repeat=7)
+    rows.append(("EKF + controller: export.c.Step from Python", (per_step[0] / len(log), per_step[1] / len(log))))
+    with tempfile.TemporaryDirectory() as work:
+        seconds = c_step_time(pathlib.Path(work))
+    if seconds is not None:
+        rows.append(("EKF + controller: the C library (-O2)", (seconds, seconds)))
+    print(f"{'what':52s} {'best':>10s} {'median':>10s}")
+    for name, (b, m) in rows:
+        print(f"{name:52s} {b * 1e6:8.2f} us {m * 1e6:8.2f} us")
+    times = {name: b for name, (b, _) in rows}
+    print()
+    print(f"controller, before / now:                   {rows[1][1][0] / rows[0][1][0]:.1f}x")
+    print(f"EKF, filterpy / casadi buffers:             {rows[2][1][0] / rows[3][1][0]:.1f}x")
+    if seconds is not None:
+        print(f"EKF + controller, Python buffer / C:        {times['EKF + controller: export.c.Step from Python'] / seconds:.1f}x")
+        readable = rows[0][1][0] + rows[2][1][0]
+        print(f"readable Python (controller + filterpy) / C: {readable / seconds:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
