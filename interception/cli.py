@@ -142,6 +142,7 @@ def build_parser():
     out = tab.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
     out.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    tab.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     fig = sub.add_parser("figures", help="write Fig. 4 and Figs. 6-8 equivalents",
                          description="Write the equivalents of the paper's Fig. 4 (angle errors with and without "
@@ -159,6 +160,7 @@ def build_parser():
     ped.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     ped.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     ped.add_argument("--json", action="store_true", help="print one JSON object")
+    ped.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     swp = sub.add_parser("sweep", help="many episodes over a grid or a random sample of parameters",
                          description="Run every combination of the given parameter values (or a random "
@@ -186,6 +188,7 @@ def build_parser():
                      help="compiled C (auto: when a compiler works) or casadi's virtual machine")
     swp.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     reg = sub.add_parser("regenerate", help="rewrite the generated casadi functions from derivations/",
                          description="Rewrite interception/generated/ from the sympy derivations.")
@@ -303,7 +306,8 @@ def _table(args):
     from . import experiments
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
-    rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes)
+    rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
+                               progress=not args.quiet)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -324,7 +328,7 @@ def _pedestrians(args):
 
     pedestrians.load(args.file)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
-                                          processes=args.processes)
+                                          processes=args.processes, progress=not args.quiet)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -390,7 +394,8 @@ def _sweep(args):
     specs = sweep.parse(args.param)
     sweep.check_output(args.output)
     rows, info = sweep.run(args.target or [scenarios.DEFAULT], specs, args.seeds, args.random, args.sample_seed,
-                           args.perfect_sensing, args.engine, args.processes, args.scheduler)
+                           args.perfect_sensing, args.engine, args.processes, args.scheduler,
+                           progress=not args.quiet)
     sweep.write(rows, args.output)
     report = sweep.summary(rows, list(specs))
     if args.json:

@@ -157,7 +157,7 @@ def test_pedestrians_command_reports_the_issue_shape(scene, capsys):
     assert r["episodes"] == 2 and 0.0 <= r["success_rate"] <= 1.0
     assert r["min_distance_m"] == min(p["min_distance_m"] for p in r["people"])
     assert all(set(f) == {"person", "reason"} for f in r["failures"])
-    assert "2/2" in captured.err  # the progress bar, on stderr
+    assert "2/2" not in captured.err  # the progress bar is shown on a terminal only
     assert run(["pedestrians", str(scene), "--min-duration", "5"]) == 2
     assert ">= 8" in capsys.readouterr().err
 

@@ -78,7 +78,7 @@ def test_cli_writes_csv_and_a_summary(tmp_path, capsys):
     assert code == 0
     captured = capsys.readouterr()
     assert "sweep: 12 episodes (2 combinations x 3 seeds x 2 scenarios" in captured.out
-    assert "success rate" in captured.out and "12/12" in captured.err  # the progress bar is on stderr
+    assert "success rate" in captured.out and "12/12" not in captured.err  # the bar: on a terminal only
     with open(out) as f:
         table = list(csv.DictReader(f))
     assert len(table) == 12

@@ -71,7 +71,7 @@ def test_table_command_prints_the_json_rows(capsys):
         assert set(r) >= {"walker", "prediction", "approach_angle_error_deg", "arrival_time_s", "success_rate",
                           "paper"}
         assert set(r["approach_angle_error_deg"]) == set(r["arrival_time_s"]) == {"mean", "std"}
-    assert "Table I" in out.err  # the progress bar
+    assert "Table I" not in out.err  # the progress bar is shown on a terminal only
 
 
 def test_table_refuses_one_seed(capsys):
