@@ -10,4 +10,5 @@ chapters:
   - file: results
   - file: verification
   - file: usage
+  - file: deploying
   - file: api

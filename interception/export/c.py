@@ -223,7 +223,7 @@ class Step:
     @property
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R) after the last step."""
-        return tuple(self._res[3])
+        return tuple(self._res[3].tolist())
 
     @property
     def tracked(self):
