@@ -17,7 +17,9 @@ from interception.cli import main
 from interception.export import c
 
 TOLERANCE = 1e-12
-SEEDS = (0, 1, 2, 3)
+#: Whole episodes: the default scenario over seeds, and walkers that weave, turn back and stop
+#: (the same controller and filter settings as the default, which the example uses).
+EPISODES = [("straight", seed) for seed in (0, 1, 2, 3)] + [("sine-high", 1), ("u-turn", 2), ("stop-and-go", 3)]
 
 
 def _toolchain():
@@ -55,9 +57,12 @@ def test_the_makefile_builds_with_the_strict_flags(library):
     assert "warning" not in result.stderr
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_commands_equal_the_python_path_over_whole_episodes(library, tmp_path, seed):
-    rows = c.episode_log(seed=seed)  # simulate(): the camera, filterpy's EKF, InterceptionController
+@pytest.mark.parametrize("name,seed", EPISODES)
+def test_commands_equal_the_python_path_over_whole_episodes(library, tmp_path, name, seed):
+    scenario = c.scenarios.get(name)
+    assert all(np.array_equal(a, b) for a, b in zip(c.defaults(scenario), c.defaults()))
+    # simulate(): the camera, filterpy's EKF, InterceptionController
+    rows = c.episode_log(scenario, seed=seed)
     assert rows[:, 1].sum() > 50 and (rows[:, 1] == 0).any()  # detections and misses both occur
     assert (rows[:, 8] == _policy.STOP).any()  # the episode reaches the stop
     log = tmp_path / "episode.csv"
