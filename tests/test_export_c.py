@@ -91,6 +91,14 @@ def test_the_python_buffer_path_is_the_same_step():
     assert step((rows[0, 2], rows[0, 3]), (0.0, 0.0))[:2] == tuple(out[0])
 
 
+def test_no_motion_before_the_first_detection():
+    step = c.Step()
+    for _ in range(5):  # nobody seen yet: stand still, and latch nothing
+        assert step(None, (0.0, 0.0)) == (0.0, 0.0, "stop") and not step.tracked
+    v, omega, mode = step((6.0, 0.4), (0.0, 0.0))
+    assert mode == "approach" and v > 0 and step.tracked
+
+
 def test_no_heap_and_only_libm(library):
     symbols = subprocess.run(["nm", "-u", str(library / "libinterception.a")], capture_output=True, text=True,
                              check=True).stdout.split()
@@ -153,6 +161,11 @@ int main(void) {
     printf("%d\n", interception_step(&ctrl, &d, INFINITY, 0.0, &out));
     printf("%d\n", memcmp(before, ctrl.memory, sizeof before) == 0);
     printf("%d %d\n", interception_step(&ctrl, NULL, out.v, out.omega, &out), out.tracked);
+    interception_reset(&ctrl);
+    interception_step(&ctrl, NULL, 0.0, 0.0, &out);
+    printf("%g %g %d %d\n", out.v, out.omega, out.mode, out.tracked);
+    interception_step(&ctrl, &d, 0.0, 0.0, &out);
+    printf("%d %d %d\n", out.v > 0.0, out.mode, out.tracked);
     return 0;
 }
 """
@@ -169,6 +182,8 @@ def test_bad_input_is_refused_and_changes_nothing(library, tmp_path):
     assert lines[2] == "-1 q must be a finite number >= 0"
     assert lines[3:8] == ["0", "0", "-2", "-3", "1"]
     assert lines[8] == "0 1"
+    assert lines[9] == f"0 0 {_policy.STOP} 0"  # before the first detection: still, and not latched
+    assert lines[10] == f"1 {_policy.APPROACH} 1"
 
 
 def test_check_names_stale_c(tmp_path, monkeypatch):

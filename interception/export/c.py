@@ -155,7 +155,8 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     in the base frame), used when ``detected`` is 1; ``odometry`` = (v, omega),
     the robot's velocity over the last control period; ``command`` = (v, omega)
     to apply now; ``mode`` as ``policy.MODES``; ``estimate`` = (xi1, xi2,
-    vtx_R, vty_R); ``tracked`` 1 while the track is not lost. Layouts:
+    vtx_R, vty_R); ``tracked`` 1 while the track is not lost. Until the first
+    detection the command is (0, 0) and the mode "stop" (not latched). Layouts:
     :func:`memory_layout`, :func:`parameter_layout`.
     """
     filt = episode_step.filter_function(process, measurement)
@@ -170,9 +171,15 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     c = _call(control, {**f, "last": m["last"], "arrived": m["stopped"],
                         "parameters": CONTROL_PARAMETERS.join(p)}, "the controller")
     new = FILTER_STATE.split(f["filter_state_next"])
-    new.update(last=c["last_next"], stopped=ca.logic_or(m["stopped"], c["mode"] == _policy.STOP))
+    # Before the first detection there is no one to drive to: stand still, latch nothing.
+    # (In the simulation the camera locks on at the first step, so this never happens there.)
+    seen = new["acquired"]
+    command = ca.if_else(seen, c["command"], ca.DM.zeros(2))
+    mode = ca.if_else(seen, c["mode"], _policy.STOP)
+    new.update(last=ca.if_else(seen, c["last_next"], m["last"]),
+               stopped=ca.logic_or(m["stopped"], ca.logic_and(seen, c["mode"] == _policy.STOP)))
     return ca.Function(NAME, [M, z, detected, odometry, P],
-                       [memory.join(new), c["command"], c["mode"], f["estimate"], f["tracked"]],
+                       [memory.join(new), command, mode, f["estimate"], f["tracked"]],
                        list(INPUTS), list(OUTPUTS))
 
 

@@ -72,6 +72,7 @@ int interception_init(interception_t *self, const interception_config *config);
 void interception_reset(interception_t *self);
 /* One control period. detection: the latest detection since the last call, or NULL.
  * odom_v, odom_omega: the robot's velocity over the last period (the odometry's twist).
+ * Until the first detection the command is (0, 0), mode INTERCEPTION_STOP (not latched).
  * On an error nothing changes and out is not written. */
 int interception_step(interception_t *self, const interception_detection *detection, double odom_v,
                       double odom_omega, interception_output *out);
