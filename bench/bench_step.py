@@ -97,7 +97,7 @@ def main():
     def plain_call():  # the call as it was: casadi converts 21 scalar arguments
         return [float(o) for o in policy(*args)]
 
-    assert np.allclose(plain_call(), controller._fast(*args), rtol=0, atol=0)
+    assert plain_call() == controller._fast(*args[:7])  # the same numbers
 
     ekf = TargetEKF(FilterConfig())
     ekf.update([6.0, 0.4])

@@ -184,9 +184,9 @@ class InterceptionController:
     def __post_init__(self):
         c = self.config
         self._function = _policy.policy(c.labels, c.prediction, c.goal, c.horizon_mode)
-        self._fast = _Buffered(self._function)
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin]
+        self._fast = _Buffered(self._function, tail=self._parameters)
 
     @property
     def parameters(self):
@@ -202,7 +202,7 @@ class InterceptionController:
     def __call__(self, xi1, xi2, vtx_R, vty_R):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R."""
         state = [check.number(n, x) for n, x in (("xi1", xi1), ("xi2", xi2), ("vtx_R", vtx_R), ("vty_R", vty_R))]
-        out = self._fast(*state, *self._last, float(self._stopped), *self._parameters)
+        out = self._fast(*state, *self._last, float(self._stopped))  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
@@ -220,17 +220,20 @@ class _Buffered:
     """A casadi Function of scalars called through one vector argument and
     casadi's ``FunctionBuffer``, in place on numpy arrays: casadi converts each
     argument of a plain call (about 3 us apiece), which for the policy's 21
-    scalar inputs costs ten times the evaluation."""
+    scalar inputs costs ten times the evaluation. ``tail``: the values of the
+    last inputs (the parameters), set once."""
 
-    def __init__(self, function):
+    def __init__(self, function, tail=()):
         vector = _vector(function)
         self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
+        self._head = function.n_in() - len(tail)
+        self._args[self._head:] = tail
         self._buffer, self._evaluate = vector.buffer()
         self._buffer.set_arg(0, memoryview(self._args))
         self._buffer.set_res(0, memoryview(self._res))
 
-    def __call__(self, *args):
-        """The outputs (a list of floats) for the inputs in ``function``'s order."""
-        self._args[:] = args
+    def __call__(self, *head):
+        """The outputs (a list of floats) for the inputs before the tail, in ``function``'s order."""
+        self._args[:self._head] = head
         self._evaluate()
         return self._res.tolist()
