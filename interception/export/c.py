@@ -449,7 +449,10 @@ def export(directory, scenario=None, build=False):
 
 def make(directory, target="all"):
     """Run ``make`` in ``directory``; a ValueError with the compiler's first error if it fails."""
-    result = subprocess.run(["make", "-s", "-C", str(directory), target], capture_output=True, text=True)
+    try:
+        result = subprocess.run(["make", "-s", "-C", str(directory), target], capture_output=True, text=True)
+    except OSError as exc:
+        raise ValueError(f"building the C library needs make and a C compiler ({exc})") from None
     if result.returncode != 0:
         lines = (result.stderr or result.stdout).strip().splitlines()
         raise ValueError(f"building the C library failed: {lines[0] if lines else result.returncode}")
