@@ -147,7 +147,8 @@ def main():
     print(f"controller, before / now:                   {rows[1][1][0] / rows[0][1][0]:.1f}x")
     print(f"EKF, filterpy / casadi buffers:             {rows[2][1][0] / rows[3][1][0]:.1f}x")
     if seconds is not None:
-        print(f"EKF + controller, Python buffer / C:        {times['EKF + controller: export.c.Step from Python'] / seconds:.1f}x")
+        python_step = times["EKF + controller: export.c.Step from Python"]
+        print(f"EKF + controller, Python buffer / C:        {python_step / seconds:.1f}x")
         readable = rows[0][1][0] + rows[2][1][0]
         print(f"readable Python (controller + filterpy) / C: {readable / seconds:.0f}x")
 

@@ -41,7 +41,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import policy as _policy
 
 #: The topics written and, by default, read.
 TOPICS = {"cmd_vel": "/cmd_vel", "odom": "/odom", "tf": "/tf", "detection": "/person/detection",
