@@ -56,10 +56,19 @@ def episode_draws(seed, frames):
     j-th frame's (columns as in :func:`frame_draws`).
     """
     rng = np.random.default_rng(seed)
-    out = np.empty((int(frames) + 1, DRAWS_PER_FRAME))
+    frames = int(frames)
+    out = np.empty((frames + 1, DRAWS_PER_FRAME))
     out[0] = lock_on_draws(rng)
-    for row in out[1:]:
-        frame_draws(rng, row)
+    # The same calls as frame_draws, frame after frame, except that a frame's last two
+    # uniforms and the next frame's first two, adjacent in the row-major array, are
+    # drawn by one call (numpy draws doubles one after the other): a third fewer calls.
+    flat = out.reshape(-1)
+    if frames:
+        rng.random(out=flat[DRAWS_PER_FRAME:DRAWS_PER_FRAME + 2])
+    for j in range(1, frames + 1):
+        b = DRAWS_PER_FRAME * j
+        rng.standard_normal(out=flat[b + 2:b + 4])
+        rng.random(out=flat[b + 4:b + 8] if j < frames else flat[b + 4:b + 6])
     return out
 
 
