@@ -6,6 +6,8 @@
     interception pedestrians FILE       every recorded person of an obsmat file (or eth_hotel, ucy_zara01)
     interception sweep --param K=V ...  many episodes over a grid or sample of parameters (batch engine)
     interception regenerate [--check]   rewrite (or check) the generated casadi functions
+    interception export c DIR           the controller and its filter as a C99 library
+    interception replay BAG             the filter and the controller on a ROS 2 bag's detections
 
 Invalid values exit with status 2 and one line naming the parameter and the
 allowed range.
@@ -131,6 +133,9 @@ def build_parser():
                      help="seconds per frame of --track, > 0 (default: inferred from the file)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
+    sim.add_argument("--bag", metavar="OUT", help="also write the episode as a ROS 2 bag (a new folder, MCAP): "
+                                                  "/cmd_vel, /odom, /tf, /person/detection, /person/estimate, "
+                                                  "/interception/goal")
 
     tab = sub.add_parser("table", help="the paper's Table I, measured",
                          description="Table I: approach-angle error and arrival time with and without prediction "
@@ -144,6 +149,7 @@ def build_parser():
     out = tab.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
     out.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    tab.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     fig = sub.add_parser("figures", help="write Fig. 4 and Figs. 6-8 equivalents",
                          description="Write the equivalents of the paper's Fig. 4 (angle errors with and without "
@@ -163,6 +169,7 @@ def build_parser():
                      help="seconds per frame, > 0 (default: inferred from the file)")
     ped.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     ped.add_argument("--json", action="store_true", help="print one JSON object")
+    ped.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     swp = sub.add_parser("sweep", help="many episodes over a grid or a random sample of parameters",
                          description="Run every combination of the given parameter values (or a random "
@@ -190,10 +197,34 @@ def build_parser():
                      help="compiled C (auto: when a compiler works) or casadi's virtual machine")
     swp.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
     reg = sub.add_parser("regenerate", help="rewrite the generated casadi functions from derivations/",
                          description="Rewrite interception/generated/ from the sympy derivations.")
     reg.add_argument("--check", action="store_true", help="exit 1 and name what is stale instead of writing")
+
+    exp = sub.add_parser("export", help="the controller and its filter as a C99 library",
+                         description="Write the controller and the EKF as a C99 library: the casadi Functions the "
+                                     "package runs, generated to C, with interception.h (the API), a Makefile "
+                                     "building libinterception.a and an example that replays one default episode "
+                                     "(episode.csv) and compares its commands with the Python path's.")
+    exp.add_argument("language", choices=("c",), help="the language (c)")
+    exp.add_argument("directory", metavar="DIR", help="where to write the library (created if missing)")
+    exp.add_argument("--build", action="store_true", help="also run make there and the example")
+
+    rep = sub.add_parser("replay", help="the filter and the controller on a ROS 2 bag's detections and odometry",
+                         description="Read the person's detections (geometry_msgs/msg/PointStamped in base_link) "
+                                     "and the robot's odometry (nav_msgs/msg/Odometry) from a ROS 2 bag, run the "
+                                     "EKF and the controller offline with the default scenario's settings, one "
+                                     "step per odometry message, and report the commands they would have sent, "
+                                     "beside the bag's /cmd_vel when it has one.")
+    rep.add_argument("bag", metavar="BAG", help="a rosbag2 folder (MCAP or SQLite storage)")
+    rep.add_argument("--out", metavar="FILE.csv", help="write the commands: t, v, omega, mode (and the bag's)")
+    rep.add_argument("--plot", metavar="FILE.png", help="plot the replayed commands beside the bag's /cmd_vel")
+    rep.add_argument("--odom-topic", default="/odom", help="odometry topic (default: %(default)s)")
+    rep.add_argument("--detection-topic", default="/person/detection", help="detection topic (default: %(default)s)")
+    rep.add_argument("--cmd-topic", default="/cmd_vel", help="command topic to compare with (default: %(default)s)")
+    rep.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
@@ -257,6 +288,15 @@ def _simulate(args):
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
     sensing = scenario.sensing(perfect=args.perfect_sensing)
+    if args.bag:
+        from . import bags
+        from .export.record import RecordingCameraEKF
+
+        if args.perfect_sensing:
+            raise ValueError("--bag records the camera's detections; it cannot be used with --perfect-sensing")
+        bags.check_new(args.bag)
+        bags._rosbags()
+        sensing = RecordingCameraEKF(scenario.estimation, seed=scenario.seed)
     episode = simulation.simulate(scenario, config, sensing=sensing, duration=args.duration)
     if episode.arrival_index == 0:
         raise ValueError(f"the person starts {episode.distance[0]:.2f} m from the robot, within the stand-off "
@@ -274,6 +314,11 @@ def _simulate(args):
         from . import plotting
         plotting.plot_episode(episode, args.plot)
         report["plot"] = args.plot
+    if args.bag:
+        from .export.record import Recording
+
+        bags.write(args.bag, Recording(episode, sensing.detections, sensing.covariances))
+        report["bag"] = args.bag
     if args.json:
         print(json.dumps(_finite(report), indent=2))
     else:
@@ -314,6 +359,8 @@ def _summary(r):
                      f"{s['rejected']} detections rejected, {s['rejected_outliers']} of {s['outliers']} false ones")
     if "plot" in r:
         lines.append(f"  plot written to {r['plot']}")
+    if "bag" in r:
+        lines.append(f"  bag written to {r['bag']}")
     return "\n".join(lines)
 
 
@@ -326,7 +373,8 @@ def _table(args):
     from . import experiments
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
-    rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes)
+    rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
+                               progress=not args.quiet)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -347,7 +395,8 @@ def _pedestrians(args):
 
     pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
-                                          processes=args.processes, frame_period=args.frame_period)
+                                          processes=args.processes, frame_period=args.frame_period,
+                                          progress=not args.quiet)
     if args.json:
         print(json.dumps(_finite(report), indent=2))
     else:
@@ -365,13 +414,56 @@ def _regenerate(args):
     return derive(["--check"] if args.check else [])
 
 
+def _export(args):
+    from .export import c
+
+    names = c.export(args.directory, build=args.build)
+    print(f"wrote {len(names)} files to {args.directory}: {', '.join(names)}")
+    if args.build:
+        import subprocess
+
+        run = subprocess.run(["./example", "episode.csv"], cwd=args.directory, capture_output=True, text=True)
+        print(f"built libinterception.a and example; ./example episode.csv: {run.stderr.strip()}")
+        return 0 if run.returncode == 0 else 1
+    print(f"build with: make -C {args.directory}; run the example with: make -C {args.directory} run")
+    return 0
+
+
+def _replay(args):
+    from . import bags
+
+    topics = {"odom": args.odom_topic, "detection": args.detection_topic, "cmd_vel": args.cmd_topic}
+    result = bags.replay(args.bag, topics=topics)
+    report = {"bag": args.bag, **result.summary()}
+    if args.out:
+        bags.write_commands(result, args.out)
+        report["out"] = args.out
+    if args.plot:
+        bags.plot(result, args.plot)
+        report["plot"] = args.plot
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    line = (f"replayed {report['steps']} steps ({report['duration_s']:.2f} s) of {args.bag}: "
+            f"{report['detections_used']} detections used, {report['detections_skipped']} skipped; "
+            + ("reached the stop" if report["stopped"] else "did not reach the stop"))
+    if "max_difference_from_recorded" in report:
+        line += f"; largest difference from {args.cmd_topic}: {report['max_difference_from_recorded']:.3g}"
+    print(line)
+    for key in ("out", "plot"):
+        if key in report:
+            print(f"  {key} written to {report[key]}")
+    return 0
+
+
 def _sweep(args):
     from . import scenarios, sweep
 
     specs = sweep.parse(args.param)
     sweep.check_output(args.output)
     rows, info = sweep.run(args.target or [scenarios.DEFAULT], specs, args.seeds, args.random, args.sample_seed,
-                           args.perfect_sensing, args.engine, args.processes, args.scheduler)
+                           args.perfect_sensing, args.engine, args.processes, args.scheduler,
+                           progress=not args.quiet)
     sweep.write(rows, args.output)
     report = sweep.summary(rows, list(specs))
     if args.json:
@@ -394,6 +486,10 @@ def main(argv=None):
             return _pedestrians(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "export":
+            return _export(args)
+        if args.command == "replay":
+            return _replay(args)
         return _regenerate(args)
     except ValueError as exc:  # a parameter out of range that only the model can tell
         print(f"interception {args.command}: error: {exc}", file=sys.stderr)
