@@ -128,8 +128,8 @@ def load(path, frame_period=None):
 
     Parameters
     ----------
-    path : str or path-like
-        A shipped recording's name (:data:`RECORDINGS`) or an obsmat file.
+    path : str
+        A shipped recording's name (:data:`RECORDINGS`) or the path of an obsmat file (also a ``pathlib.Path``).
     frame_period : float, optional
         Seconds per frame; inferred from the file (:func:`clock`) if not given.
 
