@@ -288,9 +288,10 @@ def test_the_project_reads_nothing_outside_its_tree():
         tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
-    outside = "../" + "shared"
-    hits = [f for f in tracked.split() if (ROOT / f).is_file() and (ROOT / f).stat().st_size < 2_000_000
-            and outside in (ROOT / f).read_text(errors="ignore")]
+    shared = "sha" + "red"  # spelled apart, so that this file does not match itself
+    outside = ("../" + shared, shared + "/data", f'"{shared}" / "data"')
+    hits = [(f, o) for f in tracked.split() if (ROOT / f).is_file() and (ROOT / f).stat().st_size < 2_000_000
+            for o in outside if o in (ROOT / f).read_text(errors="ignore")]
     assert hits == []
 
 
