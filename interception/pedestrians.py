@@ -164,6 +164,12 @@ def _rows(path):
         text = pathlib.Path(path).read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"track file {path} cannot be read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:  # the fast path for a well-formed file; the loop below finds the line that is not
+        data = np.loadtxt(text.splitlines(), ndmin=2) if text.strip() else np.empty((0, 0))
+        if data.shape[1:] == (8,) and data.shape[0] > 0 and np.all(np.isfinite(data)):
+            return data
+    except ValueError:
+        pass
     rows = []
     for number, line in enumerate(text.splitlines(), 1):
         fields = line.split()
@@ -186,9 +192,10 @@ def _rows(path):
 def _people(name, data):
     """Each person's rows, sorted by frame: ``[(id, rows)]``."""
     out = []
-    for person in np.unique(data[:, 1]):
-        r = data[data[:, 1] == person]
-        r = r[np.argsort(r[:, 0], kind="stable")]
+    data = data[np.lexsort((data[:, 0], data[:, 1]))]  # by person, then by frame
+    starts = np.flatnonzero(np.diff(data[:, 1])) + 1
+    for r in np.split(data, starts):
+        person = r[0, 1]
         if np.any(np.diff(r[:, 0]) == 0):
             raise ValueError(f"{name}: person {int(person)} appears twice in frame "
                              f"{int(r[np.argmax(np.diff(r[:, 0]) == 0), 0])}")
