@@ -42,7 +42,7 @@ def main():
 
         step = ekf_step.step_function(config.process, measurement)
         fast = ekf_step.NumpyFunction(step)
-        args = (x, P, z, noise, 1.0, v, omega, T, config.q, config.gate)
+        args = (x, P, z, noise, 1.0, v, omega, T, config.q, config.gate, config.clutter)
         steps = 1000
         episode = step.mapaccum("episode", steps, 2)  # x and P carried from step to step
         columns = [np.tile(np.reshape(a, (-1, 1), order="F") if np.ndim(a) == 1 else np.asarray(a), (1, steps))

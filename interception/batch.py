@@ -110,6 +110,7 @@ def _parameters(c, e, start_xy):
     p.update(q=f.q, gate=f.gate, sigma_velocity0=f.sigma_velocity0, reinit_after=f.reinit_after,
              max_rejections=f.max_rejections, filter_sigma_depth0=f.sigma_depth0,
              filter_depth_fraction=f.depth_fraction, filter_sigma_bearing=f.sigma_bearing,
+             confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
              start_xy=start_xy)
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
@@ -123,6 +124,7 @@ def initial_state(task):
     s[STATE.slice("x")] = (0.0, 0.0, 1.0, 0.0)
     s[STATE.slice("P")] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
+    s[STATE.slice("min_moving")] = np.inf
     return s
 
 
@@ -145,8 +147,12 @@ def fill_inputs(task, out):
         drawn = _draws(task.scenario.seed, int(frames.sum()))
         draws[0] = drawn[0]
         draws[frames] = drawn[1:]
+        occlusions = task.scenario.estimation.camera.occlusions
+        out[:, INPUTS.slice("occluded")] = np.any([(a <= t) & (t < b) for a, b in occlusions], axis=0)[:, None] \
+            if occlusions else 0.0
     else:
         out[:, INPUTS.slice("frame")] = 0.0
+        out[:, INPUTS.slice("occluded")] = 0.0
 
 
 _DRAWN = collections.OrderedDict()
@@ -336,12 +342,19 @@ def summarize(task, final):
     c = task.config
     arrived = bool(s["arrived"][0])
     arrival = (s["t_arrival"][0], s["arrival_xy"], s["arrival_person"], s["arrival_velocity"]) if arrived else None
+    moving = s["min_moving"][0]
+    tracked = {"min_distance_robot_moving_m": float(moving) if np.isfinite(moving) else None,
+               "blind_driving_s": float(s["blind_rows"][0] * c.T), "track_lost_s": float(s["unconfirmed_rows"][0] * c.T),
+               "phantom_s": float(s["phantom_rows"][0] * c.T)}
     result = metrics.outcome(task.scenario.name, c, arrival, s["bearing"][0], s["min_distance"][0],
-                             s["path"][0], s["t_last"][0])
+                             s["path"][0], s["t_last"][0], tracked)
     rows = int(s["rows"][0])
     tracked = None if task.perfect else (rows - int(s["lost_rows"][0])) / rows
     lost = None if tracked is None else (1.0 - tracked) * rows * c.T
-    failure = metrics.failure_reason(result["intercepted"], arrived, arrived or bool(s["reachable"][0]), lost)
+    angle = result["approach_angle_error_deg"]
+    angle_ok = angle is None or abs(angle) <= np.rad2deg(metrics.ANGLE_TOLERANCE)
+    failure = metrics.failure_reason(result["intercepted"], arrived, arrived or bool(s["reachable"][0]), lost,
+                                     angle_ok)
     result.update(failure=failure, seed=task.scenario.seed, tracked_fraction=tracked)
     return result
 
@@ -362,7 +375,8 @@ def episode(task, rows):
         scenario=task.scenario, config=task.config, t=col("t"), pose=col("pose"), person=col("person"),
         person_velocity=col("person_velocity"), estimate=col("estimate"), command=col("command"), mode=mode,
         errors=col("errors"), V=col("V"), distance=col("distance"), bearing=col("bearing"),
-        saturation=col("saturation"), arrival_index=int(stops[0]) if stops.size else None, sensing=sensing)
+        saturation=col("saturation"), arrival_index=int(stops[0]) if stops.size else None, sensing=sensing,
+        track=col("track"))
     ep.metrics = metrics.summarize(ep)
     return ep
 

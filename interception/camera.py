@@ -1,4 +1,4 @@
-"""The robot's pan-tilt camera and person detector, simulated.
+"""The robot's panning camera and person detector, simulated (pan only: no tilt is modelled).
 
 Frames are taken at ``rate`` (15 Hz by default, slower than the 50 Hz control
 loop). In each frame the detector reports the person's depth and bearing in
@@ -9,7 +9,19 @@ is seen only within the image's field of view around the pan angle, and
 between ``min_range`` and ``max_range``; a visible person is missed with
 probability ``p_miss``; with probability ``p_outlier`` the detector reports
 something else instead (a uniformly random depth and image position); each
-detection reaches the filter ``latency`` seconds after its frame.
+detection reaches the filter ``latency`` seconds after its frame, except the
+lock-on detection (:meth:`Camera.acquire`), which is used at once. In the
+``occlusions`` windows the camera sees nothing at all (the frames are taken
+and their random numbers drawn, so the rest of the run is the same).
+
+Pointing (:meth:`Camera.point`): the pan turns towards the bearing at
+``pan_rate``, within +- ``pan_limit``. A bearing beyond the limits (behind a
+camera of less than 360 deg) is held at the limit on the side the pan is
+already on while the image, which covers ``fov / 2`` beyond it, still
+contains the person: a person crossing +-180 deg behind the robot does not
+send the pan the long way round through 0. Otherwise the pan turns to the
+limit nearer to the bearing. Scanning (:meth:`Camera.scan`) starts in the direction in
+which the person was last seen moving relative to the pan.
 
 The true depth and bearing come from the generated eq. (3) (``relative_state``)
 and measurement model (``measure_range_bearing``), the noise from the
@@ -63,6 +75,22 @@ def episode_draws(seed, frames):
     return out
 
 
+def occlusion_windows(windows):
+    """``windows`` as a tuple of (t0, t1) float pairs with 0 <= t0 < t1, or a ValueError."""
+    out = []
+    try:
+        pairs = [tuple(w) for w in windows]
+    except TypeError:
+        raise ValueError(f"occlusions must be a list of (t0, t1) pairs, got {windows!r}") from None
+    for w in pairs:
+        if len(w) != 2:
+            raise ValueError(f"occlusions must be (t0, t1) pairs with 0 <= t0 < t1 (s), got {w!r}")
+        t0 = check.number("occlusion start t0", w[0], low=0.0)
+        t1 = check.number("occlusion end t1", w[1], low=t0, low_open=True)
+        out.append((t0, t1))
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """Parameters of :class:`Camera`, checked on construction."""
@@ -79,6 +107,8 @@ class CameraConfig:
     p_miss: float = 0.05  #: probability of missing a visible person in a frame
     p_outlier: float = 0.02  #: probability that a frame reports a false detection
     latency: float = 0.0  #: delay from frame to filter, s
+    #: windows (t0, t1), s, in which the camera sees nothing (t0 <= t < t1)
+    occlusions: tuple = ()
 
     def __post_init__(self):
         for name in ("rate", "fov", "pan_rate", "min_range", "sigma_bearing"):
@@ -91,6 +121,11 @@ class CameraConfig:
         for name in ("p_miss", "p_outlier"):
             check.number(name, getattr(self, name), low=0.0, high=1.0)
         check.number("latency", self.latency, low=0.0)
+        object.__setattr__(self, "occlusions", occlusion_windows(self.occlusions))
+
+    def occluded(self, t):
+        """Whether the camera sees nothing at time t."""
+        return any(a <= t < b for a, b in self.occlusions)
 
     @property
     def noise(self):
@@ -118,6 +153,25 @@ class Detection:
         return (self.depth, self.bearing)
 
 
+def pan_target(bearing, pan, pan_limit, fov):
+    """Where the pan turns for a person at ``bearing``: the bearing (wrapped), or,
+    beyond +-pan_limit, the limit on the side of the current pan while the person
+    is in its image (across +-180 deg), else the limit nearer to the bearing."""
+    b = float(G.wrap_angle(bearing))
+    if abs(b) <= pan_limit:
+        return b
+    side = pan_limit if pan >= 0 else -pan_limit
+    if abs(float(G.wrap_angle(b - side))) <= fov / 2:
+        return side
+    return pan_limit if b > 0 else -pan_limit
+
+
+def scan_direction(bearing, pan, previous):
+    """The side (+1 or -1) of the person relative to the pan, or ``previous`` when straight ahead."""
+    side = float(np.sign(float(G.wrap_angle(bearing - pan))))
+    return side if side != 0 else previous
+
+
 class Camera:
     """The simulated camera: frames, field of view, noise, misses, outliers, latency.
 
@@ -140,18 +194,23 @@ class Camera:
         self._scan_direction = 1.0
         self._next_frame = None
         self._queue = deque()
-        self.counts = {"frames": 0, "visible": 0, "missed": 0, "out_of_view": 0, "outliers": 0, "detections": 0}
+        self.counts = {"frames": 0, "visible": 0, "missed": 0, "out_of_view": 0, "outliers": 0, "detections": 0,
+                       "occluded": 0}
 
     # ------------------------------------------------------------ pointing
     def point(self, bearing, T):
-        """Turn the pan towards ``bearing`` (F_R, rad) for T seconds at most pan_rate."""
+        """Turn the pan towards ``bearing`` (F_R, rad) for T seconds at most pan_rate;
+        a bearing beyond the pan limits holds the pan at the limit on its own side.
+        Remembers the side the person moves to, for the next :meth:`scan`."""
         c = self.config
-        target = float(np.clip(float(G.wrap_angle(bearing)), -c.pan_limit, c.pan_limit))
+        self._scan_direction = scan_direction(bearing, self.pan, self._scan_direction)
+        target = pan_target(bearing, self.pan, c.pan_limit, c.fov)
         step = c.pan_rate * T
         self.pan += float(np.clip(target - self.pan, -step, step))
 
     def scan(self, T):
-        """Sweep the pan between its limits (looking for a lost person)."""
+        """Sweep the pan between its limits (looking for a lost person), first
+        towards where the person was last seen going."""
         c = self.config
         if c.pan_limit == 0:
             return
@@ -211,6 +270,9 @@ class Camera:
         c = self.config
         u_miss, u_outlier, n_depth, n_bearing, u_depth, u_bearing = frame_draws(self.rng)
         self.counts["frames"] += 1
+        if c.occluded(t):
+            self.counts["occluded"] += 1
+            return None
         if u_outlier < c.p_outlier:
             self.counts["outliers"] += 1
             depth = c.min_range + u_depth * (c.max_range - c.min_range)

@@ -77,6 +77,17 @@ def _pose(text):
     return tuple(pose)
 
 
+def _window(text):
+    parts = text.split(",")
+    try:
+        t0, t1 = (float(p) for p in parts)
+    except ValueError:
+        t0 = t1 = math.nan
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
+        raise argparse.ArgumentTypeError(f"must be two times T0,T1 in s with 0 <= T0 < T1, got {text!r}")
+    return (t0, t1)
+
+
 def _count(low):
     def parse(text):
         try:
@@ -122,6 +133,8 @@ def build_parser():
     sim.add_argument("--robot-start", type=_pose, metavar="X,Y,THETA",
                      help="the robot's start pose, m, m, rad (default: the scenario's; for --track, "
                           "9 m ahead of the person and 3 m to their left, facing across their path)")
+    sim.add_argument("--occlude", type=_window, action="append", default=[], metavar="T0,T1",
+                     help="the camera sees nothing from T0 to T1 s (repeatable)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
 
@@ -214,6 +227,12 @@ def _simulate(args):
     config = scenario.controller.replace(**changes)
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
+    if args.occlude:
+        if args.perfect_sensing:
+            raise ValueError("--occlude needs the camera (not --perfect-sensing)")
+        e = scenario.estimation
+        scenario = scenario.replace(estimation=e.replace(camera=e.camera.replace(
+            occlusions=e.camera.occlusions + tuple(args.occlude))))
     sensing = scenario.sensing(perfect=args.perfect_sensing)
     episode = simulation.simulate(scenario, config, sensing=sensing, duration=args.duration)
     report = dict(episode.metrics)
@@ -244,6 +263,11 @@ def _summary(r):
     lines.append(f"  facing error after the final turn {r['heading_error_deg']:+.2f} deg; "
                  f"closest {r['min_distance_m']:.3f} m (stand-off {r['d_stop_m']:.2f} m); "
                  f"path {r['path_length_m']:.1f} m")
+    moving = r["min_distance_robot_moving_m"]
+    lines.append("  closest while driving towards the person "
+                 + ("-" if moving is None else f"{moving:.3f} m")
+                 + f"; blind driving {r['blind_driving_s']:.2f} s, no confirmed track {r['track_lost_s']:.2f} s, "
+                 f"phantom {r['phantom_s']:.2f} s")
     if "estimation" in r:
         s = r["estimation"]
         lines.append(f"  camera + EKF: RMS error {s['rms_position_error']:.2f} m, {s['rms_velocity_error']:.2f} m/s; "

@@ -106,6 +106,15 @@ class ControllerConfig:
     v_walk_min: float = 0.2  #: slower targets are approached along the line of sight, m/s
     labels: str = "consistent"  #: "consistent" (derived) or "paper" (eqs. 11-12 as printed)
     prediction: str = "target"  #: "target" (derived eq. 8) or "paper" (xi + xi_dot n T)
+    #: the robot drives only on a track with an accepted detection at most this old, s
+    #: (the speed falls to 0 from half of it: 0.25-0.5 s, 4-7 frames at 15 Hz)
+    max_track_age: float = 0.5
+    #: ... and whose position is known to this standard deviation (worst direction), m: 1 m is
+    #: about twice the camera's depth noise at its 15 m range (the speed falls to 0 from 0.5 m)
+    max_sigma_pos: float = 1.0
+    #: ... and whose estimated bearing the camera can see: pan limit + half the field
+    #: of view, rad (pi: all round, the default camera's 170 + 30 deg)
+    view_limit: float = np.pi
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -124,6 +133,9 @@ class ControllerConfig:
         check.number("v_walk_min", self.v_walk_min, low=0.0)
         check.choice("labels", self.labels, _policy.LABELS)
         check.choice("prediction", self.prediction, _policy.PREDICTIONS)
+        check.positive("max_track_age", self.max_track_age)
+        check.positive("max_sigma_pos", self.max_sigma_pos)
+        check.number("view_limit", self.view_limit, low=0.0, high=np.pi, low_open=True)
 
     @property
     def tau(self):
@@ -142,7 +154,7 @@ class Command(NamedTuple):
 
     v: float  #: linear velocity, m/s
     omega: float  #: angular velocity, rad/s
-    mode: str  #: "approach" (eq. 14), "settle" (switch law near the goal) or "stop"
+    mode: str  #: "approach" (eq. 14), "settle" (switch law near the goal), "stop" or "reacquire" (no usable track)
     e: float  #: distance to the predicted goal, eq. (10), m
     alpha: float  #: bearing of the goal, rad
     theta_e: float  #: alpha - sigma, rad
@@ -167,12 +179,23 @@ class InterceptionController:
     and saturation of (v, omega) by one common factor, which keeps
     V_dot <= 0 and leaves the path unchanged.
 
+    The track's state comes with the estimate (keyword arguments; by default
+    a fresh confirmed track, as with perfect sensing): the robot drives only on
+    a confirmed track whose last accepted detection is at most
+    ``max_track_age`` old, whose position is known to ``max_sigma_pos`` and
+    whose bearing is within ``view_limit``; otherwise it stands and turns
+    towards the estimated bearing (mode ``"reacquire"``). See
+    :func:`~interception.policy.policy`.
+
     Examples
     --------
     >>> ctrl = InterceptionController(ControllerConfig(beta=0.0))
     >>> cmd = ctrl(xi1=6.0, xi2=3.0, vtx_R=0.0, vty_R=-1.2)
     >>> cmd.mode, round(cmd.v, 3), round(cmd.omega, 3)
     ('approach', 1.0, -0.947)
+    >>> cmd = ctrl(6.0, 3.0, 0.0, -1.2, track_age=0.8)  # no detection for 0.8 s
+    >>> cmd.mode, cmd.v
+    ('reacquire', 0.0)
     """
 
     config: ControllerConfig = field(default_factory=ControllerConfig)
@@ -183,7 +206,8 @@ class InterceptionController:
         c = self.config
         self._function = _policy.policy(c.labels, c.prediction, c.goal, c.horizon_mode)
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
-                            c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin]
+                            c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
+                            c.max_track_age, c.max_sigma_pos, c.view_limit]
 
     @property
     def parameters(self):
@@ -196,10 +220,17 @@ class InterceptionController:
         self._last = (0.0, 0.0)
         self._stopped = False
 
-    def __call__(self, xi1, xi2, vtx_R, vty_R):
-        """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R."""
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0):
+        """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
+
+        ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``
+        and ``sigma_pos`` (m, >= 0) describe the track (e.g. :meth:`TargetEKF.track`
+        of :mod:`interception.ekf`); the defaults are a fresh confirmed track."""
         state = [check.number(n, x) for n, x in (("xi1", xi1), ("xi2", xi2), ("vtx_R", vtx_R), ("vty_R", vty_R))]
-        out = [float(o) for o in self._function(*state, *self._last, float(self._stopped), *self._parameters)]
+        track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
+                 check.number("sigma_pos", sigma_pos, low=0.0))
+        out = [float(o) for o in self._function(*state, *self._last, float(self._stopped), *track,
+                                                *self._parameters)]
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"

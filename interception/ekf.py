@@ -14,13 +14,31 @@ Robustness, as a detector needs it:
 * gate: a detection whose normalised innovation squared (NIS) exceeds the
   chi-square quantile at ``gate_probability`` (0.99 by default, 9.21 for two
   degrees of freedom) is rejected as an outlier;
+* clutter: a detection inside the gate is accepted only if it is more
+  likely the person's than a false detection's, ``p_detect N(y; 0, S) >
+  clutter_density`` (the likelihood ratio of the sequential track score, one
+  detection at a time): when S has grown during a gap, the gate no longer
+  admits what the camera reports by chance (the camera's false detections
+  are uniform over its field of view and range, ``clutter_density`` per
+  frame per m rad);
+* confirmation, M of N: a track started by one detection is *tentative*; it
+  is *confirmed* once ``confirm_hits`` (M = 3) detections have been accepted
+  with no gap longer than ``confirm_window`` (0.5 s, N = 7 frames at 15 Hz)
+  between them, and stays confirmed while detections keep coming within
+  ``confirm_window``. A confirmed track that coasts longer loses its
+  confirmation and must earn it again. A tentative track that gets no
+  detection within ``confirm_window`` dies. Only a confirmed track should
+  drive anything (:attr:`TargetEKF.confirmed`, :attr:`TargetEKF.track_age`,
+  :attr:`TargetEKF.sigma_pos` are the controller's track inputs);
 * loss: after ``reinit_after`` seconds without an accepted detection, or
-  ``max_rejections`` rejections in a row, the track is lost and the next
-  detection initialises it again;
-* initialisation from the first detection: position from the measurement
-  with its covariance, velocity 0 with standard deviation ``sigma_velocity0``
-  per axis (a walker's 1-1.5 m/s lies within 1.5 sigma); the second detection
-  then fixes the velocity;
+  ``max_rejections`` (3) rejections in a row (the person did something the
+  model did not expect: stopped, turned), or a tentative track's death, the
+  track is lost and the next detection starts a new tentative track from it;
+* initialisation from a detection: position from the measurement with its
+  covariance, velocity 0 with standard deviation ``sigma_velocity0`` per axis
+  (a walker's 1-1.5 m/s lies within 1.5 sigma); the next detections then fix
+  the velocity. Before the first detection there is no track:
+  :meth:`TargetEKF.estimate` returns None;
 * P is symmetrised after every step (the Joseph form keeps it positive
   definite); any input that would spoil the state is refused with a
   ValueError naming it, before anything changes.
@@ -38,6 +56,24 @@ from . import generated as G
 from . import validation as check
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2")
+#: The track age (s) and position uncertainty (m) reported when there is no track.
+NO_TRACK = 1e9
+
+
+def clutter_bound(p_detect, clutter_density):
+    """The bound b of the clutter test ``NIS + ln det S <= b``, i.e.
+    ``p_detect N(y; 0, S) >= clutter_density`` with b = 2 ln(p_detect / (2 pi
+    clutter_density)); infinite without clutter."""
+    if clutter_density == 0:
+        return float("inf")
+    return float(2 * np.log(p_detect / (2 * np.pi * clutter_density)))
+
+
+def largest_deviation(p11, p12, p22):
+    """sqrt of the largest eigenvalue of the 2 x 2 covariance [[p11, p12], [p12, p22]]:
+    the standard deviation along the worst direction, m."""
+    half = (p11 + p22) / 2
+    return float(np.sqrt(half + np.hypot((p11 - p22) / 2, p12)))
 
 
 @dataclass(frozen=True)
@@ -53,11 +89,17 @@ class FilterConfig:
     gate_probability: float = 0.99  #: chi-square gate on the NIS
     sigma_velocity0: float = 1.0  #: initial velocity standard deviation per axis, m/s
     reinit_after: float = 3.0  #: a track without an accepted detection for this long is lost, s
-    max_rejections: int = 10  #: so many rejected detections in a row lose the track
+    max_rejections: int = 3  #: so many rejected detections in a row lose the track (fast re-initialisation)
     sigma_depth0: float = 0.05  #: depth noise floor, m (range-bearing)
     depth_fraction: float = 0.03  #: depth noise per metre of range (3 %) (range-bearing)
     sigma_bearing: float = 0.01  #: bearing noise, rad (range-bearing)
     sigma_position: float = 0.1  #: default position noise per axis, m (cartesian)
+    confirm_hits: int = 3  #: M: accepted detections that confirm a track
+    confirm_window: float = 0.5  #: longest gap between the detections of a confirmed track, s
+    #: false detections per frame per m of depth per rad of bearing (the default
+    #: camera's: 2 % of frames, uniform over 0.5-15 m and 60 deg); 0: no clutter test
+    clutter_density: float = 0.02 / (14.5 * np.deg2rad(60.0))
+    p_detect: float = 0.95  #: probability that a visible person is detected in a frame
 
     def __post_init__(self):
         check.choice("process", self.process, ekf_step.PROCESS_MODELS)
@@ -71,11 +113,20 @@ class FilterConfig:
         if self.sigma_depth0 == 0 and self.depth_fraction == 0:
             raise ValueError("sigma_depth0 and depth_fraction must not both be 0 (the depth noise would vanish)")
         check.integer("max_rejections", self.max_rejections, low=1)
+        check.integer("confirm_hits", self.confirm_hits, low=1)
+        check.positive("confirm_window", self.confirm_window)
+        check.number("clutter_density", self.clutter_density, low=0.0)
+        check.number("p_detect", self.p_detect, low=0.0, high=1.0, low_open=True)
 
     @property
     def gate(self):
         """The NIS threshold: the chi-square quantile at gate_probability, 2 degrees of freedom."""
         return float(chi2.ppf(self.gate_probability, 2))
+
+    @property
+    def clutter(self):
+        """The bound of the clutter test (:func:`clutter_bound`)."""
+        return clutter_bound(self.p_detect, self.clutter_density)
 
     @property
     def noise(self):
@@ -142,11 +193,15 @@ class TargetEKF:
     Examples
     --------
     >>> ekf = TargetEKF(FilterConfig(measurement="cartesian"))
+    >>> ekf.estimate() is None, ekf.has_track  # no track before the first detection
+    (True, False)
     >>> ekf.update([4.0, 1.0]).status
     'initialised'
     >>> ekf.predict(0.5, 0.2, 0.02)
     >>> [round(float(s), 3) for s in ekf.x]  # [vtx_R, vty_R, xi1, xi2]
     [0.0, 0.0, 3.994, 0.984]
+    >>> ekf.confirmed  # tentative: one detection of the three that confirm it
+    False
     """
 
     def __init__(self, config=None):
@@ -157,6 +212,7 @@ class TargetEKF:
         self._measure = fast(ekf_step.measure_function(c.measurement))
         self._innovate = fast(ekf_step.innovation_function(c.measurement))
         self._gate = c.gate
+        self._clutter = c.clutter
         self._R_default = c.sigma_position ** 2 * np.eye(2)
         self.reset()
 
@@ -167,6 +223,7 @@ class TargetEKF:
         self.initialised = False
         self.since_accepted = 0.0  #: time since the last accepted detection, s
         self.rejections = 0  #: rejected detections since the last accepted one
+        self.hits = 0  #: accepted detections (at most confirm_hits) with no gap over confirm_window
 
     @property
     def x(self):
@@ -180,12 +237,49 @@ class TargetEKF:
 
     @property
     def lost(self):
-        """True when the next detection will initialise the track again."""
+        """True when there was a track and it is lost: the next detection starts a new one.
+        (False before the first detection: there is nothing to lose; see :attr:`has_track`.)"""
         c = self.config
-        return self.initialised and (self.since_accepted > c.reinit_after or self.rejections >= c.max_rejections)
+        tentative_died = self.hits < c.confirm_hits and self.since_accepted > c.confirm_window
+        return self.initialised and (self.since_accepted > c.reinit_after or self.rejections >= c.max_rejections
+                                     or tentative_died)
+
+    @property
+    def has_track(self):
+        """True when there is a track (tentative or confirmed) that is not lost."""
+        return self.initialised and not self.lost
+
+    @property
+    def confirmed(self):
+        """True when the track is confirmed: ``confirm_hits`` detections accepted with
+        gaps of at most ``confirm_window``, the last one at most ``confirm_window`` ago."""
+        c = self.config
+        return self.has_track and self.hits >= c.confirm_hits and self.since_accepted <= c.confirm_window
+
+    @property
+    def track_age(self):
+        """Time since the last accepted detection, s (``NO_TRACK`` without a track)."""
+        return float(self.since_accepted) if self.has_track else NO_TRACK
+
+    @property
+    def sigma_pos(self):
+        """The position's standard deviation along its worst direction (sqrt of the
+        largest eigenvalue of P's position block), m; ``NO_TRACK`` before the first detection."""
+        if not self.initialised:
+            return NO_TRACK
+        P = self._kf.P
+        return largest_deviation(P[2, 2], P[2, 3], P[3, 3])
+
+    def track(self):
+        """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos"}``."""
+        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos}
 
     def estimate(self):
-        """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order."""
+        """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None
+        before the first detection (there is no track). A lost or tentative track
+        still has an estimate: check :attr:`confirmed` and :attr:`track_age` before driving on it."""
+        if not self.initialised:
+            return None
         vx, vy, x1, x2 = self.x
         return (float(x1), float(x2), float(vx), float(vy))
 
@@ -196,14 +290,15 @@ class TargetEKF:
         self._kf.x = x.reshape(4, 1).copy()
         self._kf.P = P.copy()
         self.initialised = True
-        self.since_accepted, self.rejections = 0.0, 0
+        self.since_accepted, self.rejections, self.hits = 0.0, 0, 1
 
     def snapshot(self):
         """Everything the filter's future depends on (for replaying late detections)."""
-        return (self._kf.x.copy(), self._kf.P.copy(), self.initialised, self.since_accepted, self.rejections)
+        return (self._kf.x.copy(), self._kf.P.copy(), self.initialised, self.since_accepted, self.rejections,
+                self.hits)
 
     def restore(self, snapshot):
-        x, P, self.initialised, self.since_accepted, self.rejections = snapshot
+        x, P, self.initialised, self.since_accepted, self.rejections, self.hits = snapshot
         self._kf.x, self._kf.P = x.copy(), P.copy()
 
     # ------------------------------------------------------------ filter steps
@@ -260,7 +355,7 @@ class TargetEKF:
             self._initialise(z, R_given)
             return Update(status, float("nan"))
         h, H, R, y, S, nis = self._innovation(z, R_given)
-        if nis > self._gate:
+        if nis > self._gate or nis + np.log(np.linalg.det(S)) > self._clutter_bound(z):
             self.rejections += 1
             return Update("rejected", nis)
         saved = self.snapshot()
@@ -272,10 +367,18 @@ class TargetEKF:
         except np.linalg.LinAlgError:  # cannot happen with R > 0 (Joseph form); never keep such a P
             self.restore(saved)
             raise ValueError("the update would make P indefinite; it was not applied") from None
+        c = self.config
+        self.hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
         self.since_accepted, self.rejections = 0.0, 0
         return Update("accepted", nis)
 
     # ------------------------------------------------------------ helpers
+    def _clutter_bound(self, z):
+        """The clutter test's bound in the measurement's space: the clutter density
+        is per m rad; per m^2 at depth rho it is smaller by rho (cartesian)."""
+        if self.config.measurement == "cartesian":
+            return self._clutter + 2 * np.log(max(np.hypot(*z), 1e-3))
+        return self._clutter
     def _checked_z(self, z):
         z = matrix("z", z, (2,))
         if self.config.measurement == "range-bearing" and z[0] <= 0:

@@ -104,7 +104,11 @@ def step_function(process="derived", measurement="range-bearing"):
     Inputs: ``x`` (4), ``P`` (4x4), ``z`` (2), ``noise`` (3: sigma_d0, c_d,
     sigma_b) for range-bearing or ``R`` (2x2) for cartesian, ``detected``
     (1: a measurement is given, 0: predict only), ``v``, ``omega`` (the
-    command during the step), ``T``, ``q``, ``gate`` (the NIS threshold).
+    command during the step), ``T``, ``q``, ``gate`` (the NIS threshold),
+    ``clutter`` (the bound of the clutter test ``NIS + ln det S <= clutter``,
+    :func:`~interception.ekf.clutter_bound`, per m rad; for cartesian
+    measurements it is raised by 2 ln |z|, the density per m^2 being lower by
+    the depth; inf: no test).
     Outputs: ``x_next``, ``P_next``, ``nis`` (of the innovation, also when it
     is rejected; 0 without a measurement), ``accepted`` (1 or 0).
 
@@ -113,7 +117,8 @@ def step_function(process="derived", measurement="range-bearing"):
     x, P, z = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("z", 2)
     noise_name = "noise" if measurement == "range-bearing" else "R"
     noise = ca.SX.sym(noise_name, 3) if measurement == "range-bearing" else ca.SX.sym(noise_name, 2, 2)
-    detected, v, omega, T, q, gate = (ca.SX.sym(n) for n in ("detected", "v", "omega", "T", "q", "gate"))
+    detected, v, omega, T, q, gate, clutter = (ca.SX.sym(n) for n in ("detected", "v", "omega", "T", "q", "gate",
+                                                                      "clutter"))
 
     # filterpy predict(): x through the model, P = F P F' + Q; then symmetrised.
     x_prior, F, Q = predict_function(process)(x, v, omega, T, q)
@@ -130,16 +135,18 @@ def step_function(process="derived", measurement="range-bearing"):
     I_KH = ca.SX.eye(4) - ca.mtimes(K, H)
     P_post = _symmetric(ca.mtimes([I_KH, P_prior, I_KH.T]) + ca.mtimes([K, R, K.T]))
 
-    # The chi-square gate on the normalised innovation squared.
+    # The chi-square gate on the normalised innovation squared, and the clutter test.
     nis = ca.mtimes([y.T, SI, y])
-    accepted = ca.logic_and(detected != 0, nis <= gate)
+    bound = clutter + 2 * ca.log(ca.fmax(ca.norm_2(z), 1e-3)) if measurement == "cartesian" else clutter
+    likely = nis + ca.log(S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]) <= bound
+    accepted = ca.logic_and(detected != 0, ca.logic_and(nis <= gate, likely))
     x_next = ca.if_else(accepted, x_post, x_prior)
     P_next = ca.if_else(accepted, P_post, P_prior)
     nis = ca.if_else(detected != 0, nis, 0)
     return _function(
         f"ekf_step_{process}_{measurement.replace('-', '_')}",
-        [x, P, z, noise, detected, v, omega, T, q, gate], [x_next, P_next, nis, accepted],
-        ["x", "P", "z", noise_name, "detected", "v", "omega", "T", "q", "gate"],
+        [x, P, z, noise, detected, v, omega, T, q, gate, clutter], [x_next, P_next, nis, accepted],
+        ["x", "P", "z", noise_name, "detected", "v", "omega", "T", "q", "gate", "clutter"],
         ["x_next", "P_next", "nis", "accepted"],
     )
 

@@ -8,12 +8,15 @@ episode's state so that whole episodes run inside casadi
 1. the person: the walker's state at t, or standing where they were at the
    arrival;
 2. sensing: predict the EKF over the last step with the applied command;
-   point the camera at the estimated bearing (sweep it while the track is
-   lost); take the frame if one is due, from its pre-drawn random numbers
-   (:func:`~interception.camera.frame_draws`); gate and update the filter, or initialise it
-   (the first detection, and after a loss);
-3. the policy (:func:`~interception.policy.policy`), with the stop latched after arrival;
-4. metrics of the row (true distance and bearing, path, arrival);
+   point the camera at the estimated bearing (sweep it while there is no
+   track); take the frame if one is due, from its pre-drawn random numbers
+   (:func:`~interception.camera.frame_draws`), unless the camera is occluded; gate (and
+   test against clutter) and update the filter, or start a tentative track
+   (the first detection, and after a loss); the track's age, confirmation
+   (M of N) and position uncertainty;
+3. the policy (:func:`~interception.policy.policy`) on the estimate and the track, with the
+   stop latched after arrival;
+4. metrics of the row (true distance and bearing, path, arrival, the tracking figures);
 5. the end of the episode after the final turn; the robot's exact step (9).
 
 Every formula is a generated function or a casadi Function of
@@ -37,6 +40,7 @@ import casadi as ca
 
 from . import ekf_step
 from . import generated as G
+from . import metrics as _metrics
 from . import policy as _policy
 
 
@@ -74,22 +78,25 @@ STATE = Layout(
     ("min_distance", 1), ("path", 1), ("previous_xy", 2), ("bearing", 1), ("t_last", 1),  # metrics
     ("rows", 1), ("lost_rows", 1), ("reachable", 1),
     ("arrival_xy", 2), ("arrival_person", 2), ("arrival_velocity", 2),
+    ("hits", 1),  # EKF: accepted detections towards confirmation (M of N)
+    ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
 #: within the episode's time limit.
-INPUTS = Layout(("t", 1), ("person", 2), ("person_velocity", 2), ("frame", 1), ("draws", 6), ("live", 1))
+INPUTS = Layout(("t", 1), ("person", 2), ("person_velocity", 2), ("frame", 1), ("draws", 6), ("live", 1),
+                ("occluded", 1))
 CAMERA = ("fov", "pan_limit", "pan_rate", "min_range", "max_range", "sigma_depth0", "depth_fraction",
           "sigma_bearing", "p_miss", "p_outlier")
 FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "filter_sigma_depth0",
-          "filter_depth_fraction", "filter_sigma_bearing")
+          "filter_depth_fraction", "filter_sigma_bearing", "confirm_hits", "confirm_window", "clutter")
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
                     ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2))
 #: One row of the episode, as :class:`~interception.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
-             ("tracked", 1), ("active", 1))
+             ("tracked", 1), ("active", 1), ("track", 3))
 SENSING = ("camera-ekf", "perfect")
 
 
@@ -121,11 +128,17 @@ def _noisy(depth, bearing, n_depth, n_bearing, p):
     return ca.fmax(depth + ca.sqrt(var_d) * n_depth, 1e-3), G.wrap_angle(bearing + ca.sqrt(var_b) * n_bearing)
 
 
-def _point(pan, bearing, p):
-    """Camera.point: turn the pan towards the bearing, at most pan_rate T."""
-    target = _clip(G.wrap_angle(bearing), -p["pan_limit"], p["pan_limit"])
+def _point(pan, bearing, direction, p):
+    """Camera.point: turn the pan towards the bearing, at most pan_rate T; a
+    bearing beyond the limits holds the pan at the limit on its side
+    (camera.pan_target). Also the scan direction it leaves (camera.scan_direction)."""
+    b, limit = G.wrap_angle(bearing), p["pan_limit"]
+    side = _where(pan >= 0, limit, -limit)
+    beyond = _where(ca.fabs(G.wrap_angle(b - side)) <= p["fov"] / 2, side, _where(b > 0, limit, -limit))
+    target = _where(ca.fabs(b) <= limit, b, beyond)
+    turn = ca.sign(G.wrap_angle(bearing - pan))
     step = p["pan_rate"] * p["T"]
-    return pan + _clip(target - pan, -step, step)
+    return pan + _clip(target - pan, -step, step), _where(turn != 0, turn, direction)
 
 
 def _scan(pan, direction, p):
@@ -161,13 +174,16 @@ def _initial_state(depth, bearing, p):
     return ca.vertcat(0, 0, xi1, xi2), P, (xi1, xi2, ca.blockcat([[p11, p12], [p12, p22]]))
 
 
-def _lost(since, rejections, p):
+def _lost(since, rejections, hits, p):
     """TargetEKF.lost, for an initialised filter."""
-    return ca.logic_or(since > p["reinit_after"], rejections >= p["max_rejections"])
+    tentative_died = ca.logic_and(hits < p["confirm_hits"], since > p["confirm_window"])
+    return ca.logic_or(ca.logic_or(since > p["reinit_after"], rejections >= p["max_rejections"]), tentative_died)
 
 
 #: The filter's part of the state (CameraEKF's TargetEKF).
-FILTER_STATE = Layout(("x", 4), ("P", 16), ("since", 1), ("rejections", 1), ("acquired", 1))
+FILTER_STATE = Layout(("x", 4), ("P", 16), ("since", 1), ("rejections", 1), ("acquired", 1), ("hits", 1))
+#: The track's age and position uncertainty without a track (ekf.NO_TRACK).
+NO_TRACK = 1e9
 #: The filter's parameters: the period and ``FILTER``.
 FILTER_PARAMETERS = Layout(("T", 1), *((n, 1) for n in FILTER))
 
@@ -178,18 +194,19 @@ def _predicted(f, applied, p, process):
     since = _where(f["acquired"], f["since"] + p["T"], f["since"])
     x, _, _ = ekf_step.predict_function(process)(f["x"], applied[0], applied[1], p["T"], p["q"])
     bearing = G.measure_range_bearing(*ca.vertsplit(x))[1]
-    return bearing, ca.logic_and(f["acquired"], _lost(since, f["rejections"], p))
+    return bearing, ca.logic_and(f["acquired"], _lost(since, f["rejections"], f["hits"], p))
 
 
 def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     """CameraEKF's filter over one step: predict with the command applied over
     the last step (once acquired); then, with a detection, initialise (the
     first one, and after a loss) or gate and update. Returns the filter's next
-    state, the estimate (xi1, xi2, vtx_R, vty_R) and whether it tracks."""
+    state, the estimate (xi1, xi2, vtx_R, vty_R), whether it tracks, and the
+    track (age, confirmed, sigma_pos) as TargetEKF.track gives it."""
     acquired = f["acquired"]
     P = ca.reshape(f["P"], 4, 4)
     since = _where(acquired, f["since"] + p["T"], f["since"])  # the predict's bookkeeping
-    lost = ca.logic_and(acquired, _lost(since, f["rejections"], p))
+    lost = ca.logic_and(acquired, _lost(since, f["rejections"], f["hits"], p))
     x0, P0, (c1, c2, C) = _initial_state(z_depth, z_bearing, p)
     initialise = ca.logic_and(detected, ca.logic_or(ca.logic_not(acquired), lost))
     use = ca.logic_and(ca.logic_and(detected, acquired), ca.logic_not(lost))
@@ -199,43 +216,51 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     else:  # CameraEKF._apply: the detection as a point with the covariance of the noise model
         z, noise = ca.vertcat(c1, c2), C
     x_f, P_f, _, accepted = ekf_step.step_function(process, measurement)(
-        f["x"], P, z, noise, use, applied[0], applied[1], p["T"], p["q"], p["gate"])
+        f["x"], P, z, noise, use, applied[0], applied[1], p["T"], p["q"], p["gate"], p["clutter"])
     x = _where(initialise, x0, _where(acquired, x_f, f["x"]))
     P = _where(initialise, P0, _where(acquired, P_f, P))
     fresh = ca.logic_or(initialise, accepted)
-    since = _where(fresh, 0, since)
     rejections = _where(fresh, 0, _where(use, f["rejections"] + 1, f["rejections"]))
+    counted = _where(since > p["confirm_window"], 1, ca.fmin(f["hits"] + 1, p["confirm_hits"]))
+    hits = _where(initialise, 1, _where(accepted, counted, f["hits"]))
+    since = _where(fresh, 0, since)
     acquired = ca.logic_or(acquired, initialise)
-    tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, rejections, p)))
-    state = {"x": x, "P": ca.reshape(P, 16, 1), "since": since, "rejections": rejections, "acquired": acquired}
-    return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked
+    tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, rejections, hits, p)))
+    confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
+    half = (P[2, 2] + P[3, 3]) / 2
+    sigma_pos = _where(acquired, ca.sqrt(half + ca.sqrt(((P[2, 2] - P[3, 3]) / 2) ** 2 + P[2, 3] ** 2)), NO_TRACK)
+    track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
+    state = {"x": x, "P": ca.reshape(P, 16, 1), "since": since, "rejections": rejections, "acquired": acquired,
+             "hits": hits}
+    return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track
 
 
 @functools.cache
 def filter_function(process="derived", measurement="range-bearing"):
     """The filter's step as a casadi Function: ``(filter_state, z, detected,
-    applied, parameters) -> (filter_state_next, estimate, tracked)``, with z =
+    applied, parameters) -> (filter_state_next, estimate, tracked, track)``, with z =
     (depth, bearing) and applied = (v, omega) over the last step. Layouts:
     ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
     fs, z, detected, applied = (ca.SX.sym("filter_state", FILTER_STATE.size), ca.SX.sym("z", 2),
                                 ca.SX.sym("detected"), ca.SX.sym("applied", 2))
     parameters = ca.SX.sym("parameters", FILTER_PARAMETERS.size)
-    state, estimate, tracked = _filter(FILTER_STATE.split(fs), z[0], z[1], detected, applied,
-                                       FILTER_PARAMETERS.split(parameters), process, measurement)
+    state, estimate, tracked, track = _filter(FILTER_STATE.split(fs), z[0], z[1], detected, applied,
+                                              FILTER_PARAMETERS.split(parameters), process, measurement)
     return ca.Function(f"filter_{process}_{measurement}".replace("-", "_"),
-                       [fs, z, detected, applied, parameters], [FILTER_STATE.join(state), estimate, tracked],
+                       [fs, z, detected, applied, parameters], [FILTER_STATE.join(state), estimate, tracked, track],
                        ["filter_state", "z", "detected", "applied", "parameters"],
-                       ["filter_state_next", "estimate", "tracked"])
+                       ["filter_state_next", "estimate", "tracked", "track"])
 
 
-def _camera_ekf(s, person, velocity, draws, frame, p, process, measurement):
+def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement):
     """CameraEKF.estimate: point the camera, take the detection, run the filter."""
     acquired = s["acquired"]
     # Pointing (before the frame): at the predicted bearing, or sweeping while lost.
     estimated_bearing, lost = _predicted(s, s["applied"], p, process)
     scan_pan, scan_direction = _scan(s["pan"], s["scan"], p)
-    pan = _where(lost, scan_pan, _point(s["pan"], estimated_bearing, p))
-    direction = _where(lost, scan_direction, s["scan"])
+    point_pan, point_direction = _point(s["pan"], estimated_bearing, s["scan"], p)
+    pan = _where(lost, scan_pan, point_pan)
+    direction = _where(lost, scan_direction, point_direction)
 
     # The detection: the lock-on at the first step (pan turned to the person, never
     # missed), else this step's frame, if one is due.
@@ -245,14 +270,16 @@ def _camera_ekf(s, person, velocity, draws, frame, p, process, measurement):
     invalid = ca.logic_not(ca.logic_and(ca.logic_and(depth >= p["min_range"], depth <= p["max_range"]),
                                         _visible(depth, bearing, lock_pan, p)))
     in_frame, frame_depth, frame_bearing = _frame(pan, depth, bearing, draws, p)
-    detected = _where(acquired, ca.logic_and(frame, in_frame), 1)
+    detected = _where(acquired, ca.logic_and(ca.logic_and(frame, in_frame), ca.logic_not(occluded)), 1)
     z_depth = _where(acquired, frame_depth, lock_depth)
     z_bearing = _where(acquired, frame_bearing, lock_bearing)
     pan = _where(acquired, pan, lock_pan)
+    direction = _where(acquired, direction, s["scan"])
 
-    state, estimate, tracked = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process, measurement)
+    state, estimate, tracked, track = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
+                                              measurement)
     state.update(pan=pan, scan=direction)
-    return estimate, state, tracked, _where(acquired, 0, invalid)
+    return estimate, state, tracked, track, _where(acquired, 0, invalid)
 
 
 def _perfect(s, person, velocity):
@@ -261,12 +288,12 @@ def _perfect(s, person, velocity):
 
 
 # ---------------------------------------------------------------- control
-def _control(estimate, last, arrived, p, labels, prediction, goal, horizon):
-    """InterceptionController on the estimate: the policy's outputs, its stop
-    latched once the episode has arrived."""
+def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon):
+    """InterceptionController on the estimate and the track (age, confirmed,
+    sigma_pos): the policy's outputs, its stop latched once the episode has arrived."""
     policy = _policy.policy(labels, prediction, goal, horizon)
     out = dict(zip(_policy.OUTPUTS, policy(*ca.vertsplit(estimate), last[0], last[1], arrived,
-                                           *(p[n] for n in _policy.PARAMETERS))))
+                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS))))
     return out
 
 
@@ -277,18 +304,19 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 @functools.cache
 def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
     """The controller with the latched stop as a casadi Function: ``(estimate,
-    last, arrived, parameters) -> (command, mode, last_next)``: the command
+    last, arrived, parameters, track) -> (command, mode, last_next)``: the command
     applied (v, omega), the mode (``policy.MODES``), and the policy's own output
-    (for the paper's prediction at the next step)."""
+    (for the paper's prediction at the next step); ``track`` is (track_age,
+    track_confirmed, sigma_pos), ``policy.TRACK``."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
-    parameters = ca.SX.sym("parameters", CONTROL_PARAMETERS.size)
-    out = _control(estimate, last, arrived, CONTROL_PARAMETERS.split(parameters), labels, prediction, goal,
-                   horizon)
+    parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
+    out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
+                   goal, horizon)
     name = f"control_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_")
-    return ca.Function(name, [estimate, last, arrived, parameters],
+    return ca.Function(name, [estimate, last, arrived, parameters, track],
                        [ca.vertcat(out["v"], out["omega"]), out["mode"],
                         ca.vertcat(out["v"], out["omega"])],
-                       ["estimate", "last", "arrived", "parameters"], ["command", "mode", "last_next"])
+                       ["estimate", "last", "arrived", "parameters", "track"], ["command", "mode", "last_next"])
 
 
 # ---------------------------------------------------------------- the step
@@ -317,15 +345,15 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     # 2. Sensing.
     new = dict(s)
     if sensing == "camera-ekf":
-        estimate, sensed, tracked, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"], p,
-                                                         process, measurement)
+        estimate, sensed, tracked, track, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
+                                                                u["occluded"], p, process, measurement)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:
-        estimate, tracked = _perfect(s, person, velocity), 1
+        estimate, tracked, track = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0)
 
     # 3. The policy; after the arrival its stop is latched.
-    out = _control(estimate, s["last"], arrived, p, labels, prediction, goal, horizon)
+    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 
@@ -341,6 +369,14 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     new["bearing"], new["t_last"] = bearing, t
     new["rows"] = s["rows"] + 1
     new["lost_rows"] = s["lost_rows"] + ca.logic_not(tracked)
+    # the tracking figures (metrics.tracking)
+    age, confirmed = track[0], track[1]
+    new["min_moving"] = _where(v * ca.cos(bearing) > 0, ca.fmin(s["min_moving"], distance), s["min_moving"])
+    blind = ca.logic_and(v > 0, ca.logic_or(age > _metrics.STALE_TRACK_AGE, confirmed <= 0.5))
+    new["blind_rows"] = s["blind_rows"] + blind
+    new["unconfirmed_rows"] = s["unconfirmed_rows"] + (confirmed <= 0.5)
+    error = ca.sqrt((estimate[0] - xi[0]) ** 2 + (estimate[1] - xi[1]) ** 2)
+    new["phantom_rows"] = s["phantom_rows"] + ca.logic_and(confirmed > 0.5, error > _metrics.PHANTOM_DISTANCE)
     gap = ca.norm_2(person - p["start_xy"]) - p["d_stop"]
     new["reachable"] = ca.logic_or(s["reachable"], gap <= p["v_max"] * t)
 
@@ -363,7 +399,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
                     "command": ca.vertcat(v, omega), "mode": mode,
                     "errors": ca.vertcat(out["e"], out["alpha"], out["theta_e"], out["sigma"]), "V": V,
                     "distance": distance, "bearing": bearing, "saturation": saturation, "tracked": tracked,
-                    "active": active})
+                    "active": active, "track": track})
     name = "_".join(("episode_step", labels, prediction, goal, horizon, process, measurement, sensing))
     return ca.Function(name.replace("-", "_"), [state, inputs, parameters], [state_next, row],
                        ["state", "inputs", "parameters"], ["state_next", "row"])

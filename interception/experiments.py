@@ -108,6 +108,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             "arrival_time_s": {"mean": arrival["mean"], "std": arrival["std"]},
             "success_rate": sum(r["intercepted"] for r in runs) / len(runs),
             "arrived": len(arrived), "runs": len(runs),
+            **metrics.tracking_totals(runs),
             "sensing": "perfect" if perfect else "camera-ekf",
             "paper": {"approach_angle_error_deg": {"low": low, "high": high}, "arrival_time_s": paper_arrival},
         })
@@ -201,12 +202,14 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     for p, r in zip(ids, results):
         people.append({"person": p, "intercepted": r["intercepted"], "reason": r["failure"],
                        "arrival_time_s": r["arrival_time_s"], "approach_angle_error_deg": r["approach_angle_error_deg"],
-                       "min_distance_m": r["min_distance_m"], "duration_s": r["duration_s"]})
+                       "min_distance_m": r["min_distance_m"], "duration_s": r["duration_s"],
+                       **{key: r[key] for key in metrics.TRACKING_KEYS}})
     return {
         "file": str(path),
         "episodes": summary["episodes"],
         "success_rate": summary["success_rate"],
         "min_distance_m": summary["min_distance_m"],
+        **{key: summary[key] for key in metrics.TRACKING_KEYS},
         "arrival_time_s": summary["arrival_time_s"],
         "approach_angle_error_deg": summary["approach_angle_error_deg"],
         "failures": [{"person": q["person"], "reason": q["reason"]} for q in people if q["reason"]],

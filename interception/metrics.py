@@ -10,10 +10,21 @@
   reliable walking direction (the controller then approaches along the line of
   sight): the error is then undefined (None).
 * Intercepted: arrived before the time limit, with an approach-angle error of
-  at most ``ANGLE_TOLERANCE`` (when defined).
+  at most ``ANGLE_TOLERANCE`` (when defined), and facing the person after
+  the final turn (heading error within ``ANGLE_TOLERANCE``).
 * Heading error: after the final turn (at the end of the episode), the
   bearing of the person seen from the robot: zero when the robot faces them.
 * Minimum distance: the smallest true robot-person distance over the episode.
+* Minimum distance while moving (``min_distance_robot_moving_m``): the
+  smallest true distance over the steps at which the robot's own motion
+  closes on the person, v cos(bearing) > 0 (None if it never does): what
+  the robot is responsible for, whatever the person does.
+* Blind driving (``blind_driving_s``): time with v > 0 while the track is
+  stale (no accepted detection for more than ``STALE_TRACK_AGE``) or not
+  confirmed.
+* Track lost (``track_lost_s``): time without a confirmed track.
+* Phantom (``phantom_s``): time during which the track is confirmed and its
+  position estimate more than ``PHANTOM_DISTANCE`` from the person.
 * Path length: the length of the robot's path.
 """
 
@@ -21,8 +32,43 @@ import numpy as np
 
 from .evaluate import evaluate
 
-#: Largest approach-angle error that still counts as arriving from the specified angle.
+#: Largest approach-angle error that still counts as arriving from the specified angle,
+#: and largest heading error that counts as facing the person after the final turn.
 ANGLE_TOLERANCE = np.deg2rad(15.0)
+#: A track whose last accepted detection is older than this is stale (blind driving), s.
+STALE_TRACK_AGE = 0.5
+#: A confirmed estimate this far from the person (m) or farther is a phantom.
+PHANTOM_DISTANCE = 1.0
+#: The tracking figures of an episode that never had a track to lose (perfect sensing).
+TRACKING_KEYS = ("min_distance_robot_moving_m", "blind_driving_s", "track_lost_s", "phantom_s")
+
+
+def closing(v, bearing):
+    """Whether the robot's own motion closes on the person: v cos(bearing) > 0."""
+    return np.asarray(v) * np.cos(bearing) > 0
+
+
+def blind(v, track_age, confirmed):
+    """Whether the robot drives (v > 0) on a stale or unconfirmed track."""
+    return (np.asarray(v) > 0) & ((np.asarray(track_age) > STALE_TRACK_AGE) | (np.asarray(confirmed) <= 0.5))
+
+
+def phantom(confirmed, position_error):
+    """Whether a confirmed track's position estimate is PHANTOM_DISTANCE or more from the person."""
+    return (np.asarray(confirmed) > 0.5) & (np.asarray(position_error) > PHANTOM_DISTANCE)
+
+
+def tracking(T, v, distance, bearing, track_age, confirmed, position_error):
+    """The tracking figures (``TRACKING_KEYS``) of per-step arrays: the command v,
+    the true distance and bearing of the person, the controller's track inputs,
+    and the distance between the estimated and the true position (m)."""
+    moving = closing(v, bearing)
+    return {
+        "min_distance_robot_moving_m": float(np.min(np.asarray(distance)[moving])) if moving.any() else None,
+        "blind_driving_s": float(np.sum(blind(v, track_age, confirmed)) * T),
+        "track_lost_s": float(np.sum(np.asarray(confirmed) <= 0.5) * T),
+        "phantom_s": float(np.sum(phantom(confirmed, position_error)) * T),
+    }
 
 
 def approach_angle_error(robot_xy, person_xy, person_velocity, beta, min_speed=0.0):
@@ -39,20 +85,23 @@ def path_length(xy):
     return float(np.sum(np.hypot(*np.diff(np.asarray(xy), axis=0).T)))
 
 
-def outcome(name, config, arrival, final_bearing, min_distance, path, duration):
+def outcome(name, config, arrival, final_bearing, min_distance, path, duration, tracked=None):
     """The metrics from an episode's figures, as a JSON-ready dict (degrees
     for angles): the one definition, for the readable loop and the batch engine.
 
     ``arrival`` is None, or ``(time, robot_xy, person_xy, person_velocity)`` at
     the arrival step; ``final_bearing`` is the person's bearing at the end (rad);
-    ``min_distance``, ``path`` and ``duration`` are in m, m and s.
+    ``min_distance``, ``path`` and ``duration`` are in m, m and s; ``tracked``
+    the :func:`tracking` figures.
     """
     angle = None
     if arrival is not None:
         _, robot_xy, person_xy, velocity = arrival
         angle = approach_angle_error(robot_xy, person_xy, velocity, config.beta, config.v_walk_min)
     arrived = arrival is not None
-    intercepted = arrived and (angle is None or abs(angle) <= ANGLE_TOLERANCE)
+    facing = abs(final_bearing) <= ANGLE_TOLERANCE
+    intercepted = arrived and (angle is None or abs(angle) <= ANGLE_TOLERANCE) and facing
+    tracked = tracked or {}
     return {
         "scenario": name,
         "intercepted": bool(intercepted),
@@ -65,6 +114,8 @@ def outcome(name, config, arrival, final_bearing, min_distance, path, duration):
         "path_length_m": float(path),
         "duration_s": float(duration),
         "angle_tolerance_deg": float(np.rad2deg(ANGLE_TOLERANCE)),
+        "facing": bool(facing),
+        **{key: tracked.get(key) for key in TRACKING_KEYS},
     }
 
 
@@ -73,7 +124,18 @@ def summarize(episode):
     k = episode.arrival_index
     arrival = None if k is None else (episode.t[k], episode.pose[k, :2], episode.person[k], episode.person_velocity[k])
     return outcome(episode.scenario.name, episode.config, arrival, episode.bearing[-1], np.min(episode.distance),
-                   path_length(episode.pose[:, :2]), episode.t[-1])
+                   path_length(episode.pose[:, :2]), episode.t[-1], episode_tracking(episode))
+
+
+def episode_tracking(episode):
+    """The :func:`tracking` figures of an episode's time series."""
+    track = episode.track if episode.track is not None else np.tile([0.0, 1.0, 0.0], (len(episode.t), 1))
+    xi1, xi2 = (np.asarray(o, float) for o in evaluate(
+        "relative_state", episode.pose[:, 0], episode.pose[:, 1], episode.pose[:, 2], episode.person[:, 0],
+        episode.person[:, 1], episode.person_velocity[:, 0], episode.person_velocity[:, 1])[:2])
+    error = np.hypot(episode.estimate[:, 0] - xi1, episode.estimate[:, 1] - xi2)
+    return tracking(episode.config.T, episode.command[:, 0], episode.distance, episode.bearing, track[:, 0],
+                    track[:, 1], error)
 
 
 # ---------------------------------------------------------------- over time
@@ -97,7 +159,7 @@ def approach_angle_errors(episode):
 #: A track counts as lost when the filter had no track of the person for this long in total, s.
 LOST_TRACK_TIME = 1.0
 #: Why an episode is not an interception, in the order they are tested.
-FAILURES = ("out of reach", "lost track", "timeout", "approach angle")
+FAILURES = ("out of reach", "lost track", "timeout", "approach angle", "not facing")
 
 
 def reachable(episode):
@@ -118,25 +180,32 @@ def failure(episode):
       ``LOST_TRACK_TIME`` s;
     * timeout: the person was reachable and tracked but the robot did not
       arrive before the time limit (for a recorded person: the end of their track);
-    * approach angle: arrived, with an approach-angle error above ``ANGLE_TOLERANCE``.
+    * approach angle: arrived, with an approach-angle error above ``ANGLE_TOLERANCE``;
+    * not facing: arrived from the right angle, but not facing the person
+      after the final turn.
     """
     m = episode.metrics
     tracked = episode.sensing.get("tracked_fraction")
     lost = None if tracked is None else (1.0 - tracked) * len(episode.t) * episode.config.T
-    return failure_reason(m["intercepted"], m["arrived"], m["arrived"] or reachable(episode), lost)
+    angle = m["approach_angle_error_deg"]
+    angle_ok = angle is None or abs(angle) <= np.rad2deg(ANGLE_TOLERANCE)
+    return failure_reason(m["intercepted"], m["arrived"], m["arrived"] or reachable(episode), lost, angle_ok)
 
 
-def failure_reason(intercepted, arrived, could_reach, lost_time):
+def failure_reason(intercepted, arrived, could_reach, lost_time, angle_ok=False):
     """The reason of :func:`failure` from the figures: whether the episode
     intercepted, arrived, whether the person was reachable (:func:`reachable`),
-    and for how long the track was lost in total (s; None with perfect sensing)."""
+    for how long the track was lost in total (s; None with perfect sensing),
+    and whether the approach angle was within the tolerance."""
     if intercepted:
         return None
     if not arrived and not could_reach:
         return "out of reach"
     if lost_time is not None and lost_time >= LOST_TRACK_TIME:
         return "lost track"
-    return "timeout" if not arrived else "approach angle"
+    if not arrived:
+        return "timeout"
+    return "not facing" if angle_ok else "approach angle"
 
 
 # ---------------------------------------------------------------- many episodes
@@ -158,8 +227,8 @@ def aggregate(results):
     """Figures over many episodes, from their metrics dicts (each with a
     ``failure`` entry, see :func:`failure`): success rate, the distributions of
     arrival time and of the absolute approach-angle error (degrees, over the
-    episodes that arrived and have one), the smallest minimum distance, and the
-    failure counts by reason."""
+    episodes that arrived and have one), the smallest minimum distance, the
+    tracking figures (:func:`tracking_totals`), and the failure counts by reason."""
     n = len(results)
     angles = [None if r["approach_angle_error_deg"] is None else abs(r["approach_angle_error_deg"])
               for r in results if r["arrived"]]
@@ -170,5 +239,16 @@ def aggregate(results):
         "min_distance_m": min((r["min_distance_m"] for r in results), default=None),
         "arrival_time_s": distribution(r["arrival_time_s"] for r in results),
         "approach_angle_error_deg": distribution(angles),
+        **tracking_totals(results),
         "failure_counts": {reason: reasons.count(reason) for reason in FAILURES},
     }
+
+
+def tracking_totals(results):
+    """The tracking figures over many episodes: the smallest
+    ``min_distance_robot_moving_m`` (None if the robot never closed on anyone)
+    and the totals of ``blind_driving_s``, ``track_lost_s`` and ``phantom_s``."""
+    moving = [r.get("min_distance_robot_moving_m") for r in results]
+    moving = [m for m in moving if m is not None]
+    return {"min_distance_robot_moving_m": min(moving) if moving else None,
+            **{key: float(sum(r.get(key) or 0.0 for r in results)) for key in TRACKING_KEYS[1:]}}

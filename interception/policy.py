@@ -2,7 +2,8 @@
 
 One call per control step: prediction (8) -> error coordinates (10)-(12) ->
 law (14), with the switch law near the goal, the safety stop, and the
-common-factor saturation. Every formula is a call of a generated function;
+common-factor saturation, and the track gate: the robot drives only on a
+confirmed, fresh and precise track of a person its camera can see. Every formula is a call of a generated function;
 what is written here is only the choice between them.
 """
 
@@ -14,13 +15,16 @@ from . import generated as G
 
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
-              "v_plan", "tau_max", "brake", "stop_margin")
+              "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit")
+#: The track's state, inputs of the policy after ``stopped``.
+TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Outputs of the policy.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "vt_norm", "distance", "bearing", "lambda",
            "horizon")
-#: Modes: eq. (14); the switch law near the goal; the safety stop at the person.
-APPROACH, SETTLE, STOP = 0, 1, 2
-MODES = ("approach", "settle", "stop")
+#: Modes: eq. (14); the switch law near the goal; the safety stop at the person;
+#: standing and turning to re-acquire the person (no usable track).
+APPROACH, SETTLE, STOP, REACQUIRE = 0, 1, 2, 3
+MODES = ("approach", "settle", "stop", "reacquire")
 LABELS = ("consistent", "paper")
 PREDICTIONS = ("target", "paper")
 GOALS = ("stand-off", "person")
@@ -32,8 +36,22 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     """The policy as a casadi Function.
 
     Inputs: the relative estimate (xi1, xi2, vtx_R, vty_R), the previous
-    command (v_prev, omega_prev; used only by the paper's prediction), and the
-    parameters named in ``PARAMETERS``. Outputs: ``OUTPUTS``.
+    command (v_prev, omega_prev; used only by the paper's prediction), the
+    latched stop, the track's state (``TRACK``: the time since its last
+    accepted detection, s; 1 if it is confirmed, else 0; its position's
+    standard deviation along the worst direction, m), and the parameters
+    named in ``PARAMETERS``. Outputs: ``OUTPUTS``.
+
+    The track gate: the robot drives only while the track is confirmed, its
+    age at most ``max_track_age``, its sigma_pos at most ``max_sigma_pos``
+    and the person's bearing within ``view_limit`` (where the camera can
+    still see them: pan limit + half the field of view). The speed falls
+    linearly to 0 as the age goes from ``max_track_age / 2`` to
+    ``max_track_age`` (and likewise sigma_pos), by one common factor on (v,
+    omega), so V_dot <= 0 still holds; with the gate shut the robot stands
+    (mode ``reacquire``) and turns towards the person's estimated bearing by
+    the switch law, so that the camera can find them again, and the stop
+    cannot latch on an estimate that is not trusted.
 
     ``labels="paper"`` uses the paper's assignment of alpha and theta_e (eqs.
     11-12 as printed); ``prediction="paper"`` the paper's xi + xi_dot n T.
@@ -49,6 +67,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
     latched = ca.SX.sym("stopped")
+    track_age, confirmed, sigma_pos = (ca.SX.sym(n) for n in TRACK)
     p = {n: ca.SX.sym(n) for n in PARAMETERS}
     xi1, xi2, vtx, vty = state
 
@@ -94,9 +113,16 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     # error of the estimated distance, and acts one sample early, so that one
     # more sample at full speed cannot bring the robot inside d_stop.
     omega_face = G.switch_law(bearing, sigma, vt, p["k1"])
+    # The track gate (see the docstring): trusted in [0, 1], 0 shuts it.
+    ramp_age = _ramp(track_age, p["max_track_age"])
+    ramp_sigma = _ramp(sigma_pos, p["max_sigma_pos"])
+    in_view = ca.fabs(bearing) <= p["view_limit"]
+    trusted = ca.if_else(ca.logic_and(confirmed > 0.5, in_view), ca.fmin(ramp_age, ramp_sigma), 0)
+    near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"]
     # Once stopped, the stop is latched: a noisy estimate that puts the person
-    # back outside the band must not creep the robot closer.
-    stop = ca.logic_or(latched, distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"])
+    # back outside the band must not creep the robot closer. It is entered only
+    # on a trusted track: an estimate that is not trusted must not end the approach.
+    stop = ca.logic_or(latched, ca.logic_and(trusted > 0, near))
     settle = e < p["e_switch"]
     mode = ca.if_else(stop, STOP, ca.if_else(settle, SETTLE, APPROACH))
     halt = ca.logic_or(stop, settle)
@@ -111,9 +137,22 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     # changes the speed along the path, not the path.
     v, omega, lam = G.saturate(v, omega, v_limit, p["omega_max"])
 
+    # The track gate: one more common factor; shut, the robot stands and turns
+    # towards the person to re-acquire them (once stopped, the final turn goes on).
+    reacquire = ca.logic_and(ca.logic_not(stop), trusted <= 0)
+    omega_turn = ca.fmin(ca.fmax(omega_face, -p["omega_max"]), p["omega_max"])
+    v = ca.if_else(stop, v, ca.if_else(reacquire, 0, trusted * v))
+    omega = ca.if_else(stop, omega, ca.if_else(reacquire, omega_turn, trusted * omega))
+    mode = ca.if_else(reacquire, REACQUIRE, mode)
+
     outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
     return ca.Function(
         f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
-        [*state, *previous, latched, *p.values()], outputs,
-        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *PARAMETERS], list(OUTPUTS),
+        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
+        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
     )
+
+
+def _ramp(x, limit):
+    """1 up to limit / 2, falling linearly to 0 at limit (and beyond)."""
+    return ca.fmin(ca.fmax(2 - 2 * x / limit, 0), 1)

@@ -3,8 +3,11 @@
 :class:`CameraEKF` has the interface of the simulator's ``PerfectSensing``:
 once per control step it predicts the filter over the step with the command
 the robot applied, points the camera at the estimated bearing (or sweeps it
-while the track is lost), takes the camera's detections, updates the filter
-and returns (xi1, xi2, vtx_R, vty_R). The true state it is given is used by
+while there is no track, first towards where the person was last seen
+going), takes the camera's detections, updates the filter and returns
+(xi1, xi2, vtx_R, vty_R); :meth:`CameraEKF.track` then gives the track's
+state (age, confirmation, position uncertainty), which the controller takes
+with the estimate. The true state it is given is used by
 the camera to take its pictures and, separately, to score the estimate (NEES,
 RMS errors); the estimate itself sees the truth only through detections.
 
@@ -28,7 +31,9 @@ from .ekf import STATE, FilterConfig, TargetEKF, matrix
 class EstimationConfig:
     """The camera and the filter. With ``noise_from_camera`` (the default) the
     filter's range-bearing noise model is the camera's (the detector's
-    calibrated accuracy); otherwise the filter's own values are used."""
+    calibrated accuracy), and so are its false-detection density and
+    detection probability (the clutter test and the track score's); otherwise
+    the filter's own values are used."""
 
     filter: FilterConfig = field(default_factory=FilterConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -39,8 +44,10 @@ class EstimationConfig:
         if not self.noise_from_camera:
             return self.filter
         c = self.camera
+        clutter = c.p_outlier / ((c.max_range - c.min_range) * min(c.fov, 2 * np.pi))
         return self.filter.replace(sigma_depth0=c.sigma_depth0, depth_fraction=c.depth_fraction,
-                                   sigma_bearing=c.sigma_bearing)
+                                   sigma_bearing=c.sigma_bearing, clutter_density=clutter,
+                                   p_detect=max(1.0 - c.p_miss, 1e-6))
 
     def replace(self, **changes):
         return replace(self, **changes)
@@ -81,7 +88,8 @@ class CameraEKF:
         self.camera = Camera(self.config.camera, seed)
         self._acquired = False
         self._steps = deque()
-        self._rows = {k: [] for k in ("t", "estimate", "variance", "truth", "nees", "tracked", "event")}
+        self._rows = {k: [] for k in ("t", "estimate", "variance", "truth", "nees", "tracked", "event",
+                                      "track_age", "confirmed", "sigma_pos")}
         self._events = []  # (status, nis, outlier) per detection, when first used
 
     # ------------------------------------------------------------ the loop
@@ -106,7 +114,7 @@ class CameraEKF:
             detections = [camera.acquire(t, pose, person_position, person_velocity)]
             self._acquired = True
         else:
-            if ekf.lost:
+            if not ekf.has_track:
                 camera.scan(T)
             else:
                 camera.point(float(G.measure_range_bearing(*ekf.x)[1]), T)
@@ -116,6 +124,11 @@ class CameraEKF:
             event = self._use(detection)
         self._record(t, pose, person_position, person_velocity, event)
         return ekf.estimate()
+
+    def track(self):
+        """The track's state for the controller (:meth:`TargetEKF.track`):
+        ``{"track_age", "track_confirmed", "sigma_pos"}``."""
+        return self.ekf.track()
 
     def _use(self, detection):
         """Apply a detection at the step of its frame, replaying later steps."""
@@ -161,6 +174,9 @@ class CameraEKF:
         rows["nees"].append(float(error @ np.linalg.solve(P, error)))
         rows["tracked"].append(not self.ekf.lost)
         rows["event"].append(event)
+        rows["track_age"].append(self.ekf.track_age)
+        rows["confirmed"].append(self.ekf.confirmed)
+        rows["sigma_pos"].append(self.ekf.sigma_pos)
 
     # ------------------------------------------------------------ results
     @property
@@ -168,7 +184,8 @@ class CameraEKF:
         """Per-step arrays: ``t``; ``estimate``, ``variance`` (the diagonal of P)
         and ``truth`` as N x 4 in the state order [vtx_R, vty_R, xi1, xi2];
         ``nees``; ``tracked`` (False while the track is lost); ``event`` (what
-        the step's detection did: none, initialised, accepted, rejected, ...)."""
+        the step's detection did: none, initialised, accepted, rejected, ...);
+        ``track_age``, ``confirmed``, ``sigma_pos`` (the controller's track inputs)."""
         out = {k: np.array(v) for k, v in self._rows.items()}
         for k in ("estimate", "variance", "truth"):
             out[k] = out[k].reshape(-1, 4)
@@ -213,4 +230,6 @@ class CameraEKF:
             "reinitialisations": statuses.count("reinitialised"),
             "late": statuses.count("late"),
             "tracked_fraction": float(np.mean(tracked)) if len(tracked) else 0.0,
+            "confirmed_fraction": float(np.mean(h["confirmed"])) if len(tracked) else 0.0,
+            "occluded": counts["occluded"],
         }

@@ -1,8 +1,9 @@
 """The closed loop, one episode at a time: the readable reference.
 
 Each control step of period T: the person's true state; the sensing turns it
-into the robot's estimate of the relative state (eqs. 3, 5); the controller
-computes (v, omega); the robot moves by the exact solution of eq. (9) over T.
+into the robot's estimate of the relative state (eqs. 3, 5) and the state of
+its track (age, confirmation, position uncertainty); the controller computes
+(v, omega) from both; the robot moves by the exact solution of eq. (9) over T.
 
 When the controller enters its safety stop (the arrival), the person stops
 too: they have been intercepted and are being served. The stop is latched:
@@ -25,6 +26,10 @@ FINAL_TURN_TIMEOUT = 5.0
 FACING_TOLERANCE = np.deg2rad(0.1)
 
 
+#: The track of perfect sensing (and of a sensing without ``track()``): fresh and confirmed.
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0}
+
+
 class PerfectSensing:
     """The true relative state (eqs. 3, 5), as if measured without error."""
 
@@ -33,6 +38,9 @@ class PerfectSensing:
 
     def estimate(self, t, pose, person_position, person_velocity, command, T):
         return tuple(float(o) for o in G.relative_state(*pose, *person_position, *person_velocity))
+
+    def track(self):
+        return dict(FRESH_TRACK)
 
     def summary(self):
         return {"sensing": "perfect"}
@@ -59,6 +67,8 @@ class Episode:
     arrival_index: int | None
     sensing: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
+    #: the track given to the controller: (track_age s, track_confirmed 0/1, sigma_pos m) per step
+    track: np.ndarray = None
 
 
 def simulate(scenario, config=None, sensing=None, duration=None):
@@ -74,7 +84,9 @@ def simulate(scenario, config=None, sensing=None, duration=None):
         Gives the controller its estimate each step; :class:`PerfectSensing` by
         default. Interface: ``reset(seed)``, ``estimate(t, pose,
         person_position, person_velocity, command, T) -> (xi1, xi2, vtx_R,
-        vty_R)``, ``summary() -> dict``.
+        vty_R)``, ``summary() -> dict``, and optionally ``track() -> dict``
+        (the controller's track inputs after the estimate; a fresh confirmed
+        track without it).
     duration : float, optional
         Overrides the scenario's time limit, s.
 
@@ -100,12 +112,14 @@ def simulate(scenario, config=None, sensing=None, duration=None):
         else:
             position, velocity = halted_at, np.zeros(2)
         estimate = sensing.estimate(t, tuple(pose), tuple(position), tuple(velocity), command, T)
-        cmd = controller(*estimate)
+        track = sensing.track() if hasattr(sensing, "track") else dict(FRESH_TRACK)
+        cmd = controller(*estimate, **track)
         xi = G.relative_state(*pose, *position, *velocity)
         distance, bearing = (float(o) for o in G.error_coordinates(xi[0], xi[1], xi[2], xi[3], 0)[:2])
         V = float(G.lyapunov(cmd.e, cmd.alpha, cmd.theta_e, cmd.v, cmd.omega)[0])
         rows.append((t, *pose, *position, *velocity, *estimate, cmd.v, cmd.omega, cmd.mode,
-                     cmd.e, cmd.alpha, cmd.theta_e, cmd.sigma, V, distance, bearing, cmd.saturation))
+                     cmd.e, cmd.alpha, cmd.theta_e, cmd.sigma, V, distance, bearing, cmd.saturation,
+                     track["track_age"], float(track["track_confirmed"]), track["sigma_pos"]))
         if arrival is None and cmd.mode == "stop":
             arrival, halted_at = k, position
         if arrival is not None and (abs(bearing) < FACING_TOLERANCE or t - arrival * T >= FINAL_TURN_TIMEOUT):
@@ -127,7 +141,7 @@ def _episode(scenario, config, rows, arrival, sensing):
         estimate=block(8, 12), command=block(12, 14), mode=np.array(columns[14]),
         errors=block(15, 19), V=np.array(columns[19]), distance=np.array(columns[20]),
         bearing=np.array(columns[21]), saturation=np.array(columns[22]),
-        arrival_index=arrival, sensing=sensing.summary(),
+        arrival_index=arrival, sensing=sensing.summary(), track=block(23, 26),
     )
     episode.metrics = metrics.summarize(episode)
     return episode

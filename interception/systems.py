@@ -48,6 +48,7 @@ POSE = ("x", "y", "theta")
 COMMAND = ("v", "omega")
 PERSON = ("x_t", "y_t", "v_tx", "v_ty")
 ESTIMATE = ("xi1", "xi2", "vtx_R", "vty_R")
+TRACK = _policy.TRACK
 ERRORS = ("e", "alpha", "theta_e")
 
 
@@ -109,13 +110,14 @@ def person(walker, dt=None, halt=True, name="person"):
 
 
 def sensing(name="sensing"):
-    """Perfect sensing: the true relative state, eqs. (3) and (5) (static)."""
+    """Perfect sensing: the true relative state, eqs. (3) and (5), and a fresh
+    confirmed track (static)."""
     relative = NumpyFunction(G.load("relative_state"))
 
     def output(t, x, u, params):
-        return np.concatenate(relative(*u))
+        return np.concatenate([np.ravel(o) for o in relative(*u)] + [[0.0, 1.0, 0.0]])
 
-    return ct.nlsys(None, output, inputs=POSE + PERSON, outputs=ESTIMATE, dt=None, name=name)
+    return ct.nlsys(None, output, inputs=POSE + PERSON, outputs=ESTIMATE + TRACK, dt=None, name=name)
 
 
 def camera(name="camera"):
@@ -138,7 +140,8 @@ def estimator(config=None, dt=0.02, name="estimator"):
     States: the filter's (``episode_step.FILTER_STATE``: x, P column-major,
     time since the last accepted detection, rejections in a row, initialised)
     and the command applied over the last step, with which the next step's
-    prediction runs. Outputs: the estimate and ``tracked``. The first
+    prediction runs. Outputs: the estimate, ``tracked`` and the track
+    (``track_age``, ``track_confirmed``, ``sigma_pos``). The first
     detection initialises the filter; before it, the estimate is a placeholder.
     """
     config = config or FilterConfig()
@@ -146,7 +149,8 @@ def estimator(config=None, dt=0.02, name="estimator"):
     p = dict(T=float(dt), q=config.q, gate=config.gate, sigma_velocity0=config.sigma_velocity0,
              reinit_after=config.reinit_after, max_rejections=config.max_rejections,
              filter_sigma_depth0=config.sigma_depth0, filter_depth_fraction=config.depth_fraction,
-             filter_sigma_bearing=config.sigma_bearing)
+             filter_sigma_bearing=config.sigma_bearing, confirm_hits=config.confirm_hits,
+             confirm_window=config.confirm_window, clutter=config.clutter)
     parameters = np.array([p[n] for n in episode_step.FILTER_PARAMETERS.names], float)
     n = episode_step.FILTER_STATE.size
     states = [f"filter_{i}" for i in range(n)] + ["v_applied", "omega_applied"]
@@ -158,11 +162,11 @@ def estimator(config=None, dt=0.02, name="estimator"):
         return np.concatenate([run(x, u)[0].ravel(), u[3:5]])
 
     def output(t, x, u, params):
-        _, estimate, tracked = run(x, u)
-        return np.concatenate([estimate.ravel(), tracked.ravel()])
+        _, estimate, tracked, track = run(x, u)
+        return np.concatenate([estimate.ravel(), tracked.ravel(), track.ravel()])
 
     return ct.nlsys(update, output, inputs=("depth", "bearing", "detected") + COMMAND,
-                    outputs=ESTIMATE + ("tracked",), states=states, dt=float(dt), name=name)
+                    outputs=ESTIMATE + ("tracked",) + TRACK, states=states, dt=float(dt), name=name)
 
 
 def estimator_initial_state():
@@ -177,9 +181,10 @@ def controller(config=None, name="controller"):
     """The interception controller (:class:`~interception.InterceptionController`), sampled at
     ``config.T``, with the stop latched after the arrival as in the simulator.
 
-    States: the policy's previous output (used by the paper's prediction) and
-    ``arrived``. Outputs: the command ``v, omega``, ``mode`` (0 approach, 1
-    settle, 2 stop) and ``stop`` (1 from the arrival on).
+    Inputs: the estimate and the track (``TRACK``). States: the policy's
+    previous output (used by the paper's prediction) and ``arrived``. Outputs:
+    the command ``v, omega``, ``mode`` (0 approach, 1 settle, 2 stop, 3
+    reacquire) and ``stop`` (1 from the arrival on).
     """
     config = config or ControllerConfig()
     f = NumpyFunction(episode_step.control_function(config.labels, config.prediction, config.goal,
@@ -187,15 +192,15 @@ def controller(config=None, name="controller"):
     parameters = np.array(InterceptionController(config).parameters, float)
 
     def output(t, x, u, params):
-        command, mode, _ = f(u, x[:2], x[2], parameters)
+        command, mode, _ = f(u[:4], x[:2], x[2], parameters, u[4:])
         mode = mode.item()
         return np.array([*command.ravel(), mode, float(mode == _policy.STOP)])
 
     def update(t, x, u, params):
-        _, mode, last = f(u, x[:2], x[2], parameters)
+        _, mode, last = f(u[:4], x[:2], x[2], parameters, u[4:])
         return np.array([*last.ravel(), float(bool(x[2]) or mode.item() == _policy.STOP)])
 
-    return ct.nlsys(update, output, inputs=ESTIMATE, outputs=COMMAND + ("mode", "stop"),
+    return ct.nlsys(update, output, inputs=ESTIMATE + TRACK, outputs=COMMAND + ("mode", "stop"),
                     states=("v_last", "omega_last", "arrived"), dt=float(config.T), name=name)
 
 

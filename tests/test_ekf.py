@@ -273,7 +273,7 @@ def test_cartesian_filter_equals_a_textbook_kalman_filter():
     x = np.array([0.3, -1.1, 5.0, 2.0])
     P = np.array([[0.5, 0.1, 0.02, 0.0], [0.1, 0.4, 0.0, 0.01], [0.02, 0.0, 0.04, 0.005],
                   [0.0, 0.01, 0.005, 0.05]])
-    ekf = TargetEKF(FilterConfig(measurement="cartesian", q=q, gate_probability=1 - 1e-12))
+    ekf = TargetEKF(FilterConfig(measurement="cartesian", q=q, gate_probability=1 - 1e-12, clutter_density=0.0))
     ekf.set_state(x, P)
     H = np.hstack([np.zeros((2, 2)), np.eye(2)])
     for k in range(30):

@@ -337,7 +337,7 @@ def test_casadi_step_equals_filterpy(inputs, process, measurement):
     result = ekf.update(z, R if measurement == "cartesian" else None) if detected else ekf.update(None)
 
     step = ekf_step.step_function(process, measurement)
-    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate)
+    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate, config.clutter)
     assert bool(accepted) == (result.status == "accepted")
     assert np.allclose(np.array(x_next)[:, 0], ekf.x, rtol=1e-10, atol=1e-10)
     assert np.allclose(np.array(P_next), ekf.P, rtol=1e-10, atol=1e-10)
@@ -370,7 +370,7 @@ def test_casadi_episode_equals_filterpy(measurement):
     noise = np.tile(R, (1, n)) if measurement == "cartesian" else np.tile(np.reshape(config.noise, (3, 1)), (1, n))
     v, omega = np.array([commands(k - 1) for k in range(1, len(states))]).T
     x_all, P_all, nis, accepted = episode(x0, P0, np.array(zs).T, noise, np.array(detected)[None, :],
-                                          v[None, :], omega[None, :], T, Q, config.gate)
+                                          v[None, :], omega[None, :], T, Q, config.gate, config.clutter)
     assert np.allclose(np.array(x_all).T, np.array(xs), rtol=1e-10, atol=1e-10)
     assert np.allclose(np.array(P_all)[:, -4:], ekf.P, rtol=1e-10, atol=1e-12)
     assert 0 < np.sum(np.array(accepted)) < n  # some steps missed or rejected

@@ -18,7 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from interception import batch, scenarios, simulation, systems
+from interception import batch, policy, scenarios, simulation, systems
 from interception import generated as G
 from interception.sensing import CameraEKF
 
@@ -39,7 +39,7 @@ def assert_reproduces(response, episode):
     for name in ("pose", "person", "estimate", "command"):
         difference = np.max(np.abs(got[name] - getattr(episode, name)))
         assert difference <= TOLERANCE, (name, difference)
-    modes = np.array(["approach", "settle", "stop"])[got["mode"].astype(int)]
+    modes = np.array(policy.MODES)[got["mode"].astype(int)]
     assert (modes == episode.mode).all()
 
 
