@@ -270,6 +270,13 @@ class TargetEKF:
         P = self._kf.P
         return largest_deviation(P[2, 2], P[2, 3], P[3, 3])
 
+    def confirm(self):
+        """Confirm the track now: for a detection known to be the person's, such as
+        a detector's lock-on (which is never false), not for what a camera reports."""
+        if not self.has_track:
+            raise ValueError("confirm: there is no track to confirm (update with a detection first)")
+        self.hits = self.config.confirm_hits
+
     def track(self):
         """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos"}``."""
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos}

@@ -110,7 +110,8 @@ class CameraEKF:
         while self._steps and self._steps[0].t < t - horizon:
             self._steps.popleft()
 
-        if not self._acquired:
+        lock_on = not self._acquired
+        if lock_on:
             detections = [camera.acquire(t, pose, person_position, person_velocity)]
             self._acquired = True
         else:
@@ -122,6 +123,8 @@ class CameraEKF:
         event = "none"
         for detection in detections:
             event = self._use(detection)
+        if lock_on:  # the detector's lock-on is the person's (never false): it confirms the track
+            ekf.confirm()
         self._record(t, pose, person_position, person_velocity, event)
         return ekf.estimate()
 

@@ -18,7 +18,7 @@ from interception.camera import Camera, CameraConfig
 from interception.sensing import CameraEKF
 
 TOLERANCE = 1e-9
-ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance",
+ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance", "track",
               "bearing", "saturation")
 SCENARIOS = tuple(scenarios.SCENARIOS)
 
