@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.stats import chi2
+from scipy.stats import chi2, t as student
 
 from interception import ekf_step
 from interception import generated as G
@@ -33,8 +33,20 @@ SIGMA_V0 = 1.0
 
 
 def band(dof, runs=RUNS, p=0.95):
-    """The two-sided chi-square bounds of an average over ``runs`` of a dof-dimensional NEES/NIS."""
+    """The two-sided chi-square bounds of an average of ``runs`` independent
+    dof-dimensional NEES/NIS values: the average over the runs at one step, or
+    the average of independent innovations (a consistent filter's are white)."""
     return tuple(chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * runs) / runs)
+
+
+def mean_interval(values, p=0.95):
+    """The two-sided confidence interval of the overall mean of ``values`` [runs,
+    steps]: the steps of one run are correlated (the NEES of neighbouring steps
+    shares the error), the runs are independent, so the interval comes from the
+    spread of the per-run means (Student t with runs - 1 degrees of freedom)."""
+    per_run = np.asarray(values).mean(axis=1)
+    half = student.ppf((1 + p) / 2, per_run.size - 1) * per_run.std(ddof=1) / math.sqrt(per_run.size)
+    return per_run.mean() - half, per_run.mean() + half
 
 
 def commands(k):
@@ -120,16 +132,22 @@ def consistency(process, q_truth):
 
 # ---------------------------------------------------------------- consistency
 def test_derived_model_is_consistent_while_the_robot_turns():
-    """Truth with the filter's own white acceleration: average NEES (4 dof) and NIS (2 dof)
-    inside their 95 % chi-square bounds for 60 runs, overall and at most steps."""
+    """Truth with the filter's own white acceleration. Each quantity against its own
+    95 % interval: the NEES averaged over the 60 runs at each step inside the
+    chi-square band of 60 runs (4 dof) at most steps; the overall NEES mean's
+    confidence interval (from the independent runs) contains 4; the mean of all
+    NIS values (independent innovations, 2 dof) inside the chi-square band of
+    their number (about [1.96, 2.04] for 18,000 values)."""
     out = consistency("derived", Q)
     nees, nis = out["nees"], out["nis"][:, 0]
     low, high = band(4)
-    assert low < nees.mean() < high, nees.mean()
     per_step = nees.mean(axis=0)
     assert np.mean((per_step > low) & (per_step < high)) >= 0.9
-    low, high = band(2)
-    assert low < nis.mean() < high, nis.mean()
+    low, high = mean_interval(nees)
+    assert low < 4 < high, (low, high)
+    assert high - low < 0.5  # the interval is narrow enough to mean something
+    low, high = band(2, runs=nis.size)
+    assert low < nis.mean() < high, (nis.mean(), low, high)
 
 
 def test_paper_model_is_inconsistent_while_the_robot_turns():
@@ -146,9 +164,8 @@ def test_constant_velocity_truth_makes_the_derived_filter_conservative():
     """A walker of exactly constant velocity with q > 0 in the filter: NEES below the band
     (conservatism, not consistency); the paper's model is still above it."""
     derived, paper = consistency("derived", 0.0), consistency("paper", 0.0)
-    low, high = band(4)
-    assert derived["nees"][:, 15:].mean() < low
-    assert paper["nees"].mean() > high
+    assert mean_interval(derived["nees"][:, 15:])[1] < 4
+    assert mean_interval(paper["nees"])[0] > 4
 
 
 # ---------------------------------------------------------------- gating
