@@ -333,3 +333,21 @@ def test_the_batch_engine_equals_the_python_path_with_dropouts_and_clutter(engin
         assert (got.mode == want.mode).all()
         for key in metrics.TRACKING_KEYS + ("intercepted", "facing", "heading_error_deg"):
             assert result[key] == pytest.approx(want.metrics[key], abs=1e-9), key
+
+
+@pytest.mark.parametrize("name", ["eth_hotel.obsmat.txt", "ucy_zara01.obsmat.txt"])
+def test_every_recorded_person_is_approached_safely(name, engine):
+    """Every person of both recorded scenes (the recorded-person start): the robot's
+    own motion never brings it within d_stop - 0.05 m, it never drives on a stale
+    or unconfirmed track, and no confirmed track is a phantom."""
+    from test_pedestrians import data_file
+
+    from interception import pedestrians
+
+    path = data_file(name)
+    tasks = [(scenarios.recorded(path, p, seed=p, min_duration=12.0), None, False)
+             for p in pedestrians.people(path, 12.0)]
+    results = batch.run(tasks, engine)
+    for r in results:
+        assert_safe(r)
+    assert metrics.tracking_totals(results)["phantom_s"] == 0
