@@ -230,6 +230,10 @@ SPECS = SPECS + (
           _p("P11", estimation.range_bearing_position_covariance[0, 0], "m^2"),
           _p("P12", estimation.range_bearing_position_covariance[0, 1], "m^2"),
           _p("P22", estimation.range_bearing_position_covariance[1, 1], "m^2"))),
+    Spec("position_deviation", "track management",
+         "sigma_pos: the square root of the largest eigenvalue of a position covariance.",
+         (_p("P11", estimation.p11, "m^2"), _p("P12", estimation.p12, "m^2"), _p("P22", estimation.p22, "m^2")),
+         (_p("sigma_pos", estimation.position_deviation, "m"),)),
     Spec("time_to_go", "(8), horizon",
          "The time at which a robot at v_max meets the target: the smallest tau >= 0 with "
          "|xi + v_t^R tau| = v_max tau, clipped to tau_max; tau_max when there is none.",

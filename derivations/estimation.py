@@ -124,6 +124,12 @@ var_d, var_b = sp.symbols("var_d var_b", nonnegative=True)
 #: Its covariance, linearised: J diag(var_d, var_b) J^T.
 range_bearing_position_covariance = (_J * sp.diag(var_d, var_b) * _J.T).applyfunc(sp.simplify)
 
+p11, p22 = sp.symbols("p11 p22", nonnegative=True)  # variances
+p12 = sp.Symbol("p12", real=True)
+#: The standard deviation of a position along its worst direction: the square root of
+#: the largest eigenvalue of its covariance [[p11, p12], [p12, p22]] (the track's sigma_pos).
+position_deviation = sp.sqrt((p11 + p22) / 2 + sp.sqrt(((p11 - p22) / 2) ** 2 + p12 ** 2))
+
 # ---------------------------------------------------------------- angles
 angle = sp.Symbol("angle", real=True)
 #: An angle wrapped to (-pi, pi].

@@ -69,13 +69,6 @@ def clutter_bound(p_detect, clutter_density):
     return float(2 * np.log(p_detect / (2 * np.pi * clutter_density)))
 
 
-def largest_deviation(p11, p12, p22):
-    """sqrt of the largest eigenvalue of the 2 x 2 covariance [[p11, p12], [p12, p22]]:
-    the standard deviation along the worst direction, m."""
-    half = (p11 + p22) / 2
-    return float(np.sqrt(half + np.hypot((p11 - p22) / 2, p12)))
-
-
 @dataclass(frozen=True)
 class FilterConfig:
     """Parameters of :class:`TargetEKF`, checked on construction."""
@@ -268,7 +261,7 @@ class TargetEKF:
         if not self.initialised:
             return NO_TRACK
         P = self._kf.P
-        return largest_deviation(P[2, 2], P[2, 3], P[3, 3])
+        return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
 
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as

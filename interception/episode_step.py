@@ -228,8 +228,7 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     acquired = ca.logic_or(acquired, initialise)
     tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, rejections, hits, p)))
     confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
-    half = (P[2, 2] + P[3, 3]) / 2
-    sigma_pos = _where(acquired, ca.sqrt(half + ca.sqrt(((P[2, 2] - P[3, 3]) / 2) ** 2 + P[2, 3] ** 2)), NO_TRACK)
+    sigma_pos = _where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), NO_TRACK)
     track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
     state = {"x": x, "P": ca.reshape(P, 16, 1), "since": since, "rejections": rejections, "acquired": acquired,
              "hits": hits}

@@ -351,3 +351,13 @@ def test_every_recorded_person_is_approached_safely(name, engine):
     for r in results:
         assert_safe(r)
     assert metrics.tracking_totals(results)["phantom_s"] == 0
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(1e-6, 1.0))
+def test_sigma_pos_is_the_square_root_of_the_largest_eigenvalue(a, b, c, floor):
+    from interception import generated as G
+
+    L = np.array([[a, 0.0], [b, c]])
+    P = L @ L.T + floor * np.eye(2)
+    want = math.sqrt(np.linalg.eigvalsh(P)[-1])
+    assert float(G.position_deviation(P[0, 0], P[0, 1], P[1, 1])) == pytest.approx(want, rel=1e-9)
