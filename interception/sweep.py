@@ -51,7 +51,8 @@ PARAMETERS = {
 _INTEGER = {"horizon", "predict"}
 #: The columns of a result row after the scenario, the seed and the parameters.
 RESULTS = ("intercepted", "arrived", "arrival_time_s", "approach_angle_error_deg", "heading_error_deg",
-           "min_distance_m", "path_length_m", "duration_s", "failure", "tracked_fraction")
+           "min_distance_m", "path_length_m", "duration_s", "failure", "tracked_fraction",
+           "min_distance_robot_moving_m", "blind_driving_s", "track_lost_s", "phantom_s")
 
 
 class Values:
