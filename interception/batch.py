@@ -344,7 +344,8 @@ def summarize(task, final):
     arrival = (s["t_arrival"][0], s["arrival_xy"], s["arrival_person"], s["arrival_velocity"]) if arrived else None
     moving = s["min_moving"][0]
     tracked = {"min_distance_robot_moving_m": float(moving) if np.isfinite(moving) else None,
-               "blind_driving_s": float(s["blind_rows"][0] * c.T), "track_lost_s": float(s["unconfirmed_rows"][0] * c.T),
+               "blind_driving_s": float(s["blind_rows"][0] * c.T),
+               "track_lost_s": float(s["unconfirmed_rows"][0] * c.T),
                "phantom_s": float(s["phantom_rows"][0] * c.T)}
     result = metrics.outcome(task.scenario.name, c, arrival, s["bearing"][0], s["min_distance"][0],
                              s["path"][0], s["t_last"][0], tracked)

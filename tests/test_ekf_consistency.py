@@ -354,7 +354,8 @@ def test_casadi_step_equals_filterpy(inputs, process, measurement):
     result = ekf.update(z, R if measurement == "cartesian" else None) if detected else ekf.update(None)
 
     step = ekf_step.step_function(process, measurement)
-    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate, config.clutter)
+    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate,
+                                         config.clutter)
     assert bool(accepted) == (result.status == "accepted")
     assert np.allclose(np.array(x_next)[:, 0], ekf.x, rtol=1e-10, atol=1e-10)
     assert np.allclose(np.array(P_next), ekf.P, rtol=1e-10, atol=1e-10)
