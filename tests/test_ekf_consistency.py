@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.stats import chi2
+from scipy.stats import chi2, t as student
 
 from interception import ekf_step
 from interception import generated as G
@@ -33,8 +33,20 @@ SIGMA_V0 = 1.0
 
 
 def band(dof, runs=RUNS, p=0.95):
-    """The two-sided chi-square bounds of an average over ``runs`` of a dof-dimensional NEES/NIS."""
+    """The two-sided chi-square bounds of an average of ``runs`` independent
+    dof-dimensional NEES/NIS values: the average over the runs at one step, or
+    the average of independent innovations (a consistent filter's are white)."""
     return tuple(chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * runs) / runs)
+
+
+def mean_interval(values, p=0.95):
+    """The two-sided confidence interval of the overall mean of ``values`` [runs,
+    steps]: the steps of one run are correlated (the NEES of neighbouring steps
+    shares the error), the runs are independent, so the interval comes from the
+    spread of the per-run means (Student t with runs - 1 degrees of freedom)."""
+    per_run = np.asarray(values).mean(axis=1)
+    half = student.ppf((1 + p) / 2, per_run.size - 1) * per_run.std(ddof=1) / math.sqrt(per_run.size)
+    return per_run.mean() - half, per_run.mean() + half
 
 
 def commands(k):
@@ -120,16 +132,22 @@ def consistency(process, q_truth):
 
 # ---------------------------------------------------------------- consistency
 def test_derived_model_is_consistent_while_the_robot_turns():
-    """Truth with the filter's own white acceleration: average NEES (4 dof) and NIS (2 dof)
-    inside their 95 % chi-square bounds for 60 runs, overall and at most steps."""
+    """Truth with the filter's own white acceleration. Each quantity against its own
+    95 % interval: the NEES averaged over the 60 runs at each step inside the
+    chi-square band of 60 runs (4 dof) at most steps; the overall NEES mean's
+    confidence interval (from the independent runs) contains 4; the mean of all
+    NIS values (independent innovations, 2 dof) inside the chi-square band of
+    their number (about [1.96, 2.04] for 18,000 values)."""
     out = consistency("derived", Q)
     nees, nis = out["nees"], out["nis"][:, 0]
     low, high = band(4)
-    assert low < nees.mean() < high, nees.mean()
     per_step = nees.mean(axis=0)
     assert np.mean((per_step > low) & (per_step < high)) >= 0.9
-    low, high = band(2)
-    assert low < nis.mean() < high, nis.mean()
+    low, high = mean_interval(nees)
+    assert low < 4 < high, (low, high)
+    assert high - low < 0.5  # the interval is narrow enough to mean something
+    low, high = band(2, runs=nis.size)
+    assert low < nis.mean() < high, (nis.mean(), low, high)
 
 
 def test_paper_model_is_inconsistent_while_the_robot_turns():
@@ -146,9 +164,8 @@ def test_constant_velocity_truth_makes_the_derived_filter_conservative():
     """A walker of exactly constant velocity with q > 0 in the filter: NEES below the band
     (conservatism, not consistency); the paper's model is still above it."""
     derived, paper = consistency("derived", 0.0), consistency("paper", 0.0)
-    low, high = band(4)
-    assert derived["nees"][:, 15:].mean() < low
-    assert paper["nees"].mean() > high
+    assert mean_interval(derived["nees"][:, 15:])[1] < 4
+    assert mean_interval(paper["nees"])[0] > 4
 
 
 # ---------------------------------------------------------------- gating
@@ -337,7 +354,8 @@ def test_casadi_step_equals_filterpy(inputs, process, measurement):
     result = ekf.update(z, R if measurement == "cartesian" else None) if detected else ekf.update(None)
 
     step = ekf_step.step_function(process, measurement)
-    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate)
+    x_next, P_next, nis, accepted = step(x, P, z, noise, float(detected), v, omega, T_, config.q, config.gate,
+                                         config.clutter)
     assert bool(accepted) == (result.status == "accepted")
     assert np.allclose(np.array(x_next)[:, 0], ekf.x, rtol=1e-10, atol=1e-10)
     assert np.allclose(np.array(P_next), ekf.P, rtol=1e-10, atol=1e-10)
@@ -370,7 +388,7 @@ def test_casadi_episode_equals_filterpy(measurement):
     noise = np.tile(R, (1, n)) if measurement == "cartesian" else np.tile(np.reshape(config.noise, (3, 1)), (1, n))
     v, omega = np.array([commands(k - 1) for k in range(1, len(states))]).T
     x_all, P_all, nis, accepted = episode(x0, P0, np.array(zs).T, noise, np.array(detected)[None, :],
-                                          v[None, :], omega[None, :], T, Q, config.gate)
+                                          v[None, :], omega[None, :], T, Q, config.gate, config.clutter)
     assert np.allclose(np.array(x_all).T, np.array(xs), rtol=1e-10, atol=1e-10)
     assert np.allclose(np.array(P_all)[:, -4:], ekf.P, rtol=1e-10, atol=1e-12)
     assert 0 < np.sum(np.array(accepted)) < n  # some steps missed or rejected
