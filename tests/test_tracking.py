@@ -335,16 +335,14 @@ def test_the_batch_engine_equals_the_python_path_with_dropouts_and_clutter(engin
             assert result[key] == pytest.approx(want.metrics[key], abs=1e-9), key
 
 
-@pytest.mark.parametrize("name", ["eth_hotel.obsmat.txt", "ucy_zara01.obsmat.txt"])
+@pytest.mark.parametrize("name", ["eth_hotel", "ucy_zara01"])
 def test_every_recorded_person_is_approached_safely(name, engine):
     """Every person of both recorded scenes (the recorded-person start): the robot's
     own motion never brings it within d_stop - 0.05 m, it never drives on a stale
     or unconfirmed track, and no confirmed track is a phantom."""
-    from test_pedestrians import data_file
-
     from interception import pedestrians
 
-    path = data_file(name)
+    path = pedestrians.recording(name)
     tasks = [(scenarios.recorded(path, p, seed=p, min_duration=12.0), None, False)
              for p in pedestrians.people(path, 12.0)]
     results = batch.run(tasks, engine)
