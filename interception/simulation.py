@@ -61,7 +61,7 @@ class Episode:
     metrics: dict = field(default_factory=dict)
 
 
-def simulate(scenario, config=None, sensing=None, duration=None):
+def simulate(scenario, config=None, sensing=None, duration=None, controller=None):
     """Run one closed-loop episode of ``scenario``.
 
     Parameters
@@ -77,6 +77,10 @@ def simulate(scenario, config=None, sensing=None, duration=None):
         vty_R)``, ``summary() -> dict``.
     duration : float, optional
         Overrides the scenario's time limit, s.
+    controller : object, optional
+        Another controller (e.g. :func:`interception.interceptors.controller`):
+        ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``;
+        :class:`InterceptionController` of ``config`` by default.
 
     Returns
     -------
@@ -85,7 +89,9 @@ def simulate(scenario, config=None, sensing=None, duration=None):
     config = config or scenario.controller
     sensing = sensing or PerfectSensing()
     sensing.reset(scenario.seed)
-    controller = InterceptionController(config)
+    if controller is None:
+        controller = InterceptionController(config)
+    controller.reset()
     T = config.T
     steps = int(round((duration or scenario.duration) / T))
     pose = np.array(scenario.robot_start, float)

@@ -1,0 +1,60 @@
+"""An impact-angle-constrained guidance law, adapted to the unicycle and the stand-off.
+
+The energy-optimal law with a terminal heading constraint of Ryoo, Cho and
+Tahk ("Optimal guidance laws with terminal impact angle constraint", *J.
+Guidance, Control, and Dynamics* 28(4), 2005, 724-732; the linear solution
+of Kim and Grider, 1973): for a vehicle at speed V with heading gamma, the
+line of sight lambda to a stationary target and the desired final heading
+gamma_f, the lateral acceleration ``a = V / t_go (6 lambda - 4 gamma - 2 gamma_f)``
+brings it to the target with heading gamma_f and the least integral of a^2
+(linearised about the final line of sight). As a turn rate (omega = a / V)
+in the robot frame, with alpha = lambda - gamma the bearing of the target and
+sigma = gamma_f - gamma the desired heading relative to the current one:
+
+    omega = (6 alpha - 2 sigma) / t_go,    t_go = e / v_max.
+
+Adaptation: the target is the stand-off point d_stop (+ stop_margin) in front
+of the person, along their walking direction turned by beta, predicted over
+the time to go (the same prediction as ours: generated ``standoff_point``,
+``time_to_go``, ``predict_goal``): for a person walking straight that goal is
+at rest, the law's own case. gamma_f faces the person (generated
+``error_coordinates``). The speed is ``v_max cos(alpha)`` while the goal is
+ahead (0 behind), since a unicycle, unlike a missile, may slow down; t_go is
+kept above ``T`` so the law stays finite as e -> 0 (the safety stop acts first).
+"""
+
+import functools
+
+import casadi as ca
+
+from .. import generated as G
+from .. import policy as _policy
+from .interface import interceptor
+
+
+@functools.cache
+def law():
+    names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "v_max", "d_stop", "stop_margin", "v_walk_min", "v_plan",
+             "tau_max", "T")
+    x = {n: ca.SX.sym(n) for n in names}
+    xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
+    _, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
+    sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
+    s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
+    tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
+    g1, g2 = G.predict_goal(s1, s2, vtx, vty, tau)
+    e, alpha, theta_e, sigma, vt = G.error_coordinates(g1, g2, vtx, vty, x["beta"])
+    _, alpha0, theta_e0, sigma0, _ = G.error_coordinates(g1, g2, -g1, -g2, 0)
+    slow = vt < x["v_walk_min"]  # no walking direction: approach along the line of sight
+    alpha, theta_e, sigma = (ca.if_else(slow, a0, a) for a0, a in ((alpha0, alpha), (theta_e0, theta_e),
+                                                                   (sigma0, sigma)))
+    t_go = ca.fmax(e / x["v_max"], x["T"])
+    omega = (6 * alpha - 2 * sigma) / t_go
+    v = x["v_max"] * ca.fmax(ca.cos(alpha), 0)
+    return ca.Function("impact_angle_law", list(x.values()), [v, omega, _policy.APPROACH, e, alpha, theta_e, sigma],
+                       list(x), ["v", "omega", "mode", "e", "alpha", "theta_e", "sigma"])
+
+
+@functools.cache
+def function():
+    return interceptor("impact_angle", law())
