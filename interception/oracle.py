@@ -7,7 +7,8 @@ the arrival pose at the final time Tf:
 
 * ``"pose"`` (the default): the robot stands at the arrival band's distance
   D = d_stop + stop_margin + e_switch + v_max T in front of the person, along
-  their walking direction turned by beta, and faces them;
+  their walking direction turned by beta, and faces them (for a person slower
+  than v_walk_min, who has no walking direction, anywhere at D, facing them);
 * ``"bound"``: the robot is within D of the person at an approach-angle error
   of at most ``metrics.ANGLE_TOLERANCE``, heading free. This is what counts as
   an interception (:mod:`~interception.metrics`), so no controller that
@@ -55,7 +56,7 @@ N_START, N_MAX = 40, 320
 CERTIFICATE_TOLERANCE = (0.01, np.deg2rad(0.5))
 MODES = ("pose", "bound")
 #: Bump when the problem changes, so that cached results are recomputed.
-VERSION = 1
+VERSION = 2
 
 
 @dataclass
@@ -158,22 +159,32 @@ def solve(scenario, mode="pose", horizon=None, cache=True):
     return result
 
 
+def _walking(speed, c):
+    """1 for a person walking at v_walk_min or faster, 0 below half of it, smooth
+    between: a slower person has no walking direction (the controllers then
+    approach along the line of sight, and the metrics define no approach angle)."""
+    s = ca.fmin(ca.fmax((speed - c.v_walk_min / 2) / (c.v_walk_min / 2), 0), 1)
+    return s ** 2 * (3 - 2 * s)
+
+
 def _arrival(p, rx, ry, theta, c, mode):
     """The arrival conditions at Tf as casadi expressions: a list of (expression, low, high)."""
     px, py, vx, vy = p[0], p[1], p[2], p[3]
     speed = ca.sqrt(vx ** 2 + vy ** 2 + 1e-12)
     cb, sb = np.cos(c.beta), np.sin(c.beta)
     dx, dy = (cb * vx - sb * vy) / speed, (sb * vx + cb * vy) / speed  # walking direction turned by beta
+    w = _walking(speed, c)
     D = band(c)
-    if mode == "pose":
-        los_x, los_y = px - rx, py - ry
-        return [(rx - (px + D * dx), 0, 0), (ry - (py + D * dy), 0, 0),
-                (ca.cos(theta) * los_y - ca.sin(theta) * los_x, 0, 0),  # heading parallel to the line of sight
-                (ca.cos(theta) * los_x + ca.sin(theta) * los_y, 0, ca.inf)]  # and towards the person
-    ox, oy = rx - px, ry - py
+    ox, oy = rx - px, ry - py  # from the person to the robot
     r2 = ox ** 2 + oy ** 2
+    if mode == "pose":
+        return [(r2, D ** 2, D ** 2),
+                (w * (ox * dy - oy * dx), 0, 0),  # on the walking direction (turned by beta) ...
+                (ox * dx + oy * dy + (1 - w) * D, 0, ca.inf),  # ... in front of the person
+                (ca.cos(theta) * oy - ca.sin(theta) * ox, 0, 0),  # heading parallel to the line of sight
+                (-(ca.cos(theta) * ox + ca.sin(theta) * oy), 0, ca.inf)]  # and towards the person
     return [(r2, 0, D ** 2),
-            (ox * dx + oy * dy - ca.cos(metrics.ANGLE_TOLERANCE) * ca.sqrt(r2 + 1e-12), 0, ca.inf)]
+            (w * (ox * dx + oy * dy - ca.cos(metrics.ANGLE_TOLERANCE) * ca.sqrt(r2 + 1e-12)), 0, ca.inf)]
 
 
 def _rk4(x, u, dt):
@@ -313,16 +324,18 @@ def certificate_error(scenario, mode, controls, Tf):
             return [float("inf"), float("inf")]
     p, vel = positions[-1], velocities[-1]
     speed = np.hypot(*vel)
-    direction = vel / speed if speed > 0 else np.array([1.0, 0.0])
+    offset = pose[:2] - p
+    r = float(np.hypot(*offset))
+    los = np.arctan2(-offset[1], -offset[0])
+    facing = float(abs(np.angle(np.exp(1j * (los - pose[2])))))
+    D = band(c)
+    if speed < c.v_walk_min:  # no walking direction: on the band (and facing the person)
+        return [abs(r - D), facing] if mode == "pose" else [max(0.0, r - D), 0.0]
+    direction = vel / speed
     cb, sb = np.cos(c.beta), np.sin(c.beta)
     direction = np.array([cb * direction[0] - sb * direction[1], sb * direction[0] + cb * direction[1]])
-    D = band(c)
-    offset = pose[:2] - p
     if mode == "pose":
-        position_error = float(np.hypot(*(offset - D * direction)))
-        los = np.arctan2(-offset[1], -offset[0])
-        return [position_error, float(abs(np.angle(np.exp(1j * (los - pose[2])))))]
-    r = float(np.hypot(*offset))
+        return [float(np.hypot(*(offset - D * direction))), facing]
     angle = float(np.arccos(np.clip(offset @ direction / max(r, 1e-12), -1, 1)))
     return [max(0.0, r - D), max(0.0, angle - metrics.ANGLE_TOLERANCE)]
 
