@@ -1,0 +1,289 @@
+"""How the interceptors compare: on the same walkers, the same recorded people, against the oracle.
+
+Rows are interceptors (:mod:`interception.interceptors`), one per scenario:
+a synthetic walker over seeds 0 .. seeds-1 (camera + EKF; the same seeds for
+every interceptor, so the comparison is paired), or a recorded file over its
+people whose tracks last ``min_duration`` s or more (seed = person id). Per
+row: the success rate (an interception as :mod:`interception.metrics` defines
+it) with its 95 % Wilson interval; the mean arrival time with its 95 %
+confidence interval and, for a synthetic walker, its ratio to the oracle's
+minimum arrival time (:mod:`interception.oracle`, mode ``"pose"``); the mean
+|approach-angle error| at arrival with its interval; the closest true distance
+over all episodes; the control effort (the integral of omega^2 over the
+episode and the path length, means). For a recorded file, the oracle's rate:
+the share of the people it reaches before their track ends.
+
+The oracle's rate is a lower bound of what is possible, not an upper one: a
+person it finds no solution for may still be reachable (ipopt is a local
+solver). Where it does find one, the solution is certified by simulation.
+
+Policy interceptors (ours, the paper's design) run on the batch engine
+(:mod:`interception.batch`); the others through :func:`interception.simulation.simulate`
+with their controller object (the batch engine's step calls the policy itself).
+"""
+
+import math
+import multiprocessing
+import os
+import pathlib
+
+import numpy as np
+
+from . import batch, interceptors, metrics, oracle, pedestrians, scenarios, simulation
+
+#: The recorded files compared by default, looked for in the package's data folder.
+RECORDINGS = ("eth_hotel.obsmat.txt", "ucy_zara01.obsmat.txt")
+DATA = pathlib.Path(__file__).parent / "data"
+#: The interceptors compared by default.
+DEFAULT_INTERCEPTORS = interceptors.NAMES
+#: Tracks at least this long, s.
+MIN_DURATION = 12.0
+#: z of the 95 % intervals.
+Z95 = 1.959963984540054
+
+
+def recordings():
+    """The default recorded files that are present (``interception/data/``)."""
+    return [DATA / name for name in RECORDINGS if (DATA / name).exists()]
+
+
+def wilson(successes, n, z=Z95):
+    """The Wilson score interval (low, high) of a success rate."""
+    if n == 0:
+        return (None, None)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mean_ci(values):
+    """(mean, half-width of the 95 % interval) of a sample (Student t); (None, None) if empty."""
+    x = np.array([v for v in values if v is not None], float)
+    if x.size == 0:
+        return None, None
+    if x.size == 1:
+        return float(x[0]), None
+    from scipy import stats
+
+    return float(x.mean()), float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+
+
+def _episode_figures(ep):
+    """The figures of one episode that a row needs."""
+    m = ep.metrics
+    dt = np.diff(ep.t, append=ep.t[-1])
+    return {"intercepted": m["intercepted"], "arrived": m["arrived"], "arrival_time_s": m["arrival_time_s"],
+            "approach_angle_error_deg": m["approach_angle_error_deg"], "min_distance_m": m["min_distance_m"],
+            "omega_squared": float(np.sum(ep.command[:, 1] ** 2 * dt)), "path_length_m": m["path_length_m"]}
+
+
+def _python_episode(task):
+    """One episode through simulate with the interceptor's controller (a worker's task)."""
+    name, scenario, perfect, keep_path = task
+    spec = interceptors.get(name)
+    config = spec.configure(scenario.controller)
+    ctrl = spec.controller(scenario.controller)
+    ep = simulation.simulate(scenario, config, sensing=scenario.sensing(perfect), controller=ctrl)
+    out = _episode_figures(ep)
+    if hasattr(ctrl, "timing"):
+        out["solve_times"] = list(ctrl.solve_times)
+        out["fallbacks"] = ctrl.fallbacks
+        out["period"] = ctrl.every * config.T
+    if keep_path:
+        out["path"] = ep.pose[:, :2].tolist()
+    return out
+
+
+def _batch_episodes(name, tasks, perfect):
+    spec = interceptors.get(name)
+    jobs = [batch.Task(s, spec.configure(s.controller), perfect) for s, _ in tasks]
+    out = []
+    for (s, keep), ep in zip(tasks, batch.run_batch(jobs, rows=True)):
+        r = _episode_figures(ep)
+        if keep:
+            r["path"] = ep.pose[:, :2].tolist()
+        out.append(r)
+    return out
+
+
+def _run(name, tasks, perfect, processes):
+    """The figures of the episodes ``tasks`` ([(scenario, keep_path)]) with interceptor ``name``."""
+    if interceptors.get(name).policy:
+        return _batch_episodes(name, tasks, perfect)
+    jobs = [(name, s, perfect, keep) for s, keep in tasks]
+    processes = max(1, min(int(processes), len(jobs)))
+    if processes == 1:
+        return [_python_episode(j) for j in jobs]
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        return pool.map(_python_episode, jobs, chunksize=max(1, len(jobs) // (4 * processes)))
+
+
+def _row(name, label, runs, bound=None, oracle_rate=None):
+    n = len(runs)
+    wins = sum(bool(r["intercepted"]) for r in runs)
+    arrivals = [r["arrival_time_s"] for r in runs if r["arrived"]]
+    angles = [abs(r["approach_angle_error_deg"]) for r in runs
+              if r["arrived"] and r["approach_angle_error_deg"] is not None]
+    arrival, arrival_ci = mean_ci(arrivals)
+    angle, angle_ci = mean_ci(angles)
+    ratio = None
+    if bound is not None and arrivals:
+        ratio = float(np.mean(arrivals) / bound)
+    low, high = wilson(wins, n)
+    row = {
+        "interceptor": name, "scenario": label, "episodes": n,
+        "success_rate": wins / n if n else None, "success_rate_ci95": [low, high],
+        "oracle_success_rate": oracle_rate,
+        "arrival_time_s": arrival, "arrival_time_ci95_s": arrival_ci, "arrived": len(arrivals),
+        "bound_time_s": bound, "arrival_ratio_to_bound": ratio,
+        "approach_angle_error_deg": angle, "approach_angle_error_ci95_deg": angle_ci,
+        "min_distance_m": min((r["min_distance_m"] for r in runs), default=None),
+        "control_effort": {"omega_squared_rad2_per_s": float(np.mean([r["omega_squared"] for r in runs])),
+                           "path_length_m": float(np.mean([r["path_length_m"] for r in runs]))},
+    }
+    times = [t for r in runs for t in r.get("solve_times", ())]
+    if times:
+        t = np.array(times)
+        row["solve_time_s"] = {"solves": int(t.size), "median": float(np.median(t)),
+                               "p99": float(np.percentile(t, 99)), "max": float(t.max()),
+                               "period": max(r.get("period", 0.0) for r in runs),
+                               "fallbacks": int(sum(r.get("fallbacks", 0) for r in runs))}
+    return row
+
+
+def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTERCEPTORS, seeds=20,
+            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None):
+    """The comparison (module docstring): a list of rows, one per (interceptor, scenario).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Synthetic scenarios (:data:`interception.scenarios.SCENARIOS`).
+    tracks : sequence of path, optional
+        Recorded files (ETH/UCY obsmat); :func:`recordings` by default.
+    interceptor_names : sequence of str
+        :data:`interception.interceptors.NAMES`.
+    seeds : int
+        Seeded runs per synthetic scenario, >= 1.
+    min_duration : float
+        Only people whose tracks last this long or more, s.
+    perfect : bool
+        The true state instead of the camera + EKF.
+    processes : int
+        Worker processes for the interceptors that run in Python.
+    plots : path, optional
+        Write one figure per scenario here: the paths of all interceptors
+        (seed 0; a file's first person) and the oracle's.
+
+    Returns
+    -------
+    list of dict
+    """
+    if int(seeds) != seeds or seeds < 1:
+        raise ValueError(f"seeds must be a whole number >= 1, got {seeds!r}")
+    for n in interceptor_names:
+        interceptors.get(n)
+    synthetic = [scenarios.get(n) for n in names]
+    tracks = recordings() if tracks is None else [pathlib.Path(t) for t in tracks]
+    groups = []  # (label, [(scenario, keep_path)], bound, oracle_rate, oracle results)
+    for s in synthetic:
+        result = oracle.solve(s)
+        groups.append((s.name, [(s.replace(seed=k), k == 0) for k in range(int(seeds))],
+                       result.time_s if result.certified else None, None, [result]))
+    for path in tracks:
+        pedestrians.load(path)  # a bad file fails here
+        ids = pedestrians.people(path, min_duration)
+        people = [scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids]
+        results = [oracle.solve(s) for s in people]
+        rate = sum(r.reached for r in results) / len(results) if results else None
+        groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results))
+    rows, paths = [], {}
+    for name in interceptor_names:
+        for label, tasks, bound, rate, _ in groups:
+            if not tasks:
+                continue
+            runs = _run(name, tasks, perfect, processes)
+            rows.append(_row(name, label, runs, bound, rate))
+            paths[(name, label)] = runs[0].get("path")
+    if plots is not None:
+        for label, tasks, _, _, results in groups:
+            if tasks:
+                _plot(pathlib.Path(plots), label, tasks[0][0], {n: paths.get((n, label)) for n in interceptor_names},
+                      results[0])
+    return rows
+
+
+def _plot(directory, label, scenario, paths, result):
+    from .plotting import plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    longest = max((len(xy) for xy in paths.values() if xy is not None), default=0) * scenario.controller.T
+    positions, _ = scenario.walker.states(np.arange(0, min(scenario.duration, longest + 1.0), 0.1))
+    ax.plot(*positions.T, color="0.6", lw=1, ls="--", label="person")
+    ax.plot(*positions[0], marker="o", color="0.6", ms=4)
+    for name, xy in paths.items():
+        if xy is not None:
+            ax.plot(*np.asarray(xy).T, lw=1.2, label=name)
+    if result.found:
+        ax.plot(*oracle.path(result)[:, :2].T, color="k", lw=2, label=f"oracle ({result.time_s:.2f} s)")
+        ax.plot(*scenario.walker.state(result.time_s)[0], marker="x", color="k", ms=6)
+    ax.plot(*scenario.robot_start[:2], "ko", ms=4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{scenario.name}: paths (seed {scenario.seed})")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    out = directory / f"compare_{label.replace('#', '_').replace('.obsmat.txt', '')}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _f(x, digits, ci=None):
+    if x is None:
+        return "-"
+    return f"{x:.{digits}f}" + ("" if ci is None else f" ± {ci:.{digits}f}")
+
+
+def text(rows, markdown=False):
+    """The comparison as one table per scenario (aligned text or Markdown)."""
+    head = ["interceptor", "success", "arrival [s]", "/ oracle", "|angle err| [deg]", "closest [m]",
+            "∫ω² [rad²/s]", "path [m]"]
+    lines = []
+    for label in dict.fromkeys(r["scenario"] for r in rows):
+        part = [r for r in rows if r["scenario"] == label]
+        first = part[0]
+        title = f"{label}: {first['episodes']} episodes"
+        if first["bound_time_s"] is not None:
+            title += f"; oracle {first['bound_time_s']:.2f} s"
+        if first["oracle_success_rate"] is not None:
+            title += f"; oracle reaches {100 * first['oracle_success_rate']:.0f} %"
+        body = []
+        for r in part:
+            low, high = r["success_rate_ci95"]
+            body.append([r["interceptor"], f"{100 * r['success_rate']:.0f} % ({100 * low:.0f}-{100 * high:.0f})",
+                         _f(r["arrival_time_s"], 2, r["arrival_time_ci95_s"]), _f(r["arrival_ratio_to_bound"], 2),
+                         _f(r["approach_angle_error_deg"], 1, r["approach_angle_error_ci95_deg"]),
+                         _f(r["min_distance_m"], 2), _f(r["control_effort"]["omega_squared_rad2_per_s"], 2),
+                         _f(r["control_effort"]["path_length_m"], 1)])
+        if markdown:
+            lines += [f"**{title}**", "", "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+            lines += ["| " + " | ".join(b) + " |" for b in body]
+        else:
+            widths = [max(len(x) for x in col) for col in zip(head, *body)]
+            lines += [title] + ["  " + "  ".join(x.ljust(w) for x, w in zip(b, widths)).rstrip() for b in [head, *body]]
+        lines.append("")
+    lines.append("success: share intercepted (95 % Wilson interval); arrival and angle error: mean ± 95 % interval "
+                 "over the arrivals; / oracle: mean arrival over the oracle's minimum arrival time; ∫ω² and path: "
+                 "means per episode. The oracle's rate counts the people it reaches before their track ends: "
+                 "a person it finds no solution for may still be reachable (a local solver's failure is no proof).")
+    for r in rows:
+        if "solve_time_s" in r:
+            t = r["solve_time_s"]
+            lines.append(f"{r['interceptor']} on {r['scenario']}: {t['solves']} solves, median "
+                         f"{1e3 * t['median']:.1f} ms, p99 {1e3 * t['p99']:.1f} ms, max {1e3 * t['max']:.1f} ms "
+                         f"(period {1e3 * t['period']:.0f} ms); {t['fallbacks']} fallbacks to stop-and-face")
+    return "\n".join(lines)
