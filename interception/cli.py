@@ -6,6 +6,7 @@
     interception pedestrians FILE       every recorded person of an obsmat file
     interception sweep --param K=V ...  many episodes over a grid or sample of parameters (batch engine)
     interception regenerate [--check]   rewrite (or check) the generated casadi functions
+    interception compare [options]      interceptors against each other and the minimum-time oracle
 
 Invalid values exit with status 2 and one line naming the parameter and the
 allowed range.
@@ -182,10 +183,62 @@ def build_parser():
     swp.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
 
+    from . import compare, interceptors
+
+    cmp_ = sub.add_parser("compare", help="interceptors against each other and the minimum-time oracle",
+                          description="Rows are interceptors, one table per scenario: success rate, arrival time "
+                                      "and its ratio to the oracle's minimum, approach-angle error, closest "
+                                      "distance, control effort; for a recorded file the oracle's rate beside it. "
+                                      "Default: the Table I walkers and the recordings in the package's data "
+                                      "folder.")
+    cmp_.add_argument("--scenarios", type=_names(list(scenarios.SCENARIOS), "scenarios"), metavar="NAMES",
+                      help="comma-separated synthetic scenarios (default: %s)" % ",".join(scenarios.TABLE_I))
+    cmp_.add_argument("--track", action="append", metavar="FILE",
+                      help="a recorded ETH/UCY obsmat file (repeat for several)")
+    cmp_.add_argument("--interceptors", type=_names(list(interceptors.NAMES), "interceptors"), metavar="NAMES",
+                      help="comma-separated, of %s (default: all)" % ",".join(interceptors.NAMES))
+    cmp_.add_argument("--seeds", type=_count(1), default=20, help="seeded runs per synthetic scenario, >= 1 "
+                                                                  "(default: %(default)s)")
+    cmp_.add_argument("--min-duration", type=_number(8.0, what="a number of seconds"), default=compare.MIN_DURATION,
+                      help="only people whose track lasts at least this long, s, >= 8 (default: %(default)s)")
+    cmp_.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
+    cmp_.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
+    cmp_.add_argument("--plots", metavar="DIR", help="write the paths of every scenario here (PNG)")
+    out_ = cmp_.add_mutually_exclusive_group()
+    out_.add_argument("--json", action="store_true", help="print a JSON list, one object per (interceptor, scenario)")
+    out_.add_argument("--markdown", action="store_true", help="print Markdown tables")
+
     reg = sub.add_parser("regenerate", help="rewrite the generated casadi functions from derivations/",
                          description="Rewrite interception/generated/ from the sympy derivations.")
     reg.add_argument("--check", action="store_true", help="exit 1 and name what is stale instead of writing")
     return parser
+
+
+def _names(allowed, what):
+    def parse(text):
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if n not in allowed]
+        if bad or not names:
+            raise argparse.ArgumentTypeError(f"{what} must be a comma-separated list of {', '.join(allowed)}, "
+                                             f"got {text!r}")
+        return names
+    return parse
+
+
+def _compare(args):
+    from . import compare, scenarios
+
+    given = args.scenarios is not None or args.track is not None
+    names = args.scenarios or ([] if given else list(scenarios.TABLE_I))
+    tracks = args.track or ([] if given else None)
+    kwargs = {} if args.interceptors is None else {"interceptor_names": args.interceptors}
+    rows = compare.compare(names, tracks, seeds=args.seeds, min_duration=args.min_duration,
+                           perfect=args.perfect_sensing, processes=args.processes, plots=args.plots, **kwargs)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        print(compare.text(rows, markdown=args.markdown))
+    return 0
 
 
 def _simulate(args):
@@ -327,6 +380,8 @@ def main(argv=None):
             return _pedestrians(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "compare":
+            return _compare(args)
         return _regenerate(args)
     except ValueError as exc:  # a parameter out of range that only the model can tell
         print(f"interception {args.command}: error: {exc}", file=sys.stderr)
