@@ -31,12 +31,13 @@ class Interceptor:
     configure: Callable  #: ControllerConfig -> ControllerConfig
     policy: bool = False  #: the policy itself: the batch engine runs it
 
-    def controller(self, config):
-        """A controller object for ``config`` (the scenario's settings)."""
+    def controller(self, config, **options):
+        """A controller object for ``config`` (the scenario's settings);
+        ``options`` go to :class:`~interception.interceptors.mpc.MPCController`."""
         config = self.configure(config)
         if self.function is None:
             from . import mpc
-            return mpc.MPCController(config)
+            return mpc.MPCController(config, **options)
         return Controller(self.function(), config)
 
 
@@ -70,9 +71,10 @@ def get(name):
         raise ValueError(f"interceptor must be one of {', '.join(NAMES)}, got {name!r}") from None
 
 
-def controller(name, config):
-    """A controller object of interceptor ``name`` with the settings ``config``."""
-    return get(name).controller(config)
+def controller(name, config, **options):
+    """A controller object of interceptor ``name`` with the settings ``config``
+    (``options``: the MPC's, e.g. ``every``, ``realtime``)."""
+    return get(name).controller(config, **options)
 
 
 __all__ = ["INTERCEPTORS", "NAMES", "OUTPUTS", "Controller", "Interceptor", "controller", "envelope_function",

@@ -1,0 +1,137 @@
+"""The interceptors: one interface, one envelope, each one intercepting within the limits."""
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from interception import InterceptionController, interceptors, policy, scenarios, simulation
+from interception.interceptors import interface, mpc
+
+CLOSED_FORM = ("ours", "ours-no-prediction", "paper", "paper-no-prediction", "pursuit", "png", "impact-angle")
+
+
+def _episode(name, scenario, perfect=True):
+    spec = interceptors.get(name)
+    options = {"realtime": False} if name == "mpc" else {}  # a test does not depend on the machine's load
+    return simulation.simulate(scenario, spec.configure(scenario.controller), sensing=scenario.sensing(perfect),
+                               controller=spec.controller(scenario.controller, **options))
+
+
+def _parameters(config):
+    return dict(zip(policy.PARAMETERS, InterceptionController(config).parameters))
+
+
+@pytest.mark.parametrize("name", ["ours", "paper-no-prediction"])
+def test_policy_through_the_interface_is_the_policy(name):
+    """ours / paper wrapped in the envelope drive exactly as the InterceptionController does."""
+    s = scenarios.get("sine-low")
+    config = interceptors.get(name).configure(s.controller)
+    reference = simulation.simulate(s, config, sensing=s.sensing())
+    wrapped = _episode(name, s, perfect=False)
+    np.testing.assert_allclose(wrapped.pose, reference.pose, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(wrapped.mode, reference.mode)
+
+
+@settings(max_examples=200)
+@given(xi1=st.floats(-12, 12), xi2=st.floats(-12, 12), vx=st.floats(-1.5, 1.5), vy=st.floats(-1.5, 1.5),
+       v_prev=st.floats(0, 1), stopped=st.booleans())
+def test_envelope_leaves_the_policy_unchanged(xi1, xi2, vx, vy, v_prev, stopped):
+    p = _parameters(scenarios.get("straight").controller)
+    x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": v_prev, "omega_prev": 0.0,
+         "stopped": float(stopped), **p}
+    raw = policy.policy().call(x)
+    out = interceptors.get("ours").function().call(x)
+    for n in ("v", "omega", "mode"):
+        assert float(out[n]) == pytest.approx(float(raw[n]), abs=1e-12)
+
+
+@settings(max_examples=200)
+@given(xi1=st.floats(-12, 12), xi2=st.floats(-12, 12), vx=st.floats(-1.5, 1.5), vy=st.floats(-1.5, 1.5),
+       v_raw=st.floats(-50, 50), omega_raw=st.floats(-50, 50), stopped=st.booleans())
+def test_envelope_bounds_any_command(xi1, xi2, vx, vy, v_raw, omega_raw, stopped):
+    """Whatever a law asks for: within the limits, the brake near the person, v = 0 in the band or once stopped."""
+    c = scenarios.get("straight").controller
+    x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": 0.0, "omega_prev": 0.0,
+         "stopped": float(stopped), **_parameters(c)}
+    out = interface.envelope_function().call({**x, "v_raw": v_raw, "omega_raw": omega_raw,
+                                              "mode_raw": policy.APPROACH})
+    v, omega, mode = (float(out[n]) for n in ("v", "omega", "mode"))
+    distance = np.hypot(xi1, xi2)
+    assert abs(v) <= c.v_max * (1 + 1e-12) and abs(omega) <= c.omega_max * (1 + 1e-12)
+    assert abs(v) <= max(c.brake * (distance - c.d_stop), 1e-9) * (1 + 1e-12)
+    in_band = distance <= c.d_stop + c.stop_margin + c.e_switch + c.v_max * c.T
+    assert (mode == policy.STOP) == (in_band or stopped)
+    if in_band or stopped:
+        assert v == 0.0
+
+
+def test_unknown_input_of_a_law_is_refused():
+    law = ca.Function("bad", [ca.SX.sym("range_rate")], [0, 0, 0], ["range_rate"], ["v", "omega", "mode"])
+    with pytest.raises(ValueError, match="range_rate"):
+        interface.interceptor("bad", law)
+
+
+def test_unknown_interceptor():
+    with pytest.raises(ValueError, match="interceptor must be one of"):
+        interceptors.get("lqr")
+
+
+#: Whether the interceptor is meant to arrive from the specified angle (pursuit and PNG are not).
+ANGLE = {"ours": True, "impact-angle": True, "mpc": True}
+
+
+@pytest.mark.parametrize("name", CLOSED_FORM + ("mpc",))
+@settings(max_examples=4)
+@given(x=st.floats(-1.5, 1.5), y=st.floats(-1.5, 1.5), heading=st.floats(-0.5, 0.5))
+def test_intercepts_the_straight_walker(name, x, y, heading):
+    """From start poses near the scenario's: arrives (from the specified angle where the law aims
+    for one), within the limits, and never closer than d_stop."""
+    s = scenarios.get("straight").replace(robot_start=(x, y, heading), duration=20.0)
+    ep = _episode(name, s)
+    c = s.controller
+    assert ep.metrics["arrived"], ep.metrics
+    if ANGLE.get(name):
+        assert ep.metrics["intercepted"], ep.metrics
+    assert np.all(np.abs(ep.command[:, 0]) <= c.v_max * (1 + 1e-9))
+    assert np.all(np.abs(ep.command[:, 1]) <= c.omega_max * (1 + 1e-9))
+    assert ep.metrics["min_distance_m"] >= c.d_stop
+
+
+def test_mpc_falls_back_to_stop_and_face_when_the_solver_fails():
+    """Injected failures: every command is the stop-and-face fallback (v = 0, turning towards the person)."""
+    s = scenarios.get("straight")
+    ctrl = mpc.MPCController(s.controller, every=1, fail=lambda k: True)
+    for xi in ((6.0, 3.0), (6.0, -3.0), (4.0, 0.5)):
+        cmd = ctrl(xi[0], xi[1], 0.0, -1.2)
+        assert cmd.v == 0.0
+        assert np.sign(cmd.omega) == np.sign(np.arctan2(xi[1], xi[0]))
+        assert abs(cmd.omega) <= s.controller.omega_max
+    assert ctrl.failures == ctrl.fallbacks == 3
+    ep = simulation.simulate(s, controller=mpc.MPCController(s.controller, fail=lambda k: True))
+    assert not ep.metrics["arrived"]
+    assert np.all(ep.command[:, 0] == 0.0)  # never moves towards the person
+    np.testing.assert_array_equal(ep.pose[:, :2], np.zeros((len(ep.t), 2)))  # it stays where it started
+
+
+def test_mpc_falls_back_when_late_and_recovers():
+    """A solve that overruns its period (a clock that jumps 1 s per reading) is discarded."""
+    ticks = iter(np.arange(0, 1000, 0.5))
+    s = scenarios.get("straight")
+    late = mpc.MPCController(s.controller, every=1, clock=lambda: next(ticks))
+    cmd = late(6.0, 3.0, 0.0, -1.2)
+    assert cmd.v == 0.0 and late.late == 1 and late.failures == 0
+    ok = mpc.MPCController(s.controller, every=1, realtime=False)  # no wall clock in a test
+    cmd = ok(6.0, 3.0, 0.0, -1.2)
+    assert ok.fallbacks == 0 and cmd.v > 0 and abs(cmd.omega) <= s.controller.omega_max
+    # failures at some solves only: the controller still arrives
+    flaky = mpc.MPCController(s.controller, realtime=False, fail=lambda k: k % 3 == 0)
+    ep = simulation.simulate(s, controller=flaky)
+    assert ep.metrics["arrived"] and flaky.failures > 0
+    assert ep.metrics["min_distance_m"] >= s.controller.d_stop
+
+
+def test_mpc_solve_period_is_checked():
+    with pytest.raises(ValueError, match="every"):
+        mpc.MPCController(scenarios.get("straight").controller, every=0)
