@@ -283,21 +283,21 @@ def _solve(scenario, mode, horizon, person, grid, values):
         result.message = (f"no solution found from {len(_guesses(scenario, horizon, grid, values))} initial guesses "
                           f"(not a proof that none exists)")
         return result
-    refinement = [(N, best[2])]
+    refinement = [[N, best[2]]]
     while N < N_MAX:
         X0, U0 = _refine(best[0], best[1], N)
         out = _one(scenario, mode, horizon, person, 2 * N, (X0, U0, best[2]))
         if out is None:
             break
         N, previous, best = 2 * N, best[2], out
-        refinement.append((N, best[2]))
+        refinement.append([N, best[2]])
         if abs(best[2] - previous) <= REFINE_TOLERANCE * best[2]:
             break
     X, U, Tf = best
     result.found, result.time_s, result.intervals, result.refinement = True, Tf, N, refinement
     result.t = list(np.linspace(0, Tf, N + 1))
     result.pose, result.controls = X.T.tolist(), U.T.tolist()
-    result.certificate_error = certificate_error(scenario, mode, U.T, Tf)
+    result.certificate_error = [float(e) for e in certificate_error(scenario, mode, U.T, Tf)]
     result.certified = bool(result.certificate_error[0] <= CERTIFICATE_TOLERANCE[0]
                             and result.certificate_error[1] <= CERTIFICATE_TOLERANCE[1])
     result.message = "certified" if result.certified else "the exact simulation misses the arrival condition"
