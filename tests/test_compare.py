@@ -1,0 +1,90 @@
+"""interception compare: the rows, their intervals, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from interception import cli, compare, pedestrians
+
+KEYS = {"interceptor", "scenario", "episodes", "success_rate", "oracle_success_rate", "arrival_time_s",
+        "bound_time_s", "arrival_ratio_to_bound", "approach_angle_error_deg", "min_distance_m", "control_effort"}
+
+
+def recording(name):
+    """A recorded file in the package's data folder, or skip."""
+    path = compare.DATA / name
+    if not path.exists():
+        pytest.skip(f"{name} is not in {compare.DATA}")
+    return path
+
+
+@pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (10, 10), (17, 20), (1, 1)])
+def test_wilson_interval(k, n):
+    ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
+    assert compare.wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-9)
+
+
+def test_mean_interval():
+    x = [1.0, 2.0, 4.0, 7.0]
+    mean, half = compare.mean_ci(x)
+    low, high = stats.t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=stats.sem(x))
+    assert mean == pytest.approx(3.5) and half == pytest.approx((high - low) / 2)
+    assert compare.mean_ci([None]) == (None, None)
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return compare.compare(["straight"], tracks=[pedestrians.RECORDED_TRACK], interceptor_names=("ours", "png"),
+                           seeds=2, min_duration=8.0)
+
+
+def test_rows(rows):
+    assert [(r["interceptor"], r["scenario"]) for r in rows] == [
+        ("ours", "straight"), ("ours", pedestrians.RECORDED_TRACK.name),
+        ("png", "straight"), ("png", pedestrians.RECORDED_TRACK.name)]
+    for r in rows:
+        assert KEYS <= set(r)
+        assert 0 <= r["success_rate"] <= 1
+        low, high = r["success_rate_ci95"]
+        assert low <= r["success_rate"] <= high
+        assert r["min_distance_m"] >= 1.0  # d_stop
+    synthetic, recorded = rows[0], rows[1]
+    assert synthetic["episodes"] == 2 and synthetic["oracle_success_rate"] is None
+    assert synthetic["arrival_ratio_to_bound"] == pytest.approx(synthetic["arrival_time_s"] / synthetic["bound_time_s"])
+    assert synthetic["bound_time_s"] == pytest.approx(5.18, rel=0.01)
+    assert recorded["episodes"] == 1 and recorded["oracle_success_rate"] == 1.0 and recorded["bound_time_s"] is None
+    text = compare.text(rows, markdown=True)
+    assert "| ours |" in text and "no proof" in text
+
+
+def test_cli_json_and_plots(tmp_path, capsys):
+    assert cli.main(["compare", "--scenarios", "straight", "--interceptors", "pursuit", "--seeds", "1", "--json",
+                     "--plots", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out) == 1 and KEYS <= set(out[0]) and out[0]["interceptor"] == "pursuit"
+    assert (tmp_path / "compare_straight.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, word", [(["--interceptors", "lqr"], "interceptors"), (["--seeds", "0"], "seeds"),
+                                        (["--scenarios", "nowhere"], "scenarios")])
+def test_cli_bad_arguments(argv, word, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["compare", *argv])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert word in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_bad_file(capsys):
+    assert cli.main(["compare", "--track", "/no/such/file", "--interceptors", "png"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be read" in err and len(err.strip().splitlines()) == 1
+
+
+def test_shipped_recordings_have_people():
+    """The default files, where present, have people with tracks of 12 s or more."""
+    for name in compare.RECORDINGS:
+        path = recording(name)
+        assert len(pedestrians.people(path, compare.MIN_DURATION)) > 0
