@@ -119,6 +119,16 @@ def _run(name, tasks, perfect, processes):
         return pool.map(_python_episode, jobs, chunksize=max(1, len(jobs) // (4 * processes)))
 
 
+def oracles(scenario_list, processes=1):
+    """:func:`interception.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
+    scenario_list = list(scenario_list)
+    processes = max(1, min(int(processes), len(scenario_list)))
+    if processes == 1:
+        return [oracle.solve(s) for s in scenario_list]
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        return pool.map(oracle.solve, scenario_list, chunksize=1)
+
+
 def _row(name, label, runs, bound=None, oracle_rate=None):
     n = len(runs)
     wins = sum(bool(r["intercepted"]) for r in runs)
@@ -195,7 +205,7 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         pedestrians.load(path)  # a bad file fails here
         ids = pedestrians.people(path, min_duration)
         people = [scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids]
-        results = [oracle.solve(s) for s in people]
+        results = oracles(people, processes)
         rate = sum(r.reached for r in results) / len(results) if results else None
         groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results))
     rows, paths = [], {}
@@ -214,10 +224,11 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     return rows
 
 
-def _plot(directory, label, scenario, paths, result):
+def figure_paths(scenario, paths, result):
+    """The paths of the interceptors (``{name: (M, 2) array or None}``) and of the
+    oracle (an :class:`~interception.oracle.OracleResult`) with the person's, on one figure."""
     from .plotting import plt
 
-    directory.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
     longest = max((len(xy) for xy in paths.values() if xy is not None), default=0) * scenario.controller.T
     positions, _ = scenario.walker.states(np.arange(0, min(scenario.duration, longest + 1.0), 0.1))
@@ -226,7 +237,7 @@ def _plot(directory, label, scenario, paths, result):
     for name, xy in paths.items():
         if xy is not None:
             ax.plot(*np.asarray(xy).T, lw=1.2, label=name)
-    if result.found:
+    if result is not None and result.found:
         ax.plot(*oracle.path(result)[:, :2].T, color="k", lw=2, label=f"oracle ({result.time_s:.2f} s)")
         ax.plot(*scenario.walker.state(result.time_s)[0], marker="x", color="k", ms=6)
     ax.plot(*scenario.robot_start[:2], "ko", ms=4)
@@ -236,6 +247,14 @@ def _plot(directory, label, scenario, paths, result):
     ax.set_title(f"{scenario.name}: paths (seed {scenario.seed})")
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
+    return fig
+
+
+def _plot(directory, label, scenario, paths, result):
+    from .plotting import plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    fig = figure_paths(scenario, paths, result)
     out = directory / f"compare_{label.replace('#', '_').replace('.obsmat.txt', '')}.png"
     fig.savefig(out, dpi=110)
     plt.close(fig)
