@@ -8,6 +8,7 @@ chapters:
   - file: estimation
   - file: prediction
   - file: results
+  - file: comparison
   - file: verification
   - file: usage
   - file: api

@@ -267,9 +267,10 @@ def _f(x, digits, ci=None):
     return f"{x:.{digits}f}" + ("" if ci is None else f" ± {ci:.{digits}f}")
 
 
-def text(rows, markdown=False):
-    """The comparison as one table per scenario (aligned text or Markdown)."""
-    head = ["interceptor", "success", "arrival [s]", "/ oracle", "|angle err| [deg]", "closest [m]",
+def text(rows, markdown=False, notes=True):
+    """The comparison as one table per scenario (aligned text or Markdown),
+    with the notes on what the columns mean and the MPC's solve times."""
+    head = ["interceptor", "success", "arrival [s]", "/ oracle", "angle error [deg]", "closest [m]",
             "∫ω² [rad²/s]", "path [m]"]
     lines = []
     for label in dict.fromkeys(r["scenario"] for r in rows):
@@ -295,8 +296,11 @@ def text(rows, markdown=False):
             widths = [max(len(x) for x in col) for col in zip(head, *body)]
             lines += [title] + ["  " + "  ".join(x.ljust(w) for x, w in zip(b, widths)).rstrip() for b in [head, *body]]
         lines.append("")
+    if not notes:
+        return "\n".join(lines).rstrip()
     lines.append("success: share intercepted (95 % Wilson interval); arrival and angle error: mean ± 95 % interval "
-                 "over the arrivals; / oracle: mean arrival over the oracle's minimum arrival time; ∫ω² and path: "
+                 "over the arrivals (angle error: its absolute value); / oracle: mean arrival over the oracle's minimum "
+                 "arrival time (below 1 for an arrival away from the exact head-on pose); ∫ω² and path: "
                  "means per episode. The oracle's rate counts the people it reaches before their track ends: "
                  "a person it finds no solution for may still be reachable (a local solver's failure is no proof).")
     for r in rows:
