@@ -7,7 +7,8 @@ people whose tracks last ``min_duration`` s or more (seed = person id). Per
 row: the success rate (an interception as :mod:`interception.metrics` defines
 it) with its 95 % Wilson interval; the mean arrival time with its 95 %
 confidence interval and, for a synthetic walker, its ratio to the oracle's
-minimum arrival time (:mod:`interception.oracle`, mode ``"pose"``); the mean
+minimum arrival time (:mod:`interception.oracle`, mode ``"pose"``; for a
+recorded file the mean of each person's ratio, over the people it reaches); the mean
 |approach-angle error| at arrival with its interval; the closest true distance
 over all episodes; the control effort (the integral of omega^2 over the
 episode and the path length, means). For a recorded file, the oracle's rate:
@@ -129,7 +130,7 @@ def oracles(scenario_list, processes=1):
         return pool.map(oracle.solve, scenario_list, chunksize=1)
 
 
-def _row(name, label, runs, bound=None, oracle_rate=None):
+def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
     n = len(runs)
     wins = sum(bool(r["intercepted"]) for r in runs)
     arrivals = [r["arrival_time_s"] for r in runs if r["arrived"]]
@@ -137,9 +138,10 @@ def _row(name, label, runs, bound=None, oracle_rate=None):
               if r["arrived"] and r["approach_angle_error_deg"] is not None]
     arrival, arrival_ci = mean_ci(arrivals)
     angle, angle_ci = mean_ci(angles)
-    ratio = None
-    if bound is not None and arrivals:
-        ratio = float(np.mean(arrivals) / bound)
+    # the mean of arrival / oracle over the arrivals with a certified oracle (one bound, or one per person)
+    bounds = [bound] * n if bounds is None else bounds
+    ratios = [r["arrival_time_s"] / b for r, b in zip(runs, bounds) if r["arrived"] and b is not None]
+    ratio = float(np.mean(ratios)) if ratios else None
     low, high = wilson(wins, n)
     row = {
         "interceptor": name, "scenario": label, "episodes": n,
@@ -199,25 +201,27 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     groups = []  # (label, [(scenario, keep_path)], bound, oracle_rate, oracle results)
     for s in synthetic:
         result = oracle.solve(s)
-        groups.append((s.name, [(s.replace(seed=k), k == 0) for k in range(int(seeds))],
-                       result.time_s if result.certified else None, None, [result]))
+        bound = result.time_s if result.certified else None
+        groups.append((s.name, [(s.replace(seed=k), k == 0) for k in range(int(seeds))], bound, None, [result],
+                       None))
     for path in tracks:
         pedestrians.load(path)  # a bad file fails here
         ids = pedestrians.people(path, min_duration)
         people = [scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids]
         results = oracles(people, processes)
         rate = sum(r.reached for r in results) / len(results) if results else None
-        groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results))
+        groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results,
+                       [r.time_s if r.reached else None for r in results]))
     rows, paths = [], {}
     for name in interceptor_names:
-        for label, tasks, bound, rate, _ in groups:
+        for label, tasks, bound, rate, _, bounds in groups:
             if not tasks:
                 continue
             runs = _run(name, tasks, perfect, processes)
-            rows.append(_row(name, label, runs, bound, rate))
+            rows.append(_row(name, label, runs, bound, rate, bounds))
             paths[(name, label)] = runs[0].get("path")
     if plots is not None:
-        for label, tasks, _, _, results in groups:
+        for label, tasks, _, _, results, _ in groups:
             if tasks:
                 _plot(pathlib.Path(plots), label, tasks[0][0], {n: paths.get((n, label)) for n in interceptor_names},
                       results[0])
@@ -300,7 +304,8 @@ def text(rows, markdown=False, notes=True):
         return "\n".join(lines).rstrip()
     lines.append("success: share intercepted (95 % Wilson interval); arrival and angle error: mean ± 95 % interval "
                  "over the arrivals (angle error: its absolute value); / oracle: mean arrival over the oracle's minimum "
-                 "arrival time (below 1 for an arrival away from the exact head-on pose); ∫ω² and path: "
+                 "arrival time (per person for a recorded file; below 1 for an arrival away from the exact head-on pose); "
+                 "∫ω² and path: "
                  "means per episode. The oracle's rate counts the people it reaches before their track ends: "
                  "a person it finds no solution for may still be reachable (a local solver's failure is no proof).")
     for r in rows:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from interception import cli, compare, pedestrians
+from interception import cli, compare, oracle, pedestrians, scenarios
 
 KEYS = {"interceptor", "scenario", "episodes", "success_rate", "oracle_success_rate", "arrival_time_s",
         "bound_time_s", "arrival_ratio_to_bound", "approach_angle_error_deg", "min_distance_m", "control_effort"}
@@ -55,6 +55,8 @@ def test_rows(rows):
     assert synthetic["arrival_ratio_to_bound"] == pytest.approx(synthetic["arrival_time_s"] / synthetic["bound_time_s"])
     assert synthetic["bound_time_s"] == pytest.approx(5.18, rel=0.01)
     assert recorded["episodes"] == 1 and recorded["oracle_success_rate"] == 1.0 and recorded["bound_time_s"] is None
+    person = oracle.solve(scenarios.recorded(pedestrians.RECORDED_TRACK, pedestrians.RECORDED_PERSON, min_duration=8.0))
+    assert recorded["arrival_ratio_to_bound"] == pytest.approx(recorded["arrival_time_s"] / person.time_s)
     text = compare.text(rows, markdown=True)
     assert "| ours |" in text and "no proof" in text
 
