@@ -35,9 +35,11 @@ def test_mean_interval():
 
 
 @pytest.fixture(scope="module")
-def rows():
-    return compare.compare(["straight"], tracks=[pedestrians.RECORDED_TRACK], interceptor_names=("ours", "png"),
-                           seeds=2, min_duration=8.0)
+def rows(tmp_path_factory):
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("INTERCEPTION_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield compare.compare(["straight"], tracks=[pedestrians.RECORDED_TRACK], interceptor_names=("ours", "png"),
+                              seeds=2, min_duration=8.0)
 
 
 def test_rows(rows):
@@ -55,13 +57,15 @@ def test_rows(rows):
     assert synthetic["arrival_ratio_to_bound"] == pytest.approx(synthetic["arrival_time_s"] / synthetic["bound_time_s"])
     assert synthetic["bound_time_s"] == pytest.approx(5.18, rel=0.01)
     assert recorded["episodes"] == 1 and recorded["oracle_success_rate"] == 1.0 and recorded["bound_time_s"] is None
-    person = oracle.solve(scenarios.recorded(pedestrians.RECORDED_TRACK, pedestrians.RECORDED_PERSON, min_duration=8.0))
+    person = oracle.solve(scenarios.recorded(pedestrians.RECORDED_TRACK, pedestrians.RECORDED_PERSON, min_duration=8.0),
+                          cache=False)
     assert recorded["arrival_ratio_to_bound"] == pytest.approx(recorded["arrival_time_s"] / person.time_s)
     text = compare.text(rows, markdown=True)
     assert "| ours |" in text and "no proof" in text
 
 
-def test_cli_json_and_plots(tmp_path, capsys):
+def test_cli_json_and_plots(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
     assert cli.main(["compare", "--scenarios", "straight", "--interceptors", "pursuit", "--seeds", "1", "--json",
                      "--plots", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
