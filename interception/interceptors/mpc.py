@@ -162,7 +162,7 @@ class MPCController(Controller):
         x = {**self._parameters, **self.inputs(float(xi1), float(xi2), float(vtx_R), float(vty_R), **extra),
              "xi1": float(xi1), "xi2": float(xi2), "vtx_R": float(vtx_R), "vty_R": float(vty_R)}
         if self._stopped:
-            raw = (0.0, 0.0, _policy.STOP)  # the envelope turns to face the person
+            raw = (0.0, 0.0, _policy.APPROACH)  # latched: the envelope turns to face the person
         elif self._k % self.every == 0 or self._held is None:
             raw = self._solve(x)
             if raw is None:  # stop and face the person
@@ -175,8 +175,6 @@ class MPCController(Controller):
         else:
             raw = self._held
         self._k += 1
-        if raw[2] == _policy.STOP:
-            raw = (0.0, 0.0, _policy.APPROACH)
         out = self._envelope.call({**{n: x[n] for n in self._envelope.name_in() if n in x},
                                    "v_raw": raw[0], "omega_raw": raw[1], "mode_raw": raw[2]})
         out.update(e=np.nan, alpha=np.nan, theta_e=np.nan, sigma=np.nan)
