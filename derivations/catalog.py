@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import approach, control, error_system, estimation, kinematics, lyapunov, prediction
+from . import approach, baselines, control, error_system, estimation, kinematics, lyapunov, prediction
 from .error_system import omega_star, u1, u2
 from .symbols import (
     alpha, beta, dt, e, k1, k2, omega, omega_max, sigma, tau, theta, theta_e,
@@ -239,6 +239,20 @@ SPECS = SPECS + (
          "An angle wrapped to (-pi, pi].",
          (_p("angle", estimation.angle, "rad"),),
          (_p("wrapped", estimation.wrapped_angle, "rad"),)),
+    Spec("pursuit_law", "baseline: pure pursuit",
+         "Velocity pursuit: omega = k2 alpha onto the line of sight, v = v_max max(cos alpha, 0).",
+         (_p("alpha", alpha, "rad"), _p("v_max", v_max, "m/s"), GAINS[1]),
+         (_p("v", baselines.pursuit["v"], "m/s"), _p("omega", baselines.pursuit["omega"], "rad/s"))),
+    Spec("png_law", "baseline: proportional navigation",
+         "omega = N lambda_dot, lambda_dot = (xi1 vty_R - xi2 (vtx_R - v)) / |xi|^2, the line-of-sight rate in F_W.",
+         RELATIVE + (_p("v", v, "m/s"), _p("N", baselines.N_nav, "1")),
+         (_p("omega", baselines.png["omega"], "rad/s"), _p("los_rate", baselines.los_rate, "rad/s"))),
+    Spec("impact_angle_law", "baseline: impact-angle guidance",
+         "Ryoo, Cho, Tahk (2005): omega = (6 alpha - 2 sigma) / t_go, t_go = max(e / v_max, T); "
+         "v = v_max max(cos alpha, 0).",
+         (_p("e", e, "m"), _p("alpha", alpha, "rad"), _p("sigma", sigma, "rad"), _p("v_max", v_max, "m/s"),
+          _p("T", T_sym, "s")),
+         (_p("v", baselines.impact_angle["v"], "m/s"), _p("omega", baselines.impact_angle["omega"], "rad/s"))),
 )
 
 BY_NAME = {s.name: s for s in SPECS}

@@ -11,7 +11,9 @@ brings it to the target with heading gamma_f and the least integral of a^2
 in the robot frame, with alpha = lambda - gamma the bearing of the target and
 sigma = gamma_f - gamma the desired heading relative to the current one:
 
-    omega = (6 alpha - 2 sigma) / t_go,    t_go = e / v_max.
+    omega = (6 alpha - 2 sigma) / t_go,    t_go = e / v_max
+
+(generated ``impact_angle_law``, ``derivations/baselines.py``).
 
 Adaptation: the target is the stand-off point d_stop (+ stop_margin) in front
 of the person, along their walking direction turned by beta, predicted over
@@ -48,9 +50,7 @@ def law():
     slow = vt < x["v_walk_min"]  # no walking direction: approach along the line of sight
     alpha, theta_e, sigma = (ca.if_else(slow, a0, a) for a0, a in ((alpha0, alpha), (theta_e0, theta_e),
                                                                    (sigma0, sigma)))
-    t_go = ca.fmax(e / x["v_max"], x["T"])
-    omega = (6 * alpha - 2 * sigma) / t_go
-    v = x["v_max"] * ca.fmax(ca.cos(alpha), 0)
+    v, omega = G.impact_angle_law(e, alpha, sigma, x["v_max"], x["T"])
     return ca.Function("impact_angle_law", list(x.values()), [v, omega, _policy.APPROACH, e, alpha, theta_e, sigma],
                        list(x), ["v", "omega", "mode", "e", "alpha", "theta_e", "sigma"])
 

@@ -3,7 +3,7 @@
 ``omega = N * lambda_dot`` at constant speed ``v = v_max``, with the
 line-of-sight rate in the world frame from the relative estimate,
 ``lambda_dot = (xi1 vty_R - xi2 (vtx_R - v)) / |xi|^2`` (v the robot's speed,
-the previous command), and the navigation constant ``N = 3``
+the previous command; generated ``png_law``, ``derivations/baselines.py``), and the navigation constant ``N = 3``
 (``NAVIGATION_CONSTANT``), the usual choice (Zarchan, *Tactical and Strategic
 Missile Guidance*, 6th ed., AIAA 2012, ch. 2: N = 3 to 5; N = 3 minimises the
 integral of the squared command for a constant-velocity target). PNG
@@ -31,10 +31,9 @@ def law(N=NAVIGATION_CONSTANT):
     x = {n: ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R", "v_prev", "beta", "v_max")}
     xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
     distance, bearing, theta_e, sigma, _ = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    r2 = ca.fmax(xi1 ** 2 + xi2 ** 2, 1e-6)
-    los_rate = (xi1 * vty - xi2 * (vtx - x["v_prev"])) / r2
+    omega, _ = G.png_law(xi1, xi2, vtx, vty, x["v_prev"], N)
     return ca.Function("png_law", list(x.values()),
-                       [x["v_max"], N * los_rate, _policy.APPROACH, distance, bearing, theta_e, sigma],
+                       [x["v_max"], omega, _policy.APPROACH, distance, bearing, theta_e, sigma],
                        list(x), ["v", "omega", "mode", "e", "alpha", "theta_e", "sigma"])
 
 
