@@ -23,7 +23,8 @@ analytic or recorded): the oracle sees the same person as the simulation.
 
 Method: direct multiple shooting (RK4, N intervals of Tf / N, controls
 piecewise constant), casadi ``Opti`` + ipopt, from several initial guesses of
-Tf; the grid is refined (N doubled) until Tf changes by less than
+Tf (and, for the arrival pose, from the solution of the relaxed problem if
+none of them converges); the grid is refined (N doubled) until Tf changes by less than
 ``REFINE_TOLERANCE``. A solution is checked by simulating its controls through
 the exact unicycle step (generated ``unicycle_step``): only a checked
 solution is a certificate that the person can be reached. A failure to find
@@ -56,7 +57,7 @@ N_START, N_MAX = 40, 320
 CERTIFICATE_TOLERANCE = (0.01, np.deg2rad(0.5))
 MODES = ("pose", "bound")
 #: Bump when the problem changes, so that cached results are recomputed.
-VERSION = 2
+VERSION = 3
 
 
 @dataclass
@@ -271,20 +272,26 @@ def _refine(X, U, N):
     return np.vstack([np.interp(s2, s, row) for row in X]), np.repeat(U, 2, axis=1)
 
 
-def _solve(scenario, mode, horizon, person, grid, values):
+def _solve(scenario, mode, horizon, person, grid, values, refine=True):
     N, best = N_START, None
     for T0 in _guesses(scenario, horizon, grid, values):
         X0, U0 = _initial(scenario, values, grid, T0, N)
         out = _one(scenario, mode, horizon, person, N, (X0, U0, T0))
         if out is not None and (best is None or out[2] < best[2]):
             best = out
+    if best is None and mode == "pose":
+        # From the relaxed problem's solution: it is often found where the exact pose is not.
+        relaxed = _solve(scenario, "bound", horizon, person, grid, values, refine=False)
+        if relaxed.found:
+            X0, U0 = np.array(relaxed.pose).T, np.array(relaxed.controls).T
+            best = _one(scenario, mode, horizon, person, N, (X0, U0, relaxed.time_s))
     result = OracleResult(scenario.name, mode, False, False, None, horizon, N)
     if best is None:
         result.message = (f"no solution found from {len(_guesses(scenario, horizon, grid, values))} initial guesses "
                           f"(not a proof that none exists)")
         return result
     refinement = [[N, best[2]]]
-    while N < N_MAX:
+    while refine and N < N_MAX:
         X0, U0 = _refine(best[0], best[1], N)
         out = _one(scenario, mode, horizon, person, 2 * N, (X0, U0, best[2]))
         if out is None:
@@ -308,7 +315,8 @@ def certificate_error(scenario, mode, controls, Tf):
     """Simulate ``controls`` ((N, 2), piecewise constant over Tf / N) through the
     exact unicycle step; returns how far the end is from the arrival condition:
     (position error m, angle error rad), and (inf, inf) if a control exceeds the limits
-    or the path comes within d_stop of the person at a node."""
+    or the path comes within d_stop of the person at a node (by more than the
+    position tolerance: the problem sees the person through an interpolant)."""
     c = scenario.controller
     controls = np.asarray(controls, float)
     N = len(controls)
@@ -320,7 +328,7 @@ def certificate_error(scenario, mode, controls, Tf):
     positions, velocities = scenario.walker.states(dt * np.arange(N + 1))
     for k, (v, w) in enumerate(controls):
         pose = np.array([float(o) for o in G.unicycle_step(*pose, v, w, dt)])
-        if np.hypot(*(pose[:2] - positions[k + 1])) < c.d_stop - 1e-6:
+        if np.hypot(*(pose[:2] - positions[k + 1])) < c.d_stop - CERTIFICATE_TOLERANCE[0]:
             return [float("inf"), float("inf")]
     p, vel = positions[-1], velocities[-1]
     speed = np.hypot(*vel)
