@@ -28,7 +28,9 @@ none of them converges); the grid is refined (N doubled) until Tf changes by les
 ``REFINE_TOLERANCE``. A solution is checked by simulating its controls through
 the exact unicycle step (generated ``unicycle_step``): only a checked
 solution is a certificate that the person can be reached. A failure to find
-one is not a proof that they cannot be: ipopt is a local solver.
+one is not a proof that they cannot be: ipopt is a local solver (only a
+person that not even a robot driving straight at v_max could meet in time is
+reported as proven out of reach).
 
 Results are cached in ``~/.cache/interception/oracle`` (or
 ``$INTERCEPTION_CACHE/oracle``) under a hash of everything the problem depends on.
@@ -56,8 +58,10 @@ N_START, N_MAX = 40, 320
 #: to the arrival condition (m, rad).
 CERTIFICATE_TOLERANCE = (0.01, np.deg2rad(0.5))
 MODES = ("pose", "bound")
+#: ipopt's iteration limit per solve.
+MAX_ITER = 300
 #: Bump when the problem changes, so that cached results are recomputed.
-VERSION = 3
+VERSION = 4
 
 
 @dataclass
@@ -77,6 +81,8 @@ class OracleResult:
     controls: list = field(default_factory=list)  #: (v, omega) over each interval
     certificate_error: list | None = None  #: (position m, angle rad) errors of the exact simulation
     message: str = ""
+    #: proven unreachable: not even a robot driving straight at v_max meets the band within the horizon
+    out_of_reach: bool = False
 
     @property
     def reached(self):
@@ -232,8 +238,9 @@ def _problem(scenario, mode, horizon, person, N):
             opti.subject_to(expression >= low)
         else:
             opti.subject_to(opti.bounded(low, expression, high))
+    # Converging solves take up to ~160 iterations here; a failing one stops at MAX_ITER.
     opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
-                {"max_iter": 600, "tol": 1e-9, "acceptable_tol": 1e-6})
+                {"max_iter": MAX_ITER, "tol": 1e-9, "acceptable_tol": 1e-6})
     return opti, X, U, Tf
 
 
@@ -272,8 +279,24 @@ def _refine(X, U, N):
     return np.vstack([np.interp(s2, s, row) for row in X]), np.repeat(U, 2, axis=1)
 
 
+def within_reach(scenario, grid, values):
+    """Whether a robot driving straight at v_max from the start could be within the
+    band of the person at some sample time (a necessary condition of any arrival: the
+    distance falls by at most v_max per second); the samples are widened by how far
+    both can move between them."""
+    c = scenario.controller
+    start = np.asarray(scenario.robot_start[:2], float)
+    gap = np.hypot(*(values[:, :2] - start).T) - band(c)
+    slack = (np.max(np.hypot(*values[:, 2:].T)) + c.v_max) * SAMPLE
+    return bool(np.any(gap <= c.v_max * grid + slack))
+
+
 def _solve(scenario, mode, horizon, person, grid, values, refine=True):
     N, best = N_START, None
+    if not within_reach(scenario, grid, values):
+        return OracleResult(scenario.name, mode, False, False, None, horizon, N, out_of_reach=True,
+                            message="out of reach: not even a robot driving straight at v_max meets the band "
+                                    "within the horizon")
     for T0 in _guesses(scenario, horizon, grid, values):
         X0, U0 = _initial(scenario, values, grid, T0, N)
         out = _one(scenario, mode, horizon, person, N, (X0, U0, T0))

@@ -73,10 +73,18 @@ def test_a_recorded_person_is_reached_before_the_track_ends():
     s = scenarios.get("recorded")
     r = oracle.solve(s)
     assert r.certified and r.reached and r.time_s <= s.duration
-    # with too little time, nothing is found, which is reported, not claimed impossible
-    short = oracle.solve(s, horizon=0.5 * r.time_s)
-    assert not short.reached
-    assert short.time_s is None and "not a proof" in short.message
+    # with too little time to come within the band even driving straight: proven out of reach
+    person, _ = s.walker.states(np.array([0.0]))
+    gap = np.hypot(*(person[0] - s.robot_start[:2])) - oracle.band(s.controller)
+    short = oracle.solve(s, horizon=0.3 * gap)
+    assert not short.reached and short.out_of_reach and short.time_s is None
+
+
+def test_a_failure_is_not_a_proof(monkeypatch):
+    """When no initial guess converges, the result says so and claims nothing more."""
+    monkeypatch.setattr(oracle, "_one", lambda *args: None)
+    r = oracle.solve(scenarios.get("straight"), cache=False)
+    assert not r.found and not r.reached and not r.out_of_reach and "not a proof" in r.message
 
 
 def test_cache(tmp_path):
