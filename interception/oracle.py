@@ -58,7 +58,8 @@ N_START, N_MAX = 40, 320
 #: to the arrival condition (m, rad).
 CERTIFICATE_TOLERANCE = (0.01, np.deg2rad(0.5))
 MODES = ("pose", "bound")
-#: ipopt's iteration limit per solve.
+#: ipopt's iteration limit per solve (converging solves take up to ~160 here; a person
+#: standing nearly still may need more: ETH Hotel's person 185 is solved with 600).
 MAX_ITER = 300
 #: Bump when the problem changes, so that cached results are recomputed.
 VERSION = 4
@@ -113,7 +114,7 @@ def _key(scenario, mode, horizon, grid_values):
     spec = {"version": VERSION, "mode": mode, "start": list(map(float, scenario.robot_start)),
             "v_max": c.v_max, "omega_max": c.omega_max, "band": band(c), "d_stop": c.d_stop, "beta": c.beta,
             "tolerance": float(metrics.ANGLE_TOLERANCE), "horizon": horizon, "sample": SAMPLE,
-            "refine": REFINE_TOLERANCE, "n": [N_START, N_MAX]}
+            "refine": REFINE_TOLERANCE, "n": [N_START, N_MAX], "max_iter": MAX_ITER}
     h = hashlib.sha256(json.dumps(spec, sort_keys=True).encode())
     h.update(np.round(grid_values, 9).tobytes())
     return h.hexdigest()[:32]
