@@ -78,9 +78,9 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     duration : float, optional
         Overrides the scenario's time limit, s.
     controller : object, optional
-        Another controller (e.g. :func:`interception.interceptors.controller`):
-        ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``;
-        :class:`InterceptionController` of ``config`` by default.
+        Another controller (e.g. ``interception.interceptors.controller(name, config)``):
+        ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
+        ``InterceptionController`` of ``config`` by default.
 
     Returns
     -------
