@@ -71,7 +71,7 @@ class Episode:
     track: np.ndarray = None
 
 
-def simulate(scenario, config=None, sensing=None, duration=None):
+def simulate(scenario, config=None, sensing=None, duration=None, controller=None):
     """Run one closed-loop episode of ``scenario``.
 
     Parameters
@@ -89,6 +89,10 @@ def simulate(scenario, config=None, sensing=None, duration=None):
         track without it).
     duration : float, optional
         Overrides the scenario's time limit, s.
+    controller : object, optional
+        Another controller (e.g. ``interception.interceptors.controller(name, config)``):
+        ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
+        ``InterceptionController`` of ``config`` by default.
 
     Returns
     -------
@@ -97,7 +101,9 @@ def simulate(scenario, config=None, sensing=None, duration=None):
     config = config or scenario.controller
     sensing = sensing or PerfectSensing()
     sensing.reset(scenario.seed)
-    controller = InterceptionController(config)
+    if controller is None:
+        controller = InterceptionController(config)
+    controller.reset()
     T = config.T
     steps = int(round((duration or scenario.duration) / T))
     pose = np.array(scenario.robot_start, float)
