@@ -1,9 +1,14 @@
 """Shared test configuration.
 
-Hypothesis profiles: "dev" (the default) and "ci" (derandomized, so a CI run
-is reproducible). Select one with HYPOTHESIS_PROFILE=ci; a CI environment
-(CI set) selects "ci". Example counts are set per test, where the property
-needs them; the profiles only fix what is common.
+Hypothesis profiles: "dev" (the default), "ci" (derandomized, so a CI run is
+reproducible) and "thorough" (at least 10^4 examples per property). Select
+one with HYPOTHESIS_PROFILE=ci|thorough; a CI environment (CI set) selects
+"ci".
+
+A test that needs a particular number of examples writes
+``@settings(max_examples=examples(n))``: ``n`` under "dev" and "ci", at least
+``THOROUGH_EXAMPLES`` under "thorough". (A literal ``max_examples=n`` would
+override the profile, so "thorough" would change nothing.)
 """
 
 import os
@@ -18,8 +23,24 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+#: The least number of examples per property under the "thorough" profile.
+THOROUGH_EXAMPLES = 10_000
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev")
+
 # No deadline: the first call of a sympy-backed reference is slow (caches),
 # and timing belongs in bench/, not in tests.
 settings.register_profile("dev", deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("ci", parent=settings.get_profile("dev"), derandomize=True, print_blob=True)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+settings.register_profile("thorough", parent=settings.get_profile("dev"), max_examples=THOROUGH_EXAMPLES,
+                          suppress_health_check=list(HealthCheck))
+settings.load_profile(PROFILE)
+
+
+def examples(n):
+    """The example count for a property that needs ``n`` under the default profiles.
+
+    Under the "thorough" profile: ``max(n, THOROUGH_EXAMPLES)``.
+    """
+    if n < 1:
+        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    return max(n, THOROUGH_EXAMPLES) if PROFILE == "thorough" else n

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from interception import generated as G
 
@@ -74,13 +75,13 @@ cases = dict(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(**cases)
 def test_unsaturated_converges(e0, alpha0, theta0, sigma0, vt, k1, ratio):
     check_convergence([e0, alpha0, theta0, sigma0], vt, k1, ratio * k1, saturated=False)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(**cases)
 def test_saturated_converges(e0, alpha0, theta0, sigma0, vt, k1, ratio):
     X = check_convergence([e0, alpha0, theta0, sigma0], vt, k1, ratio * k1, saturated=True)

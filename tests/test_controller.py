@@ -8,6 +8,7 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from derivations import control as ctl
 from derivations.symbols import alpha, e, k1, k2, sigma, theta_e, vt_norm
@@ -23,7 +24,7 @@ angles = st.floats(-math.pi, math.pi)
 finite = st.floats(-1e3, 1e3)
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(e_=st.floats(0, 50), a=angles, th=angles, s=angles, vt=st.floats(0, 3),
        g1=st.floats(0.01, 10), g2=st.floats(0.01, 10))
 def test_control_law_is_the_printed_eq_14(e_, a, th, s, vt, g1, g2):
@@ -75,7 +76,7 @@ def test_config_rejects_bad_values(field, value):
     ControllerConfig(labels="paper", prediction="paper"),
     ControllerConfig(predict=False),
 ])
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 @given(xi1=finite, xi2=finite, vx=st.floats(-5, 5), vy=st.floats(-5, 5))
 def test_commands_are_finite_and_within_limits(config, xi1, xi2, vx, vy):
     cmd = InterceptionController(config)(xi1, xi2, vx, vy)
@@ -94,7 +95,7 @@ def test_singular_inputs_give_finite_commands(state):
         assert all(math.isfinite(x) for x in cmd[:2] + cmd[3:]), cmd
 
 
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @given(r=st.floats(0.0, 1.05), b=angles, vx=st.floats(-2, 2), vy=st.floats(-2, 2))
 def test_safety_stop_halts_and_turns_to_face_the_person(r, b, vx, vy):
     config = ControllerConfig()

@@ -13,6 +13,7 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from derivations import approach, control as ctl, error_system as es, kinematics as kin
 from derivations import lyapunov as lyap, prediction as pred
@@ -237,7 +238,7 @@ LIMIT = st.one_of(st.sampled_from([1e-3, 1.0]), st.floats(1e-3, 5))
 EPS = 2.0 ** -52
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(SIGNED, SIGNED, LIMIT, LIMIT)
 def test_generated_saturate(v_, w_, vmax, wmax):
     vs, ws, lam_ = (float(q) for q in G.saturate(v_, w_, vmax, wmax))
@@ -257,7 +258,7 @@ def test_generated_saturate(v_, w_, vmax, wmax):
 ANGLE = st.one_of(st.sampled_from([0.0, 1e-9, -1e-9, math.pi, -math.pi]), st.floats(-math.pi, math.pi))
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(st.floats(1e-3, 20), ANGLE, ANGLE, ANGLE, st.floats(0, 3), st.floats(0.05, 5), st.floats(0.05, 5),
        st.floats(0.05, 2), st.floats(0.05, 3))
 def test_saturated_law_keeps_V_dot_nonpositive(e_, a_, th_, s_, vt_, k1_, k2_, vmax, wmax):

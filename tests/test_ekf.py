@@ -16,6 +16,7 @@ import scipy.linalg
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from derivations import errata
 from derivations import estimation as est
@@ -75,7 +76,7 @@ def test_flow_solves_the_ode(rates):
     assert Phi.subs(est.T, 0) == sp.eye(4) and c.subs(est.T, 0) == sp.zeros(4, 1)
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(st.tuples(speeds, speeds, positions, positions), speeds, turn_rates, periods,
        st.sampled_from(["derived", "paper"]))
 def test_step_equals_fine_rk4_of_the_continuous_model(s, v, omega, T, model):
@@ -96,7 +97,7 @@ def world_truth(s, v, omega, T, theta0=0.3):
     return np.array([vtx, vty, xi1, xi2])
 
 
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @given(st.tuples(speeds, speeds, positions, positions), speeds, turn_rates, periods)
 def test_derived_step_equals_the_world_frame_truth(s, v, omega, T):
     step = np.array([float(o) for o in G.relative_step(*s, v, omega, T)])
@@ -123,7 +124,7 @@ def test_step_is_smooth_at_zero_turn_rate():
         assert np.all(np.isfinite(np.array(d(0.0))))
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(st.tuples(speeds, speeds, positions, positions), speeds, turn_rates, periods,
        st.sampled_from(["derived", "paper"]))
 def test_step_jacobian_equals_casadi_differentiation(s, v, omega, T, model):
@@ -142,7 +143,7 @@ def Q_of(T, q):
     return np.array([float(o) for o in G.process_noise(T, q)]).reshape(4, 4)
 
 
-@settings(max_examples=30)
+@settings(max_examples=examples(30))
 @given(periods, st.floats(1e-3, 1.0, **finite), st.floats(-2.0, 2.0, **finite))
 def test_process_noise_is_white_acceleration(T, q, omega):
     """Q is int_0^T Phi G q G' Phi' du of the derived eq. (7) (quadrature with scipy's
@@ -190,7 +191,7 @@ def test_process_noise_matches_a_simulated_walker():
 
 
 # ---------------------------------------------------------------- measurements
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @given(st.floats(0.3, 30.0, **finite), st.floats(-math.pi, math.pi, **finite))
 def test_range_bearing_round_trip(depth, bearing):
     xi1, xi2 = (float(o) for o in G.range_bearing_position(depth, bearing, 0.0, 0.0)[:2])
@@ -200,7 +201,7 @@ def test_range_bearing_round_trip(depth, bearing):
     assert math.isclose(d, math.hypot(xi1, xi2), rel_tol=1e-12) and abs(b - math.atan2(xi2, xi1)) < 1e-12
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(st.tuples(speeds, speeds, positions, positions).filter(lambda s: math.hypot(s[2], s[3]) > 0.1),
        st.sampled_from([("measure_range_bearing", "measure_range_bearing_jacobian"),
                         ("measure_position", "measure_position_jacobian")]))
@@ -211,7 +212,7 @@ def test_measurement_jacobians_equal_casadi_differentiation(s, names):
     assert np.allclose(H, np.array(ad(s)), rtol=1e-12, atol=1e-12)
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(st.floats(-20.0, 20.0, **finite), st.floats(-20.0, 20.0, **finite))
 def test_residual_wraps_the_bearing(zb, hb):
     dd, db = (float(o) for o in G.range_bearing_residual(5.0, zb, 4.0, hb))
@@ -238,7 +239,7 @@ def gap(s, v_max, tau):
     return math.hypot(x1 + vx * tau, x2 + vy * tau) - v_max * tau
 
 
-@settings(max_examples=300)
+@settings(max_examples=examples(300))
 @given(st.tuples(positions, positions, speeds, speeds), st.floats(0.2, 2.0, **finite))
 def test_time_to_go_is_the_first_meeting(s, v_max):
     tau_max = 20.0

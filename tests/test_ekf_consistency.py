@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 from scipy.stats import chi2
 
 from interception import ekf_step
@@ -207,7 +208,7 @@ def unchanged(ekf, before):
 bad_numbers = st.sampled_from([math.nan, math.inf, -math.inf])
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(bad_numbers, st.integers(0, 1), st.sampled_from(["range-bearing", "cartesian"]))
 def test_non_finite_measurement_is_refused(bad, index, measurement):
     ekf = tracked_filter(measurement)
@@ -219,7 +220,7 @@ def test_non_finite_measurement_is_refused(bad, index, measurement):
     assert unchanged(ekf, before)
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(st.floats(-1.0, 0.0, allow_nan=False), st.integers(0, 1))
 def test_negative_variance_is_refused(variance, index):
     ekf = tracked_filter("cartesian")
@@ -231,7 +232,7 @@ def test_negative_variance_is_refused(variance, index):
     assert unchanged(ekf, before)
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(st.lists(st.floats(-3, 3, allow_nan=False), min_size=16, max_size=16), st.floats(-2.0, 0.0))
 def test_non_positive_definite_covariance_is_refused(entries, shift):
     A = np.array(entries).reshape(4, 4)
@@ -283,7 +284,7 @@ operations = st.lists(st.tuples(
 ), min_size=1, max_size=40)
 
 
-@settings(max_examples=80)
+@settings(max_examples=examples(80))
 @given(operations, st.sampled_from(["range-bearing", "cartesian"]), st.sampled_from(["derived", "paper"]))
 def test_covariance_stays_symmetric_positive_definite(ops, measurement, process):
     ekf = TargetEKF(FilterConfig(process=process, measurement=measurement, q=0.1))
@@ -317,7 +318,7 @@ def filter_inputs(draw):
     return x, P, commands, q, detected, gate_probability, offset, R
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(filter_inputs(), st.sampled_from(["derived", "paper"]), st.sampled_from(["range-bearing", "cartesian"]))
 def test_casadi_step_equals_filterpy(inputs, process, measurement):
     x, P, (v, omega, T_), q, detected, gate_probability, offset, R = inputs

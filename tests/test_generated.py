@@ -16,13 +16,14 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from derivations import catalog, control as ctl
 from derivations.symbols import alpha, e, unsinc
 from interception import generated as G
 
 SPECS = catalog.SPECS
-EXAMPLES = 200
+EXAMPLES = examples(200)
 REL = 1e-12
 DPS = 40
 

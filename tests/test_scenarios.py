@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 from scipy.integrate import quad
 
 from interception import metrics, scenarios, simulation, walkers
@@ -139,7 +140,7 @@ def _finite(m):
 
 
 @pytest.mark.parametrize("name", NAMES)
-@settings(max_examples=4)
+@settings(max_examples=examples(4))
 @given(seed=st.integers(0, 2 ** 31 - 1), speed=st.floats(*walkers.WALKING_SPEEDS))
 def test_every_scenario_runs_and_keeps_its_distance(name, seed, speed):
     """Camera + EKF in the loop, any seed, any walking speed in 1.0-1.4 m/s:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from conftest import examples
 
 from interception import batch, scenarios, simulation, systems
 from interception import generated as G
@@ -89,7 +90,7 @@ def casadi_poles(k1, k2, vt_norm, sigma):
     return np.sort_complex(np.linalg.eigvals(np.array(J(0, 0, 0))))
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(st.floats(0.2, 5.0), st.floats(0.2, 10.0), st.floats(0.0, 2.0), st.floats(-math.pi, math.pi))
 def test_local_poles_are_the_eigenvalues_of_the_jacobian(k1, k2, vt_norm, sigma):
     """control.linearize (forward differences, step 1e-6) against casadi's exact
