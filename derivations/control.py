@@ -7,6 +7,7 @@ is the same function for alpha != 0 and its continuous extension at 0.
 
 import sympy as sp
 
+from .cache import cached
 from . import error_system as es
 from .symbols import alpha, e, k1, k2, lam, omega, omega_max, sigma, theta_e, v, v_max, vt_norm
 
@@ -39,7 +40,8 @@ def closed_loop(rates, control):
 
 
 #: Eq. (15), derived: eq. (13) (fixed goal) closed by eq. (14).
-closed_loop_rates = closed_loop({k: es.fixed_goal_rates[k] for k in ("e", "alpha", "theta_e")}, law)
+closed_loop_rates = cached("control.closed_loop_rates",
+                           lambda: closed_loop({k: es.fixed_goal_rates[k] for k in ("e", "alpha", "theta_e")}, law))
 
 #: Eq. (15) as printed.
 paper_closed_loop = {

@@ -19,6 +19,7 @@ alpha = theta_e - sigma: with that assignment eq. (13) does not hold (see
 
 import sympy as sp
 
+from .cache import cached
 from . import kinematics as kin
 from .symbols import alpha, beta, e, omega, sigma, t, theta, theta_e, v, vR1, vR2, wrap, x, xs1, xs2, y
 
@@ -80,13 +81,15 @@ def _rates(coords, moving, bearing_symbol=alpha):
 
 
 #: Eq. (13), derived for a fixed goal: the rates of (e, alpha, theta_e, sigma).
-fixed_goal_rates = _rates(world_coordinates, moving=False)
+fixed_goal_rates = cached("error_system.fixed_goal_rates", lambda: _rates(world_coordinates, moving=False))
 #: The same for a goal that moves with velocity u (in F_R) and turns at omega^*.
-moving_goal_rates = _rates(world_coordinates, moving=True)
+moving_goal_rates = cached("error_system.moving_goal_rates", lambda: _rates(world_coordinates, moving=True))
 #: The terms a moving goal adds to eq. (13): what the paper's proof leaves out.
-moving_goal_extra = {k: sp.simplify(moving_goal_rates[k] - fixed_goal_rates[k]) for k in fixed_goal_rates}
+moving_goal_extra = cached("error_system.moving_goal_extra", lambda: {
+    k: sp.simplify(moving_goal_rates[k] - fixed_goal_rates[k]) for k in fixed_goal_rates})
 #: The rates with the paper's labels, for a fixed goal.
-paper_labels_rates = _rates(paper_world_coordinates, moving=False, bearing_symbol=theta_e)
+paper_labels_rates = cached("error_system.paper_labels_rates",
+                            lambda: _rates(paper_world_coordinates, moving=False, bearing_symbol=theta_e))
 
 #: Eq. (13) as printed (the order e, alpha, theta_e of the code).
 paper_open_loop = {

@@ -26,6 +26,7 @@ grows with range: sigma_d^2 = sigma_d0^2 + (c_d d)^2, with c_d a few percent.
 
 import sympy as sp
 
+from .cache import cached
 from . import error_system as es
 from . import kinematics as kin
 from .symbols import T, omega, rotation, wrap, xi1, xi2, xs1, xs2
@@ -78,9 +79,10 @@ def discrete(rates):
 
 #: The derived eq. (7) over T (the default model): the velocity in F_R turns
 #: by -omega T, the position by the same rotation after the relative motion.
-step, transition, step_offset = discrete(kin.relative_dynamics)
+step, transition, step_offset = cached("estimation.step", lambda: discrete(kin.relative_dynamics))
 #: The paper's eq. (7) over T: the velocity in F_R is held.
-paper_step, paper_transition, paper_step_offset = discrete(kin.paper_relative_dynamics)
+paper_step, paper_transition, paper_step_offset = cached("estimation.paper_step",
+                                                          lambda: discrete(kin.paper_relative_dynamics))
 
 #: Jacobians of the steps with respect to the state (the EKF's F). Both models
 #: are affine in the state, so F is the transition itself.
@@ -93,10 +95,16 @@ noise_input = sp.Matrix([[1, 0], [0, 1], [0, 0], [0, 0]])
 #: How the paper writes it: w(t) added to all four rows of eq. (7).
 paper_noise_input = sp.eye(4)
 
-_Phi_u = flow(kin.relative_dynamics, _u)[0]
-_integrand = (_Phi_u * noise_input * q * noise_input.T * _Phi_u.T).applyfunc(sp.simplify)
+
+
+def _process_noise():
+    Phi_u = flow(kin.relative_dynamics, _u)[0]
+    integrand = (Phi_u * noise_input * q * noise_input.T * Phi_u.T).applyfunc(sp.simplify)
+    return integrand.applyfunc(lambda e: sp.simplify(sp.integrate(e, (_u, 0, T))))
+
+
 #: The discretised white-acceleration noise of the walker in F_R over T.
-process_noise = _integrand.applyfunc(lambda e: sp.simplify(sp.integrate(e, (_u, 0, T))))
+process_noise = cached("estimation.process_noise", _process_noise)
 
 # ---------------------------------------------------------------- measurements
 #: The paper's measurement: the target's position in F_R.
@@ -122,7 +130,8 @@ range_bearing_position = rotation(bearing_m) * sp.Matrix([depth, 0])
 _J = range_bearing_position.jacobian(sp.Matrix([depth, bearing_m]))
 var_d, var_b = sp.symbols("var_d var_b", nonnegative=True)
 #: Its covariance, linearised: J diag(var_d, var_b) J^T.
-range_bearing_position_covariance = (_J * sp.diag(var_d, var_b) * _J.T).applyfunc(sp.simplify)
+range_bearing_position_covariance = cached("estimation.range_bearing_position_covariance",
+                                           lambda: (_J * sp.diag(var_d, var_b) * _J.T).applyfunc(sp.simplify))
 
 # ---------------------------------------------------------------- angles
 angle = sp.Symbol("angle", real=True)

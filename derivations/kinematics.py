@@ -7,6 +7,7 @@ the derived ones (``paper_*``) so that each can be checked against the other.
 
 import sympy as sp
 
+from .cache import cached
 from .symbols import (
     omega, rotation, t, theta, v, v_tx, v_ty, vR1, vR2, x, x_t, xi1, xi2,
     y, y_t, dt,
@@ -25,9 +26,13 @@ xi = sp.Matrix([xi1, xi2])
 #: Eq. (2): the target position in F_W from its coordinates xi in F_R.
 frame_change = sp.Matrix([x, y]) + rotation(theta) * xi
 
-_sol = sp.solve(list(frame_change - target_position), [xi1, xi2], dict=True)[0]
+def _solve_frame_change():
+    sol = sp.solve(list(frame_change - target_position), [xi1, xi2], dict=True)[0]
+    return sp.Matrix([sp.simplify(sol[xi1]), sp.simplify(sol[xi2])])
+
+
 #: Eq. (3), derived by solving eq. (2) for xi.
-relative_position = sp.Matrix([sp.simplify(_sol[xi1]), sp.simplify(_sol[xi2])])
+relative_position = cached("kinematics.relative_position", _solve_frame_change)
 
 #: Eq. (3) as printed in the paper.
 paper_relative_position = sp.Matrix([
@@ -38,7 +43,7 @@ paper_relative_position = sp.Matrix([
 # ---------------------------------------------------------------- eq. (5)
 #: Eq. (5): the target velocity expressed in F_R, derived as the rotation of
 #: the F_W velocity by -theta (the same frame change as eq. 3).
-relative_velocity = sp.simplify(rotation(theta).T * target_velocity)
+relative_velocity = cached("kinematics.relative_velocity", lambda: sp.simplify(rotation(theta).T * target_velocity))
 vR = sp.Matrix([vR1, vR2])
 
 
@@ -61,7 +66,8 @@ def _time_derivative(expr):
 
 
 #: Eq. (4): the derivative of eq. (3) along eq. (1), in F_W velocities.
-relative_position_rate_world = sp.simplify(_time_derivative(relative_position))
+relative_position_rate_world = cached("kinematics.relative_position_rate_world",
+                                      lambda: sp.simplify(_time_derivative(relative_position)))
 
 
 def _in_robot_frame(expr):
@@ -74,7 +80,8 @@ def _in_robot_frame(expr):
 
 
 #: Eq. (6): the relative kinematics in F_R, derived (eq. 4 rewritten by eq. 5).
-relative_position_rate = _in_robot_frame(relative_position_rate_world)
+relative_position_rate = cached("kinematics.relative_position_rate",
+                                lambda: _in_robot_frame(relative_position_rate_world))
 
 #: Eq. (4) and (6) as printed.
 paper_relative_position_rate_world = sp.Matrix([
@@ -88,7 +95,8 @@ paper_relative_position_rate = sp.Matrix([vR1 - v + omega * xi2, vR2 - omega * x
 estimator_state = sp.Matrix([vR1, vR2, xi1, xi2])
 #: d/dt of the target velocity in F_R, derived from eq. (5) along eq. (1).
 #: The paper takes it to be zero; it is not when the robot turns.
-relative_velocity_rate = _in_robot_frame(_time_derivative(relative_velocity))
+relative_velocity_rate = cached("kinematics.relative_velocity_rate",
+                                lambda: _in_robot_frame(_time_derivative(relative_velocity)))
 
 #: Eq. (7), derived: the complete relative model (the default).
 relative_dynamics = sp.Matrix([*relative_velocity_rate, *relative_position_rate])
@@ -98,8 +106,9 @@ paper_relative_dynamics = sp.Matrix([0, 0, *paper_relative_position_rate])
 # ---------------------------------------------------------------- exact step
 _s = sp.Symbol("s", nonnegative=True)
 _heading = theta + omega * _s
-_sx = sp.integrate(v * sp.cos(_heading), (_s, 0, dt), conds="none")
-_sy = sp.integrate(v * sp.sin(_heading), (_s, 0, dt), conds="none")
+_sx, _sy = cached("kinematics.unicycle_flow", lambda: (
+    sp.integrate(v * sp.cos(_heading), (_s, 0, dt), conds="none"),
+    sp.integrate(v * sp.sin(_heading), (_s, 0, dt), conds="none")))
 #: The exact solution of eq. (9) over dt for constant (v, omega), as sympy
 #: integrates it; conds="none" keeps the omega != 0 case only (singular at 0).
 unicycle_flow = sp.Matrix([x + _sx, y + _sy, theta + omega * dt])

@@ -21,6 +21,7 @@ have no sign: the paper's proof covers the fixed goal only.
 
 import sympy as sp
 
+from .cache import cached
 from . import control as ctl
 from . import error_system as es
 from .symbols import alpha, e, k2, lam, omega, theta_e, unsinc, v
@@ -35,27 +36,29 @@ def derivative_along(rates):
 
 
 #: Eq. (18), first line, along the open-loop system (13) for a fixed goal.
-V_dot_open_loop = sp.expand(derivative_along(es.fixed_goal_rates))
+V_dot_open_loop = cached("lyapunov.V_dot_open_loop", lambda: sp.expand(derivative_along(es.fixed_goal_rates)))
 #: Eq. (18), second line, as printed.
 paper_V_dot_open_loop = v * (-sp.cos(alpha) * e + alpha * sp.sin(alpha) / e + theta_e * sp.sin(alpha) / e) - omega * alpha
 
 #: Eq. (18), closed loop: V_dot with eq. (14) substituted.
-V_dot_closed_loop = sp.simplify(unsinc(derivative_along(ctl.closed_loop_rates)))
+V_dot_closed_loop = cached("lyapunov.V_dot_closed_loop",
+                           lambda: sp.simplify(unsinc(derivative_along(ctl.closed_loop_rates))))
 #: The right-hand side of eq. (18), third line.
 V_dot_claimed = -ctl.gain * e ** 2 * sp.cos(alpha) ** 2 - k2 * alpha ** 2
 #: Zero, proven by simplification: the Lyapunov identity of eq. (18).
-closed_loop_identity = sp.simplify(V_dot_closed_loop - V_dot_claimed)
+closed_loop_identity = cached("lyapunov.closed_loop_identity", lambda: sp.simplify(V_dot_closed_loop - V_dot_claimed))
 
 #: The extra terms of V_dot for a moving goal (velocity u in F_R, heading rate omega^*).
-moving_goal_extra = sp.simplify(derivative_along(es.moving_goal_extra))
+moving_goal_extra = cached("lyapunov.moving_goal_extra", lambda: sp.simplify(derivative_along(es.moving_goal_extra)))
 
 #: V_dot on the set {e = 0, alpha = 0}: identically zero, whatever theta_e.
 V_dot_on_invariant_candidate = V_dot_claimed.subs({e: 0, alpha: 0})
 
 #: The LaSalle step (23): alpha_dot on {e = 0, alpha -> 0}.
-alpha_rate_on_set = sp.limit(unsinc(ctl.closed_loop_rates["alpha"]).subs(e, 0), alpha, 0)
+alpha_rate_on_set = cached("lyapunov.alpha_rate_on_set",
+                           lambda: sp.limit(unsinc(ctl.closed_loop_rates["alpha"]).subs(e, 0), alpha, 0))
 
 #: Scaling (v, omega) by lambda scales V_dot by lambda (eq. 18 is linear in them).
-saturation_identity = sp.simplify(
+saturation_identity = cached("lyapunov.saturation_identity", lambda: sp.simplify(
     V_dot_open_loop.subs({v: lam * v, omega: lam * omega}, simultaneous=True) - lam * V_dot_open_loop
-)
+))
