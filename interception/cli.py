@@ -185,6 +185,14 @@ def build_parser():
     reg = sub.add_parser("regenerate", help="rewrite the generated casadi functions from derivations/",
                          description="Rewrite interception/generated/ from the sympy derivations.")
     reg.add_argument("--check", action="store_true", help="exit 1 and name what is stale instead of writing")
+
+    ver = sub.add_parser("verify", help="the claims about the loop that runs: proofs, certificates, tests",
+                         description="Run the symbolic proofs, the interval-arithmetic certificates and a "
+                                     "falsification pass; report each claim with its method, status and figures. "
+                                     "Exit 1 if a claim proven or certified in the committed record is not now.")
+    ver.add_argument("--json", action="store_true", help="print one JSON object {\"claims\": [...]}")
+    ver.add_argument("--thorough", action="store_true", help="larger box budgets and samples (minutes)")
+    ver.add_argument("--write-record", action="store_true", help="store the statuses as the new record")
     return parser
 
 
@@ -314,6 +322,19 @@ def _sweep(args):
     return 0
 
 
+def _verify(args):
+    try:
+        import flint  # noqa: F401
+        import sympy  # noqa: F401
+    except ImportError as exc:
+        print(f"interception verify: error: needs sympy and python-flint ({exc}); "
+              "install with: pip install 'interception[verify]'", file=sys.stderr)
+        return 2
+    from .certify import report
+
+    return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record)
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
@@ -327,6 +348,8 @@ def main(argv=None):
             return _pedestrians(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "verify":
+            return _verify(args)
         return _regenerate(args)
     except ValueError as exc:  # a parameter out of range that only the model can tell
         print(f"interception {args.command}: error: {exc}", file=sys.stderr)

@@ -1,0 +1,90 @@
+"""The loop as it runs: eq. (14) held for a sample, saturated, with the goal fixed or moving.
+
+Sampled loop (fixed goal). At a sample the controller computes (v, omega)
+from the error coordinates (eq. 14), scales both by the common factor lambda
+(saturation) and holds them for T; the robot follows the exact flow of eq. (9)
+under constant inputs (``kinematics.unicycle_step``). Along that flow the
+error coordinates are those of eqs. (10)-(12) at the moved pose, and
+V of eq. (17) changes at the rate ``hold_rate``: eq. (18) (first line,
+``lyapunov.V_dot_open_loop``) evaluated at the moved errors with the held
+commands. If ``hold_rate < 0`` for every time ``s`` in [0, T] then
+V(k+1) < V(k) (the mean value theorem): that is what the certifier checks.
+
+The moved errors are computed in the world frame whose x axis is the line of
+sight at the sample (goal at (e, 0), robot at the origin with heading -alpha,
+desired heading -theta_e): the bearing after the move is then an atan2 near
+the positive x axis, away from its branch cut, and alpha, theta_e are
+continued, not wrapped. Wrapping to (-pi, pi] can only make |alpha|,
+|theta_e| smaller, so a decrease of the continued V is a decrease of the
+wrapped one.
+
+Moving goal. ``moving_goal_rate`` is V_dot of eq. (15) plus the terms a goal
+with velocity (u_1, u_2) in F_R and heading rate omega^* adds
+(``lyapunov.moving_goal_extra``), with the law unsaturated or scaled by
+lambda.
+"""
+
+import sympy as sp
+
+from . import control as ctl
+from . import error_system as es
+from . import kinematics as kin
+from . import lyapunov as lyap
+from .cache import cached
+from .symbols import alpha, dt, e, k1, k2, lam, omega, omega_max, sigma, theta, theta_e, v, v_max, vt_norm, x, y
+
+#: Time since the sample, 0 <= s <= T.
+s = sp.Symbol("s", nonnegative=True)
+
+#: Eq. (14) at the sample, with sigma = alpha - theta_e.
+_law = {k: ctl.law[k].subs(sigma, alpha - theta_e) for k in ("v", "omega")}
+#: The common factor of the saturation for that command.
+saturation = ctl.saturation_factor.subs({v: _law["v"], omega: _law["omega"]}, simultaneous=True)
+#: The held commands (v, omega) = lambda * eq. (14).
+held = {"v": saturation * _law["v"], "omega": saturation * _law["omega"]}
+
+# The pose after s under the held commands, in the line-of-sight frame.
+_start = {x: 0, y: 0, theta: -alpha}
+_pose = kin.unicycle_step.subs(_start).subs(dt, s)
+_world = {es.g_x: e, es.g_y: 0, es.theta_star: -theta_e, x: _pose[0], y: _pose[1], theta: _pose[2]}
+#: The error coordinates after s, eqs. (10)-(12) at the moved pose (continued, not wrapped).
+moved = {k: es.world_coordinates[k].subs(_world) for k in ("e", "alpha", "theta_e")}
+
+
+def _along_flow(expr):
+    """An expression of (e, alpha, theta_e, v, omega) at the moved errors, under the held commands."""
+    moving = {e: sp.Symbol("_e"), alpha: sp.Symbol("_al"), theta_e: sp.Symbol("_th")}
+    expr = expr.subs(moving, simultaneous=True)
+    expr = expr.subs({moving[k]: moved[str(k)] for k in moving}, simultaneous=True)
+    return expr.subs({v: held["v"], omega: held["omega"]}, simultaneous=True)
+
+
+#: d/ds V(errors after s) under the held, saturated commands: eq. (18), first line, along the flow.
+hold_rate = cached("sampled.hold_rate", lambda: _along_flow(lyap.V_dot_open_loop))
+#: The arguments of ``hold_rate``.
+hold_rate_args = (e, alpha, theta_e, vt_norm, s, k1, k2, v_max, omega_max)
+#: V of eq. (17) after s under the held commands, for the simulation checks.
+V_moved = cached("sampled.V_moved", lambda: _along_flow(lyap.V))
+
+# ------------------------------------------------------------------ moving goal
+#: Bounds on the goal's motion: speed |u| <= delta (m/s) and heading rate |omega^*| <= w (rad/s).
+delta, w = sp.symbols("delta w", nonnegative=True)
+_extra = lyap.moving_goal_extra.subs(sigma, alpha - theta_e)
+_A = sp.diff(_extra, es.u1)
+_B = sp.diff(_extra, es.u2)
+#: The goal's terms of V_dot are linear in (u_1, u_2, omega^*): u . (A, B) - theta_e omega^*
+#: (``moving_goal_linear`` is zero), so their largest value over |u| <= delta, |omega^*| <= w
+#: is delta |(A, B)| + w |theta_e|.
+moving_goal_linear = sp.simplify(_extra - (_A * es.u1 + _B * es.u2 - theta_e * es.omega_star))
+#: The largest V_dot over those goal motions, with the saturated law (lambda * eq. 18 + the goal's terms).
+moving_goal_worst = (saturation * lyap.V_dot_claimed.subs(sigma, alpha - theta_e)
+                     + delta * sp.sqrt(_A ** 2 + _B ** 2) + w * sp.Abs(theta_e))
+#: Its arguments.
+moving_goal_args = (e, alpha, theta_e, vt_norm, delta, w, k1, k2, v_max, omega_max)
+
+# ------------------------------------------------------------------ at the sample
+#: ``hold_rate`` at s = 0: lambda times the closed-loop V_dot of eq. (18). It
+#: follows from the saturation identity (V_dot is linear in v, omega) and the
+#: closed-loop identity, both proven in ``lyapunov``; written in this form the
+#: ball arithmetic sees the cancellations that the composed form hides.
+hold_rate_at_sample = saturation * lyap.V_dot_claimed.subs(sigma, alpha - theta_e)

@@ -1,0 +1,340 @@
+"""The claims ``interception verify`` establishes, each with its method, status and figures.
+
+Methods: "proof" (sympy simplifies an identity to zero, or a chain of
+inequalities is checked branch by branch), "certificate" (branch and bound
+with ball arithmetic, :mod:`.boxes`), "test" (falsification: sampling or
+simulation that could find a counterexample and did not). Statuses: "proven",
+"certified", "passed", "undecided" (nothing was shown false, nothing was
+established), "failed" (a counterexample).
+
+Every expression comes from ``derivations`` (sympy), so this module needs the
+``verify`` extra (sympy and python-flint); the runtime never imports it.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from . import boxes as B
+from . import sampled as SC
+
+#: Quick (CI) and thorough budgets.
+BUDGETS = {
+    "quick": {"period_boxes": 4_000, "level_boxes": 10_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
+                                                                     (1.5, 3.0), (1.5, 12.0)),
+              "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05, 0.2)},
+    "thorough": {"period_boxes": 200_000, "level_boxes": 200_000,
+                 "gains": tuple((k1, k2) for k1 in (0.5, 1.0, 1.5, 2.0, 3.0) for k2 in (2.0, 4.0, 6.0, 9.0, 12.0)),
+                 "samples": 400_000, "policy_samples": 50_000,
+                 "deltas": (0.0, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)},
+}
+
+
+#: The largest distance to the goal of the moving-goal certificate, m.
+LEVEL_E_MAX = 3.0
+
+
+def claim(id, statement, method, status, **figures):
+    return {"id": id, "statement": statement, "method": method, "status": status, "figures": figures}
+
+
+def defaults():
+    """The shipped controller's parameters, read by name from its configuration."""
+    from ..controller import ControllerConfig
+
+    c = ControllerConfig()
+    names = ("k1", "k2", "v_max", "omega_max", "T", "d_stop", "stop_margin", "e_switch", "brake")
+    return {n: float(getattr(c, n)) for n in names}
+
+
+# ------------------------------------------------------------------ claim 5: the paper's proofs
+def proofs():
+    import sympy as sp
+    from derivations import control as ctl
+    from derivations import lyapunov as lyap
+    from derivations.symbols import theta_e
+
+    out = []
+    zero = sp.simplify(lyap.closed_loop_identity) == 0
+    out.append(claim("lyapunov-identity", "Along eq. (15), V_dot = -k1 (1 + |v_t| cos^2 sigma) e^2 cos^2 alpha "
+                     "- k2 alpha^2 (eq. 18, third line) identically.", "proof", "proven" if zero else "failed",
+                     residual=str(lyap.closed_loop_identity)))
+    semidef = sp.simplify(lyap.V_dot_on_invariant_candidate) == 0
+    out.append(claim("semidefinite", "V_dot = 0 on the whole set {e = 0, alpha = 0}: negative semi-definite, "
+                     "not definite as eq. (18) prints.", "proof", "proven" if semidef else "failed",
+                     value_on_set=str(lyap.V_dot_on_invariant_candidate)))
+    lasalle = sp.simplify(lyap.alpha_rate_on_set + ctl.gain * theta_e) == 0
+    out.append(claim("lasalle-step", "On {e = 0}, d alpha/dt -> -k1 (1 + |v_t| cos^2 sigma) theta_e as alpha -> 0, "
+                     "so the largest invariant set has theta_e = 0 (eq. 23, needs k1 > 0 only).", "proof",
+                     "proven" if lasalle else "failed", limit=str(lyap.alpha_rate_on_set)))
+    sat = sp.simplify(lyap.saturation_identity) == 0
+    out.append(claim("saturation-lemma", "Scaling (v, omega) by one factor lambda in (0, 1] scales V_dot by lambda "
+                     "(eq. 18 is linear in the commands): common-factor saturation keeps V_dot <= 0.", "proof",
+                     "proven" if sat else "failed", residual=str(lyap.saturation_identity)))
+    return out
+
+
+def errata(run_tests=True):
+    """Each erratum: "proof" where the paper's and the derived forms are sympy objects that
+    differ at an exact rational point; otherwise the erratum's own test, run."""
+    import sympy as sp
+    from derivations import errata as E
+
+    out, tests = [], []
+    for err in E.ERRATA:
+        differs = _differs(err.paper, err.derived)
+        if differs is not None:
+            out.append(claim(f"erratum-{err.key}", f"Eq. {err.equations}: {err.title}.", "proof", "proven",
+                             differs_at=differs, test=err.test))
+        else:
+            tests.append(err)
+            out.append(claim(f"erratum-{err.key}", f"Eq. {err.equations}: {err.title}.", "test", "undecided",
+                             test=err.test))
+    if run_tests and tests:
+        results = _run_tests([err.test for err in tests])
+        for c in out:
+            if c["method"] == "test":
+                r = results.get(c["figures"]["test"])
+                if r is not None:
+                    c["status"] = "passed" if r == "passed" else "failed"
+                    c["figures"]["outcome"] = r
+                else:
+                    c["figures"]["outcome"] = "not run (the test suite is not beside the package)"
+    return out
+
+
+def _differs(paper, derived):
+    """An exact rational point where two sympy expressions (or matrices) differ, or None."""
+    import sympy as sp
+
+    if not all(isinstance(o, (sp.Expr, sp.MatrixBase)) for o in (paper, derived)):
+        return None
+    a, b = sp.Matrix([paper]) if isinstance(paper, sp.Expr) else paper, None
+    b = sp.Matrix([derived]) if isinstance(derived, sp.Expr) else derived
+    if a.shape != b.shape:
+        return {"shapes": [list(a.shape), list(b.shape)]}
+    diff = a - b
+    symbols = sorted(diff.free_symbols, key=str)
+    for k in range(1, 6):
+        point = {s: sp.Rational(k * (i + 2), 7) for i, s in enumerate(symbols)}
+        value = diff.subs(point)
+        value = value.applyfunc(lambda x: sp.nsimplify(sp.simplify(x)))
+        if any(x.is_nonzero for x in value):
+            return {str(s): str(v) for s, v in point.items()}
+    return None
+
+
+def _run_tests(node_ids):
+    """{node id: "passed" | "failed"} for the named tests, when tests/ is beside the package."""
+    import pathlib
+    import subprocess
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    ids = [n for n in node_ids if (root / n.split("::")[0]).exists()]
+    if not ids:
+        return {}
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rA", "-p", "no:cacheprovider", *ids],
+                          cwd=root, capture_output=True, text=True)
+    out = {}
+    for line in proc.stdout.splitlines():
+        for word, status in (("PASSED ", "passed"), ("FAILED ", "failed"), ("ERROR ", "failed")):
+            if line.startswith(word):
+                out[line[len(word):].split(" ")[0]] = status
+    return out
+
+
+# ------------------------------------------------------------------ claim 1: the sampled loop
+def sampled_loop(budget):
+    import sympy as sp
+    from derivations import sampled as S
+
+    d = defaults()
+    params = (d["k1"], d["k2"], d["v_max"], d["omega_max"])
+    excluded = (0.2, 0.1)
+    e_min, e_max, vt_max = d["e_switch"], 15.0, 2.0
+    t_hi = 0.9 * e_min / d["v_max"]  # within one sample the robot cannot reach the goal
+    fns = SC.functions()
+    start = time.perf_counter()
+    cert = SC.certify_period(fns, params, SC.region(e_min, e_max, vt_max, excluded), t_hi=t_hi,
+                             max_boxes=budget["period_boxes"])
+    seconds = time.perf_counter() - start
+    where = (f"e in [{e_min}, {e_max}] m (e >= e_switch: eq. 14 runs), alpha, theta_e in [-pi, pi], "
+             f"|v_t| <= {vt_max} m/s, outside N = {{e < {excluded[0]} m and |alpha| < {excluded[1]} rad}}")
+    first = claim(
+        "sampled-loop-certificate",
+        f"Fixed goal, eq. (14) saturated by a common factor and held for T (exact unicycle flow): "
+        f"V(k+1) < V(k) for every state with {where}, for every T <= T_max.",
+        "certificate", "certified" if cert["T_max"] > 0 else "undecided", T_max=cert["T_max"], shipped_T=d["T"], covers_shipped_T=cert["T_max"] >= d["T"],
+        limited_by=cert["limited_by"], boxes_examined=cert["boxes_examined"], limiting_box=cert["limiting_box"],
+        excluded=list(excluded), seconds=round(seconds, 2), gains=params)
+    # falsification: the smallest T at which a sampled state's V grows over the sample, per gain pair
+    V1 = sp.lambdify(S.hold_rate_args, S.V_moved, "numpy")
+    rng = np.random.default_rng(12)
+    rows = []
+    for k1, k2 in budget["gains"]:
+        rows.append({"k1": k1, "k2": k2, **_first_increase(V1, (k1, k2, d["v_max"], d["omega_max"]),
+                                                               budget["samples"], rng, e_min, e_max, vt_max, excluded)})
+    default_row = next((r for r in rows if (r["k1"], r["k2"]) == (d["k1"], d["k2"])), rows[0])
+    ok = default_row["T_increase"] is None or default_row["T_increase"] > d["T"]
+    second = claim(
+        "sampled-loop-test",
+        f"Falsification of the same claim at the shipped T = {d['T']} s and its gains: sampled states "
+        f"(with {where}) whose V grows over one sample of T. Per (k1, k2): the smallest T found with an increase.",
+        "test", "passed" if ok else "failed", samples=budget["samples"], table=rows,
+        T_increase_default=default_row["T_increase"])
+    return [first, second]
+
+
+def _first_increase(V1, params, n, rng, e_min, e_max, vt_max, excluded):
+    """The smallest T on a grid at which some of n sampled states has V(T) > V(0) (relative 1e-12)."""
+    e = np.exp(rng.uniform(np.log(e_min), np.log(e_max), n))
+    # half the samples near alpha = 0, where V_dot = 0 is closest
+    alpha = np.where(rng.random(n) < 0.5, rng.uniform(-np.pi, np.pi, n), rng.normal(0.0, 0.15, n))
+    alpha = np.clip(alpha, -np.pi, np.pi)
+    theta_e = rng.uniform(-np.pi, np.pi, n)
+    vt = rng.uniform(0.0, vt_max, n)
+    keep = ~((e < excluded[0]) & (np.abs(alpha) < excluded[1]))
+    e, alpha, theta_e, vt = e[keep], alpha[keep], theta_e[keep], vt[keep]
+    V0 = 0.5 * (e ** 2 + alpha ** 2 + theta_e ** 2)
+    for T in np.geomspace(0.002, 0.5, 60):
+        # states the robot cannot reach within the sample (there the continued angles are exact)
+        grow = (V1(e, alpha, theta_e, vt, T, *params) - V0 > 1e-12 * (1 + V0)) & (e > params[2] * T / 0.9)
+        if np.any(grow):
+            i = int(np.argmax(grow))
+            return {"T_increase": float(T), "at": [float(e[i]), float(alpha[i]), float(theta_e[i]), float(vt[i])]}
+    return {"T_increase": None, "at": None}
+
+
+# ------------------------------------------------------------------ claim 2: the moving goal
+def moving_goal(budget):
+    from derivations import lyapunov as lyap
+    from derivations import sampled as S
+    from derivations.arb import lambdify_arb
+    from derivations.symbols import alpha, e, theta_e
+
+    d = defaults()
+    worst = lambdify_arb(S.moving_goal_args, [S.moving_goal_worst], "worst")
+    V = lambdify_arb((e, alpha, theta_e), [lyap.V], "V")
+    e_min, e_max, vt_max = d["e_switch"], LEVEL_E_MAX, 2.0
+    box = [(e_min, e_max), (-SC.PI, SC.PI), (-SC.PI, SC.PI), (0.0, vt_max)]
+    rows, status = [], "certified"
+    start = time.perf_counter()
+    for delta in budget["deltas"]:
+        fn = lambda e_, a_, t_, vt_, delta=delta: worst(e_, a_, t_, vt_, delta, 0.0, d["k1"], d["k2"], d["v_max"],
+                                                       d["omega_max"])[0]
+        value = lambda e_, a_, t_, vt_: V(e_, a_, t_)[0]
+        c, c_seen, out = B.max_where_not_proven(fn, value, box, max_depth=60, max_boxes=budget["level_boxes"],
+                                                log=(0,))
+        c = max(c, 0.0)  # -inf: V_dot < 0 on the whole box
+        r = math.sqrt(2 * c)
+        rows.append({"delta": delta, "c": c, "inside_box": c < e_max ** 2 / 2, "c_lower": c_seen if math.isfinite(c_seen) else None,
+                     "e_bound": r, "alpha_bound": min(math.pi, r), "theta_e_bound": min(math.pi, r),
+                     "boxes": out.proven + out.failed + out.undecided + out.splits,
+                     "exhausted_budget": bool(out.undecided)})
+    seconds = time.perf_counter() - start
+    return [claim(
+        "moving-goal-level",
+        f"Goal moving at speed <= delta (heading fixed): V_dot < 0 at every point of the working box "
+        f"(e in [{e_min}, {e_max}] m, alpha, theta_e in [-pi, pi], |v_t| <= {vt_max} m/s) with V > c(delta); "
+        "so the errors enter and stay in {V <= c(delta)} while they stay in the box.",
+        "certificate", status, table=rows, seconds=round(seconds, 2))]
+
+
+# ------------------------------------------------------------------ claim 3: safety
+def safety(budget):
+    import sympy as sp
+    from derivations import safety as S
+
+    d = defaults()
+    proven = (sp.simplify(S.chord_length_squared - S.chord_length_claimed) == 0
+              and all(sp.simplify(gap) == 0 or sp.simplify(gap - S.T * (S.v_max - S.brake * (S.stop_margin + S.e_switch + S.v_max * S.T))) == 0
+                      for _, gap, _ in S.margin_cases())
+              and S.bound_slopes() == [1, 1 - S.brake * S.T])
+    values = {S.d_stop: d["d_stop"], S.stop_margin: d["stop_margin"], S.e_switch: d["e_switch"],
+              S.v_max: d["v_max"], S.T: d["T"], S.brake: d["brake"]}
+    eps_star = float(S.eps_star.subs(values))
+    brake_ok = d["brake"] * d["T"] <= 1
+    first = claim(
+        "safety-stop",
+        "If the estimated distance is within epsilon of the true one and the estimate is current, the robot "
+        "moves only while the true distance exceeds d_stop + stop_margin + e_switch + v_max T - epsilon, and "
+        "by its own motion (one sample at the commanded speed included) never comes closer than "
+        "d_stop + eps_star - epsilon: never inside d_stop for epsilon <= eps_star, and eps_star >= stop_margin + e_switch. "
+        "Beyond eps_star the robot can come inside d_stop by at most epsilon - eps_star.",
+        "proof", "proven" if proven and brake_ok else "failed",
+        eps_star=eps_star, stop_margin=d["stop_margin"], e_switch=d["e_switch"],
+        eps_star_formula=str(S.eps_star), measured_ekf_error={"sd": 0.04, "max": 0.09, "episodes": 200},
+        shipped_error_within=0.09 <= eps_star, brake_T=d["brake"] * d["T"])
+    second = policy_rule(budget["policy_samples"])
+    return [first, second]
+
+
+def policy_rule(n, seed=3):
+    """Falsify the two properties of the policy the proof uses, on the shipped casadi policy:
+    v = 0 when the estimated distance is at most the stop threshold (or when latched), and
+    |v| <= min(v_max, brake (d_hat - d_stop)) otherwise. Inputs are passed by name."""
+    from .. import policy as P
+    from ..controller import ControllerConfig
+
+    fn = P.policy()
+    cfg = ControllerConfig()
+    rng = np.random.default_rng(seed)
+    params = {name: float(getattr(cfg, name)) for name in P.PARAMETERS if hasattr(cfg, name)}
+    params.setdefault("tau", cfg.horizon * cfg.T)
+    D = cfg.d_stop + cfg.stop_margin + cfg.e_switch + cfg.v_max * cfg.T
+    dist = np.concatenate([rng.uniform(0.0, 2 * D, n // 2), D + rng.normal(0, 0.01, n - n // 2)])
+    dist = np.abs(dist)
+    bearing = rng.uniform(-np.pi, np.pi, n)
+    speed = rng.uniform(0, 2.0, n)
+    heading = rng.uniform(-np.pi, np.pi, n)
+    latched = (rng.random(n) < 0.2).astype(float)
+    inputs = {"xi1": dist * np.cos(bearing), "xi2": dist * np.sin(bearing),
+              "vtx_R": speed * np.cos(heading), "vty_R": speed * np.sin(heading),
+              "v_prev": np.zeros(n), "omega_prev": np.zeros(n), "stopped": latched}
+    names = fn.name_in()
+    args = {k: v.reshape(1, -1) for k, v in inputs.items() if k in names}
+    args.update({k: v for k, v in params.items() if k in names})
+    res = fn.map(n)(**args)
+    v = np.asarray(res["v"]).ravel()
+    limit = np.minimum(cfg.v_max, np.maximum(cfg.brake * (dist - cfg.d_stop), 1e-9))
+    in_band = (dist <= D) | (latched > 0)
+    moved_in_band = int(np.sum(in_band & (np.abs(v) > 0)))
+    over_limit = int(np.sum(np.abs(v) > limit * (1 + 1e-12)))
+    missing = sorted(set(names) - set(args))
+    return claim(
+        "safety-policy-rule",
+        "The shipped policy commands v = 0 whenever the estimated distance is at most "
+        "d_stop + stop_margin + e_switch + v_max T or the stop is latched, and |v| <= min(v_max, brake (d - d_stop)) "
+        "otherwise: the premises of the safety proof (inputs passed by name).",
+        "test", "passed" if moved_in_band == 0 and over_limit == 0 else "failed",
+        samples=n, moved_in_band=moved_in_band, over_speed_limit=over_limit,
+        moving_samples=int(np.sum(np.abs(v) > 0)), inputs_left_at_default=missing)
+
+
+# ------------------------------------------------------------------ claim 4: motion limits
+def motion_limits():
+    from .. import policy as P
+
+    names = [p for p in P.PARAMETERS if "accel" in p or p in ("a_max", "alpha_max", "dv_max", "domega_max")]
+    return [claim(
+        "motion-limits",
+        "With acceleration (rate) limits on (v, omega), which are not a common factor: V non-increasing outside a "
+        "stated set, or a bound on its growth while a limit is active.",
+        "certificate", "undecided", applicable=bool(names), limit_parameters=names,
+        reason=("the policy has no acceleration or rate limit: nothing to certify yet" if not names
+                else "the policy has rate limits; their certificate is not written yet"))]
+
+
+def run(thorough=False, run_tests=True):
+    """Every claim, in the order of the report."""
+    budget = BUDGETS["thorough" if thorough else "quick"]
+    out = []
+    out += sampled_loop(budget)
+    out += moving_goal(budget)
+    out += safety(budget)
+    out += motion_limits()
+    out += proofs()
+    out += errata(run_tests=run_tests)
+    return out

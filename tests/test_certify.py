@@ -1,0 +1,220 @@
+"""The certifier: ball arithmetic of the derivations, branch and bound, and the derivations' cache.
+
+Soundness: true inequalities come back certified, false ones never do and come
+with a violating point; every enclosure contains the values it encloses.
+"""
+
+import math
+import pickle
+
+import flint
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+from conftest import examples
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from derivations import cache
+from derivations import sampled as S
+from derivations.arb import Dual, lambdify_arb
+from interception.certify import boxes as B
+from interception.certify import sampled as SC
+from interception.certify.enclose import tight
+
+x, y = sp.symbols("x y", real=True)
+
+
+def _contains(ball, value):
+    return ball.contains(flint.arb(float(value))) or abs(float(ball.mid()) - value) <= float(ball.rad()) + 1e-12
+
+
+# ------------------------------------------------------------------ true inequalities are certified
+def test_sin_below_x_is_certified():
+    """sin(x) <= x on [0, 3]: as sinc(x) <= 1 (equality at 0, so with 1e-12 to spare), and as
+    sin(x) < x directly away from 0 (where x - sin x >= x^3 / 6 - x^5 / 120 leaves a margin)."""
+    f = lambdify_arb([x], [sp.sinc(x) - 1 - sp.Float("1e-12")])
+    out = B.prove_below(lambda a: f(a)[0], [(0.0, 3.0)], max_depth=60)
+    assert out.status == "certified"
+    assert out.proven_volume == pytest.approx(3.0)
+    assert out.undecided == out.failed == 0
+    g = lambdify_arb([x], [sp.sin(x) - x])
+    assert B.prove_below(lambda a: g(a)[0], [(0.1, 3.0)], max_depth=60).status == "certified"
+
+
+def test_square_is_certified_nonnegative_in_two_dimensions():
+    f = lambdify_arb([x, y], [2 * x * y - x ** 2 - y ** 2 - sp.Rational(1, 20)])
+    out = B.prove_below(lambda a, b: f(a, b)[0], [(-1.0, 1.0), (-1.0, 1.0)], max_depth=40)
+    assert out.status == "certified"
+
+
+def test_a_union_of_boxes_is_covered_whole():
+    f = lambdify_arb([x], [x - 10])
+    out = B.prove_below(lambda a: f(a)[0], [[(0.0, 1.0)], [(2.0, 4.0)]])
+    assert out.status == "certified" and out.total_volume == pytest.approx(3.0)
+
+
+# ------------------------------------------------------------------ false ones never are
+@settings(max_examples=examples(40))
+@given(lo=st.floats(-6, 6), width=st.floats(1e-3, 6), where=st.floats(0, 1), margin=st.floats(0, 0.5))
+def test_a_false_inequality_is_never_certified(lo, width, where, margin):
+    hi = lo + width
+    x0 = lo + where * width
+    c = math.sin(x0) - margin  # sin(x0) >= c: "sin(x) < c on [lo, hi]" is false at x0
+    f = lambdify_arb([x], [sp.sin(x) - sp.Float(repr(c), 30)])
+    out = B.prove_below(lambda a: f(a)[0], [(lo, hi)], max_depth=30, stop_at_first=True)
+    assert out.status != "certified"
+    for point, _ in out.violations:  # each reported violation is real
+        assert lo <= point[0] <= hi
+        assert mpmath.sin(mpmath.mpf(point[0])) - mpmath.mpf(c) >= 0
+
+
+@settings(max_examples=examples(30))
+@given(a=st.floats(-2, 2), b=st.floats(-2, 2), w=st.floats(0.01, 1), margin=st.floats(0, 0.1))
+def test_a_false_inequality_in_two_dimensions_comes_with_a_violating_point(a, b, w, margin):
+    box = [(a, a + w), (b, b + w)]
+    c = max(x0 * y0 for x0 in (a, a + w) for y0 in (b, b + w)) - margin  # x y reaches c at a corner
+    f = lambdify_arb([x, y], [x * y - sp.Float(repr(c), 30)])
+    out = B.prove_below(lambda p, q: f(p, q)[0], box, max_depth=14, samples=16)
+    assert out.status in ("failed", "undecided")
+    if margin > 1e-3:
+        assert out.status == "failed" and out.violations
+    for (px, py), _ in out.violations:
+        assert mpmath.mpf(px) * mpmath.mpf(py) >= mpmath.mpf(c)
+
+
+def test_undecided_is_not_certified():
+    # x^2 < 0 near 0 is false only at 0: the centre is never exactly a violation at odd depths
+    f = lambdify_arb([x], [x ** 2 - sp.Float("1e-30")])
+    out = B.prove_below(lambda a: f(a)[0], [(-1.0, 2.0)], max_depth=8, samples=0)
+    assert out.status != "certified"
+    assert out.undecided + out.failed >= 1
+
+
+# ------------------------------------------------------------------ the enclosures contain the values
+def test_refuses_what_it_cannot_bound():
+    with pytest.raises(NotImplementedError):
+        lambdify_arb([x], [sp.Piecewise((x, x > 0), (0, True))])
+    with pytest.raises(ValueError, match="not arguments"):
+        lambdify_arb([x], [x + y])
+
+
+def test_division_by_a_ball_around_zero_is_not_finite():
+    f = lambdify_arb([x], [1 / x])
+    assert not f(B.ball(-1.0, 1.0))[0].is_finite()
+    out = B.prove_below(lambda a: f(a)[0], [(-1.0, 1.0)], bound=1e9, max_depth=6, samples=0)
+    assert out.status != "certified"
+
+
+_ARGS = S.hold_rate_args
+_NUMERIC = sp.lambdify(_ARGS, S.hold_rate, "mpmath")
+_RATE = lambdify_arb(_ARGS, [S.hold_rate])
+
+
+@settings(max_examples=examples(40))
+@given(e=st.floats(0.1, 10), al=st.floats(-3.1, 3.1), th=st.floats(-3.1, 3.1), vt=st.floats(0, 2),
+       s=st.floats(0, 0.04), w=st.floats(1e-4, 0.2), where=st.lists(st.floats(0, 1), min_size=5, max_size=5))
+def test_the_rate_of_V_on_a_box_contains_its_values(e, al, th, vt, s, w, where):
+    """The derived rate of V along the held flow, on balls, contains its value (mpmath, 50 digits) at
+    points of the box; and the gradient enclosure contains the gradient there."""
+    lo = [e, al, th, vt, s]
+    hi = [e + w, al + w, th + w, vt + w, s + w / 10]
+    point = [l + t * (h - l) for l, h, t in zip(lo, hi, where)]
+    params = (1.5, 6.0, 1.0, 1.5)
+    ball = _RATE(*[B.ball(l, h) for l, h in zip(lo, hi)], *params)[0]
+    with mpmath.workdps(50):
+        value = _NUMERIC(*[mpmath.mpf(p) for p in point], *params)
+    assert ball.is_finite()
+    assert float(ball.lower()) <= float(value) <= float(ball.upper())
+    g = tight(_RATE, 5, params)
+    enclosure = g(*[B.ball(l, h) for l, h in zip(lo, hi)])
+    assert float(enclosure.lower()) <= float(value) <= float(enclosure.upper())
+
+
+def test_the_rate_at_the_sample_is_the_closed_loop_identity_times_lambda():
+    """hold_rate at s = 0 equals lambda times eq. (18): the form the certificate evaluates."""
+    f = sp.lambdify(_ARGS, S.hold_rate, "numpy")
+    g = sp.lambdify(_ARGS, S.hold_rate_at_sample, "numpy")
+    rng = np.random.default_rng(5)
+    pts = [rng.uniform(0.05, 10, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(0, 2, 500)]
+    np.testing.assert_allclose(f(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), g(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), rtol=1e-12,
+                               atol=1e-12)
+
+
+@settings(max_examples=examples(60))
+@given(lo=st.floats(-3, 3), w=st.floats(0, 3), k=st.integers(0, 5))
+def test_powers_max_abs_sinc_contain_their_values(lo, w, k):
+    f = lambdify_arb([x], [x ** k, sp.Max(x, sp.Rational(1, 3)), sp.Abs(x), sp.sinc(x), sp.sqrt(x ** 2 + 1)])
+    ball = B.ball(lo, lo + w)
+    outs = f(ball)
+    d = Dual(ball, [flint.arb(1)])
+    douts = f(d)
+    for t in np.linspace(lo, lo + w, 7):
+        exact = [t ** k, max(t, 1 / 3), abs(t), np.sinc(t / np.pi), math.sqrt(t * t + 1)]
+        slope = [k * t ** (k - 1) if k else 0.0, 1.0 if t > 1 / 3 else 0.0, math.copysign(1, t),
+                 (math.cos(t) - math.sin(t) / t) / t if t != 0 else 0.0, t / math.sqrt(t * t + 1)]
+        for o, do, v, dv in zip(outs, douts, exact, slope):
+            assert float(o.lower()) - 1e-12 <= v <= float(o.upper()) + 1e-12
+            if isinstance(do, Dual):  # x**0 is the constant 1
+                assert float(do.v.lower()) - 1e-12 <= v <= float(do.v.upper()) + 1e-12
+                assert float(do.d[0].lower()) - 1e-9 <= dv <= float(do.d[0].upper()) + 1e-9
+    if k % 2 == 0:  # an even power is bounded below by 0 up to the radius's rounding (30-bit)
+        assert float(outs[0].lower()) >= -1e-8 * max(1.0, float(outs[0].upper()))
+
+
+def test_the_period_certificate_is_sound_on_a_small_region():
+    """Where the certificate gives T_max > 0, sampled states of the region never increase V over a
+    sample of T_max (the exact flow, evaluated in floating point)."""
+    fns = SC.functions()
+    region = [[(1.0, 2.0), (0.3, 0.6), (-0.5, 0.5), (0.0, 1.0)]]
+    cert = SC.certify_period(fns, (1.5, 6.0, 1.0, 1.5), region, t_hi=0.04, max_boxes=3000)
+    assert 0 < cert["T_max"] <= 0.04
+    V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
+    rng = np.random.default_rng(1)
+    n = 20000
+    e, al, th, vt = (rng.uniform(lo, hi, n) for lo, hi in region[0])
+    V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    for T in (cert["T_max"], cert["T_max"] / 2):
+        assert np.all(V1(e, al, th, vt, T, 1.5, 6.0, 1.0, 1.5) < V0)
+
+
+# ------------------------------------------------------------------ the derivations' cache
+def test_cache_computes_once_and_reads_back(tmp_path, monkeypatch):
+    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    monkeypatch.delenv("INTERCEPTION_NO_CACHE", raising=False)
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return sp.sin(x) ** 2 + sp.Symbol("q", positive=True)
+
+    first = cache.cached("test.value", compute)
+    second = cache.cached("test.value", compute)
+    assert first == second and len(calls) == 1
+    assert second.free_symbols == first.free_symbols  # assumptions survive the pickle
+    path = cache.folder() / "test.value.pickle"
+    assert path.exists() and pickle.loads(path.read_bytes()) == first
+
+
+def test_cache_is_invalidated_by_the_sources(tmp_path, monkeypatch):
+    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    before = cache.folder()
+    monkeypatch.setattr(cache, "source_hash", lambda: "0" * 64)
+    assert cache.folder() != before
+    calls = []
+    cache.cached("test.other", lambda: calls.append(1) or 1)
+    assert calls == [1]
+
+
+def test_cache_off_and_unreadable_entries(tmp_path, monkeypatch):
+    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    monkeypatch.setenv("INTERCEPTION_NO_CACHE", "1")
+    calls = []
+    for _ in range(2):
+        cache.cached("test.off", lambda: calls.append(1) or 2)
+    assert len(calls) == 2 and not (cache.folder() / "test.off.pickle").exists()
+    monkeypatch.delenv("INTERCEPTION_NO_CACHE")
+    (cache.folder()).mkdir(parents=True, exist_ok=True)
+    (cache.folder() / "test.bad.pickle").write_bytes(b"not a pickle")
+    assert cache.cached("test.bad", lambda: 3) == 3
