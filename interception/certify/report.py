@@ -12,9 +12,9 @@ RECORD = pathlib.Path(__file__).with_name("record.json")
 ESTABLISHED = ("proven", "certified")
 
 
-def load_record(path=RECORD):
+def load_record(path=None):
     try:
-        return json.loads(pathlib.Path(path).read_text())
+        return json.loads(pathlib.Path(path or RECORD).read_text())
     except FileNotFoundError:
         return {}
 
@@ -61,10 +61,11 @@ def _fmt(v):
     return str(v)
 
 
-def main(as_json=False, thorough=False, write_record=False, out=print):
+def main(as_json=False, thorough=False, write_record=False, out=None):
     """Run, print, and return the exit status (0, or 1 on a regression)."""
     from . import claims as C
 
+    out = out or print
     claims = C.run(thorough=thorough)
     record = load_record()
     regressed = regressions(claims, record)

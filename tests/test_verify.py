@@ -1,0 +1,252 @@
+"""`interception verify`: the report's schema, the exit-status rule against the record, and the
+checks by simulation of what the certificates and the safety proof claim."""
+
+import json
+import math
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import sympy as sp
+from conftest import examples
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from derivations import lyapunov as lyap
+from derivations import sampled as S
+from derivations import safety as SF
+from interception import cli
+from interception.certify import boxes as B
+from interception.certify import claims as C
+from interception.certify import report
+from interception.controller import ControllerConfig, InterceptionController
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+METHODS = {"proof", "certificate", "test"}
+STATUSES = {"proven", "certified", "passed", "undecided", "failed"}
+
+TINY = {"period_boxes": 50, "level_boxes": 50, "gains": ((1.5, 6.0),), "samples": 200, "policy_samples": 100,
+        "deltas": (0.0,)}
+
+
+@pytest.fixture(scope="module")
+def quick_report():
+    """The JSON report with tiny budgets and without running the errata's tests (the schema, not the figures)."""
+    mp = pytest.MonkeyPatch()
+    mp.setitem(C.BUDGETS, "quick", TINY)
+    mp.setattr(C, "_run_tests", lambda ids: {})
+    lines = []
+    status = report.main(as_json=True, out=lines.append)
+    mp.undo()
+    return status, json.loads(lines[0])
+
+
+def test_report_has_the_schema(quick_report):
+    _, doc = quick_report
+    assert set(doc) >= {"claims"}
+    ids = [c["id"] for c in doc["claims"]]
+    assert len(ids) == len(set(ids))
+    for c in doc["claims"]:
+        assert set(c) == {"id", "statement", "method", "status", "figures"}
+        assert c["method"] in METHODS and c["status"] in STATUSES
+        assert isinstance(c["statement"], str) and c["statement"]
+        assert isinstance(c["figures"], dict)
+    json.dumps(doc, allow_nan=False)  # strict JSON: no NaN or infinities
+
+
+def test_every_claim_of_the_record_is_reported(quick_report):
+    _, doc = quick_report
+    record = report.load_record()
+    assert record, "the committed record is missing"
+    assert set(record) == {c["id"] for c in doc["claims"]}
+
+
+def test_exit_status_is_one_only_when_an_established_claim_regresses(monkeypatch, tmp_path):
+    made = [C.claim("a", "A.", "proof", "proven"), C.claim("b", "B.", "test", "passed"),
+            C.claim("c", "C.", "certificate", "certified")]
+    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True: [dict(m) for m in made])
+    monkeypatch.setattr(report, "RECORD", tmp_path / "record.json")
+    (tmp_path / "record.json").write_text(json.dumps({"a": "proven", "b": "passed", "c": "certified"}))
+    assert report.main(out=lambda s: None) == 0
+    made[1]["status"] = "failed"  # a test that fails is reported, but is not a regression of the record
+    assert report.main(out=lambda s: None) == 0
+    made[2]["status"] = "undecided"  # a certificate lost
+    out = []
+    assert report.main(out=out.append) == 1
+    assert "REGRESSED" in out[0] and "c" in out[0].split("regressed")[-1]
+    made[2]["status"] = "certified"
+    made.pop(0)  # a proven claim that is no longer reported at all
+    assert report.main(out=lambda s: None) == 1
+
+
+def test_cli_verify_exits_two_without_flint(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "flint", None)
+    assert cli.main(["verify"]) == 2
+    assert "python-flint" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ checks by simulation
+_V1 = sp.lambdify(S.hold_rate_args, S.V_moved, "numpy")
+
+
+def test_V_grows_for_some_period_well_above_the_shipped_one():
+    """The sampled-loop claim is not vacuous: a sample ten times the shipped T increases V from some
+    states outside the neighbourhood (that the robot cannot cross the goal within)."""
+    d = C.defaults()
+    rng = np.random.default_rng(0)
+    n = 400_000
+    T = 10 * d["T"]
+    e = rng.uniform(d["v_max"] * T / 0.9, 3.0, n)
+    al = rng.uniform(-np.pi, np.pi, n) * rng.choice([1.0, 0.05], n)
+    th = rng.uniform(-np.pi, np.pi, n)
+    vt = rng.uniform(0, 2, n)
+    V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    grew = _V1(e, al, th, vt, T, d["k1"], d["k2"], d["v_max"], d["omega_max"]) > V0 * (1 + 1e-12)
+    assert np.any(grew)
+
+
+@settings(max_examples=examples(60))
+@given(e=st.floats(0.2, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
+       vt=st.floats(0, 2), frac=st.floats(0.01, 1))
+def test_V_never_grows_over_the_shipped_sample_outside_the_neighbourhood(e, al, th, vt, frac):
+    """Hypothesis-drawn states (e >= 0.2 m: outside N) over a sample of up to the shipped T, fixed goal."""
+    d = C.defaults()
+    T = frac * d["T"]
+    V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    assert _V1(e, al, th, vt, T, d["k1"], d["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)
+
+
+def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
+    """The error system (13) with a goal moving at speed <= delta (heading fixed), closed by the
+    saturated eq. (14); returns the trajectory of (e, alpha, theta_e, V)."""
+    from derivations import control as ctl
+    from derivations import error_system as es
+    from derivations.symbols import alpha, e, k1, k2, omega, omega_max, sigma, theta_e, v, v_max, vt_norm
+
+    rates = [es.moving_goal_rates[k].subs(sigma, alpha - theta_e) for k in ("e", "alpha", "theta_e")]
+    args = (e, alpha, theta_e, v, omega, es.u1, es.u2, es.omega_star)
+    f = sp.lambdify(args, rates, "numpy")
+    law = sp.lambdify((e, alpha, theta_e, vt_norm, k1, k2, v_max, omega_max),
+                      [S.held["v"], S.held["omega"]], "numpy")
+    dd = C.defaults()
+    x = np.array([rng.uniform(0.5, 2.5), rng.uniform(-3, 3), rng.uniform(-3, 3)])
+    vt = rng.uniform(0, 2)
+    heading = rng.uniform(-np.pi, np.pi)
+    out = []
+    for _ in range(steps):
+        heading += rng.normal(0, 0.3)
+        u = delta * np.array([np.cos(heading), np.sin(heading)])
+        vc, wc = law(*x, vt, dd["k1"], dd["k2"], dd["v_max"], dd["omega_max"])
+        x = x + dt * np.array(f(*x, vc, wc, u[0], u[1], 0.0), dtype=float)
+        out.append((*x, 0.5 * float(x @ x)))
+        if x[0] < dd["e_switch"] or x[0] > C.LEVEL_E_MAX:
+            break
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def level():
+    """c(delta) for delta = 0.05 m/s, certified with a small budget (an upper bound, so sound)."""
+    budget = dict(C.BUDGETS["quick"], deltas=(0.05,), level_boxes=3000)
+    return C.moving_goal(budget)[0]["figures"]["table"][0]
+
+
+@settings(max_examples=examples(8))
+@given(seed=st.integers(0, 10_000))
+def test_no_episode_leaves_the_certified_level_once_inside(level, seed):
+    c = level["c"]
+    traj = _moving_goal_episode(level["delta"], np.random.default_rng(seed))
+    inside = np.nonzero(traj[:, 3] <= c)[0]
+    if inside.size:
+        after = traj[inside[0]:]
+        assert np.all(after[:, 3] <= c * (1 + 1e-9))
+
+
+def _robot_step(pose, v, omega, T):
+    x, y, th = pose
+    half = omega * T / 2
+    chord = v * T * np.sinc(half / np.pi)
+    return np.array([x + chord * np.cos(th + half), y + chord * np.sin(th + half), th + omega * T])
+
+
+def _approach(seed, walk, bias, eps, steps=1500):
+    """The controller fed distances off by eps (bias "over": the robot thinks it is farther; "random":
+    uniform in [-eps, eps]). Returns the smallest true distance after a step that started outside
+    d_stop, measured to where the person was at the sample (the robot's own motion)."""
+    rng = np.random.default_rng(seed)
+    cfg = ControllerConfig()
+    ctrl = InterceptionController(cfg)
+    pose = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
+    person = np.array([rng.uniform(3, 6), rng.uniform(-3, 3)])
+    vel = {"still": np.zeros(2), "towards": -0.4 * person / np.linalg.norm(person),
+           "across": np.array([0.0, 0.8])}[walk]
+    closest = math.inf
+    for _ in range(steps):
+        rel = person - pose[:2]
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        xi = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
+        vR = np.array([c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1]])
+        d = np.linalg.norm(xi)
+        err = eps if bias == "over" else rng.uniform(-eps, eps)
+        xi_est = xi * (d + err) / d
+        cmd = ctrl(float(xi_est[0]), float(xi_est[1]), float(vR[0]), float(vR[1]))
+        new = _robot_step(pose, cmd.v, cmd.omega, cfg.T)
+        if d >= cfg.d_stop:
+            closest = min(closest, float(np.linalg.norm(person - new[:2])))
+        pose = new
+        person = person + vel * cfg.T
+    return closest
+
+
+def _eps_star():
+    cfg = ControllerConfig()
+    values = {SF.d_stop: cfg.d_stop, SF.stop_margin: cfg.stop_margin, SF.e_switch: cfg.e_switch,
+              SF.v_max: cfg.v_max, SF.T: cfg.T, SF.brake: cfg.brake}
+    return float(SF.eps_star.subs(values)), cfg
+
+
+@settings(max_examples=examples(12))
+@given(seed=st.integers(0, 10_000), walk=st.sampled_from(["still", "towards", "across"]),
+       bias=st.sampled_from(["over", "random"]))
+def test_distance_errors_up_to_eps_star_never_bring_the_robot_inside_d_stop(seed, walk, bias):
+    eps_star, cfg = _eps_star()
+    closest = _approach(seed, walk, bias, 0.999 * eps_star)
+    assert closest >= cfg.d_stop - 1e-12
+    if walk == "still" and bias == "over":  # the robot did arrive: the stop is what held it
+        assert closest <= cfg.d_stop + 0.05
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_beyond_eps_star_the_robot_comes_inside_by_at_most_the_excess(seed):
+    eps_star, cfg = _eps_star()
+    eps = eps_star + 0.1
+    closest = _approach(seed, "still", "over", eps)
+    assert closest < cfg.d_stop  # the tolerance is tight: beyond it the stop is late
+    assert closest >= cfg.d_stop - (eps - eps_star) - 1e-12
+
+
+# ------------------------------------------------------------------ the thorough profile
+def test_the_thorough_profile_really_scales_the_example_counts(tmp_path):
+    """Under HYPOTHESIS_PROFILE=thorough a property written with examples(5) runs >= 10^4 examples."""
+    (tmp_path / "test_count.py").write_text(
+        "from conftest import examples\n"
+        "from hypothesis import given, settings, strategies as st\n"
+        "CALLS = []\n"
+        "@settings(max_examples=examples(5))\n"
+        "@given(st.integers())\n"
+        "def test_count(i):\n"
+        "    CALLS.append(i)\n"
+        "def test_zz_counted():\n"
+        "    assert len(CALLS) >= 10_000, len(CALLS)\n")
+    (tmp_path / "conftest.py").write_text((ROOT / "tests" / "conftest.py").read_text())
+    env = dict(os.environ, HYPOTHESIS_PROFILE="thorough")
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
+                         env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stdout + run.stderr
+    env["HYPOTHESIS_PROFILE"] = "dev"
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
+                         env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 1 and "5" in run.stdout  # dev: 5 examples, so the count check fails
