@@ -21,6 +21,7 @@ test: check unit book browser
 
 check: $(STAMP)
 	$(BIN)/interception regenerate --check
+	$(BIN)/interception verify
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -m "not browser"
