@@ -78,7 +78,9 @@ def test_a_false_inequality_in_two_dimensions_comes_with_a_violating_point(a, b,
     f = lambdify_arb([x, y], [x * y - sp.Float(repr(c), 30)])
     out = B.prove_below(lambda p, q: f(p, q)[0], box, max_depth=14, samples=16)
     assert out.status in ("failed", "undecided")
-    if margin > 1e-3:
+    if margin >= 0.05 * w:
+        # the violating corner region then holds the centre of the depth-limit box at that corner
+        # (its legs margin / |y0|, margin / |x0| exceed twice the distance to that centre)
         assert out.status == "failed" and out.violations
     for (px, py), _ in out.violations:
         assert mpmath.mpf(px) * mpmath.mpf(py) >= mpmath.mpf(c)
