@@ -8,7 +8,7 @@ runs here as a generated casadi function.
 Main entry points: :func:`control_law` (eq. 14), :class:`InterceptionController`
 and :class:`ControllerConfig` for a robot loop, :func:`simulate` for a
 closed-loop episode; :class:`TargetEKF` and :class:`FilterConfig`, the
-person's filter with its track management, whose :meth:`TargetEKF.track`
+person's filter with its track management, whose :meth:`~interception.ekf.TargetEKF.track`
 the controller takes with the estimate.
 """
 

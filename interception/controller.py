@@ -224,8 +224,9 @@ class InterceptionController:
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``
-        and ``sigma_pos`` (m, >= 0) describe the track (e.g. :meth:`TargetEKF.track`
-        of :mod:`interception.ekf`); the defaults are a fresh confirmed track."""
+        and ``sigma_pos`` (m, >= 0) describe the track, as
+        :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a
+        fresh confirmed track."""
         state = [check.number(n, x) for n, x in (("xi1", xi1), ("xi2", xi2), ("vtx_R", vtx_R), ("vty_R", vty_R))]
         track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
                  check.number("sigma_pos", sigma_pos, low=0.0))

@@ -129,7 +129,7 @@ class CameraEKF:
         return ekf.estimate()
 
     def track(self):
-        """The track's state for the controller (:meth:`TargetEKF.track`):
+        """The track's state for the controller (:meth:`~interception.ekf.TargetEKF.track`):
         ``{"track_age", "track_confirmed", "sigma_pos"}``."""
         return self.ekf.track()
 
