@@ -238,8 +238,8 @@ class InterceptionController:
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``
-        and ``sigma_pos`` (m, >= 0) describe the track (e.g. :meth:`TargetEKF.track`
-        of :mod:`interception.ekf`); the defaults are a fresh confirmed track.
+        and ``sigma_pos`` (m, >= 0) describe the track, as
+        :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
 
         Raises
         ------
