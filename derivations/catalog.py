@@ -242,3 +242,65 @@ SPECS = SPECS + (
 )
 
 BY_NAME = {s.name: s for s in SPECS}
+
+# ---------------------------------------------------------------- the turning walker
+from . import turning  # noqa: E402  (appended after the constant-velocity catalog)
+
+TURN_STATE = EKF_STATE + (_p("omega_t", turning.omega_t, "rad/s", "the person's turn rate, positive to the left"),)
+_T_UNITS = [p.unit for p in TURN_STATE]
+_T_NEXT = tuple(p.name + "_next" for p in TURN_STATE)
+_T_DIVIDE = {**_DIVIDE, ("m/s", "rad/s"): "m", ("m", "rad/s"): "m s", ("rad/s", "m/s"): "rad/m",
+             ("rad/s", "m"): "rad/(m s)", ("rad/s", "rad/s"): "1", ("rad", "rad/s"): "s"}
+_T_MULTIPLY = {**_MULTIPLY, ("rad/s", "rad/s"): "rad^2/s^2", ("m/s", "rad/s"): "m rad/s^2",
+               ("rad/s", "m/s"): "m rad/s^2", ("m", "rad/s"): "m rad/s", ("rad/s", "m"): "m rad/s"}
+_TURN_RATE_UNITS = ["m/s^2", "m/s^2", "m/s", "m/s", "rad/s^2"]
+
+
+def _turn_jacobian(prefix, matrix, out_units):
+    return _matrix_ports(prefix, matrix, lambda i, j: _T_DIVIDE[(out_units[i], _T_UNITS[j])])
+
+
+SPECS = SPECS + (
+    Spec("turn_relative_dynamics", "(7) for a turning walker, derived",
+         "Rates of [v_tx^R, v_ty^R, xi1, xi2, omega_t] for a person whose world velocity turns at omega_t "
+         "(coordinated turn) and a robot on eq. (9).",
+         TURN_STATE + COMMAND,
+         tuple(_p("d_" + p.name, turning.relative_dynamics[i], _TURN_RATE_UNITS[i]) for i, p in enumerate(TURN_STATE))),
+    Spec("turn_step", "(7) for a turning walker, exact over T",
+         "The state [v_tx^R, v_ty^R, xi1, xi2, omega_t] after T at constant (v, omega, omega_t): exact, "
+         "finite and smooth at omega_t = 0 and omega = 0 (sinc form).",
+         TURN_STATE + COMMAND + (_PERIOD,),
+         tuple(_p(_T_NEXT[i], turning.step[i], _T_UNITS[i]) for i in range(5))),
+    Spec("turn_step_jacobian", "(7) for a turning walker, exact over T",
+         "The Jacobian F = d s_next / d s of turn_step (5x5, row-major).",
+         TURN_STATE + COMMAND + (_PERIOD,),
+         _turn_jacobian("F", turning.step_jacobian, _T_UNITS)),
+    Spec("turn_process_noise", "(7), noise term, turning walker",
+         "Q over T: the white world acceleration of eq. (7) (intensity q per axis) and a random walk of the "
+         "turn rate (intensity q_omega); 5x5, row-major.",
+         (_PERIOD, _p("q", estimation.q, "m^2/s^3", "acceleration noise intensity per axis"),
+          _p("q_omega", turning.q_omega, "rad^2/s^3", "turn-rate noise intensity")),
+         _matrix_ports("Q", turning.process_noise,
+                       lambda i, j: _T_MULTIPLY.get((_T_UNITS[i], _T_UNITS[j]), "1"))),
+    Spec("turn_measure_position_jacobian", "(7), measurement, turning walker",
+         "The Jacobian H of measure_position on the turning walker's state (2x5, row-major).",
+         TURN_STATE,
+         _turn_jacobian("H", turning.position_measurement_jacobian, ["m", "m"])),
+    Spec("turn_measure_range_bearing_jacobian", "(10), (11) at the target, turning walker",
+         "The Jacobian H of measure_range_bearing on the turning walker's state (2x5, row-major).",
+         TURN_STATE,
+         _turn_jacobian("H", turning.range_bearing_measurement_jacobian, _RB_UNITS)),
+    Spec("turn_predict", "(8) along an arc",
+         "The person's position and velocity after the horizon tau along the arc of turn rate omega_t, "
+         "in the current F_R.",
+         RELATIVE + (TURN_STATE[4], _p("tau", tau, "s")),
+         (_p("xs1", turning.predicted_position[0], "m"), _p("xs2", turning.predicted_position[1], "m"),
+          _p("vs1", turning.predicted_velocity[0], "m/s"), _p("vs2", turning.predicted_velocity[1], "m/s"))),
+    Spec("turn_meeting_residual", "(8), horizon along an arc",
+         "|p(tau)|^2 - (v_max tau)^2 for the point p moving on the arc from xi: its smallest root "
+         "tau >= 0 is the time to go over the arc.",
+         RELATIVE + (TURN_STATE[4], _p("v_max", v_max, "m/s"), _p("tau", tau, "s")),
+         (_p("residual", turning.meeting_residual, "m^2"),)),
+)
+
+BY_NAME = {s.name: s for s in SPECS}

@@ -1,0 +1,114 @@
+"""The turning walker at run time: its filter pieces and the time to go over an arc.
+
+Every formula is a generated function (``turn_*``, derived in
+``derivations/turning.py``); this module arranges their scalar outputs into
+matrices, embeds the constant-velocity model of eq. (7) in the turning
+walker's state, and builds the time to go over an arc, which has no closed
+form, as a fixed sequence of casadi operations.
+
+State order: x = [v_tx^R, v_ty^R, xi1, xi2, omega_t].
+"""
+
+import functools
+
+import casadi as ca
+
+from . import ekf_step
+from . import generated as G
+
+#: The models of the person's motion on the turning walker's state.
+MODELS = ("cv", "ct")
+_MEASURE_JACOBIAN = {"range-bearing": "turn_measure_range_bearing_jacobian",
+                     "cartesian": "turn_measure_position_jacobian"}
+
+
+@functools.cache
+def predict_function(model="ct"):
+    """(x, v, omega, T, q, q_omega) -> (x_next, F, Q) on the 5-state.
+
+    ``"ct"``: the coordinated turn (``turn_step``, its Jacobian, ``turn_process_noise``).
+    ``"cv"``: the derived eq. (7) (``relative_step``) on the first four states, the
+    turn rate set to 0 with no uncertainty: a person who walks straight.
+    """
+    x = ca.SX.sym("x", 5)
+    v, omega, T, q, q_omega = (ca.SX.sym(n) for n in ("v", "omega", "T", "q", "q_omega"))
+    if model == "ct":
+        args = [*ca.vertsplit(x), v, omega, T]
+        x_next = ca.vertcat(*G.turn_step(*args))
+        F = ekf_step._rows(G.turn_step_jacobian(*args), 5, 5)
+        Q = ekf_step._rows(G.turn_process_noise(T, q, q_omega), 5, 5)
+    elif model == "cv":
+        x_cv, F_cv, Q_cv = ekf_step.predict_function("derived")(x[:4], v, omega, T, q)
+        x_next = ca.vertcat(x_cv, 0)
+        F = ca.diagcat(F_cv, ca.SX(1, 1))
+        Q = ca.diagcat(Q_cv, ca.SX(1, 1))
+    else:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    return ekf_step._function(f"turn_predict_{model}", [x, v, omega, T, q, q_omega], [x_next, F, Q],
+                              ["x", "v", "omega", "T", "q", "q_omega"], ["x_next", "F", "Q"])
+
+
+@functools.cache
+def innovation_function(measurement="range-bearing"):
+    """(x, z, noise or R) -> (h, H, R, y) on the 5-state: eq. (7)'s measurement
+    (the turn rate is not seen), its Jacobian with a zero column, the residual."""
+    x, z = ca.SX.sym("x", 5), ca.SX.sym("z", 2)
+    rb = measurement == "range-bearing"
+    noise = ca.SX.sym("noise", 3) if rb else ca.SX.sym("R_in", 2, 2)
+    h, _, R, y = ekf_step.innovation_function(measurement)(x[:4], z, noise)
+    H = ekf_step._rows(G.load(_MEASURE_JACOBIAN[measurement])(*ca.vertsplit(x)), 2, 5)
+    return ekf_step._function(f"turn_innovation_{measurement.replace('-', '_')}", [x, z, noise], [h, H, R, y],
+                              ["x", "z", "noise" if rb else "R_in"], ["h", "H", "R", "y"])
+
+
+#: Safe steps and safeguarded Newton steps of :func:`arc_time_to_go`.
+SAFE_STEPS, NEWTON_STEPS = 16, 32
+#: A Newton step is at least the safe step and at most this many times it.
+NEWTON_CAP = 12.0
+
+
+@functools.cache
+def arc_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
+    """The time to go over an arc, as one casadi Function.
+
+    ``(xi1, xi2, vtx_R, vty_R, omega_t, v_max, tau_max) -> tau``: the smallest
+    tau in [0, tau_max] at which a robot leaving now at v_max can be where a
+    point starting at xi, moving at v_t^R and turning at omega_t, is (a root of
+    the generated ``turn_meeting_residual``); tau_max when there is none. With
+    omega_t = 0 it is ``time_to_go``.
+
+    The gap g(tau) = |p(tau)| - v_max tau between the point p (``turn_predict``)
+    and the robot's reach changes at most at L = |v_t^R| + v_max, so g has no
+    root before tau + g(tau) / L. From tau = 0, ``safe_steps`` such steps
+    approach the first root from below, never passing it (also for a person
+    faster than the robot, who can be caught only during a window); then
+    ``newton_steps`` Newton steps on g, each at least the safe step and at most
+    ``NEWTON_CAP`` times it, converge quadratically where the root is simple.
+    Every step is a continuous function of the inputs, so tau is too; the cost
+    is fixed, so that it runs inside any casadi graph (the batch engine's).
+    A Newton step that went past the root steps back.
+
+    Measured (``tests/test_turning.py``): with omega_t = 0, within 1e-5 s of the
+    closed form ``time_to_go`` on random scenes with people slower and faster
+    than the robot; with a turn, within the 5e-4 s resolution of a dense scan
+    for the first root.
+    """
+    names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "v_max", "tau_max"]
+    xi1, xi2, v1, v2, w, v_max, tau_max = (ca.SX.sym(n) for n in names)
+    L = ca.sqrt(v1 ** 2 + v2 ** 2) + v_max
+
+    def gap(tau_):
+        """(g, dg/dtau) at tau."""
+        p1, p2, u1, u2 = G.turn_predict(xi1, xi2, v1, v2, w, tau_)
+        norm = ca.sqrt(ca.fmax(p1 ** 2 + p2 ** 2, 1e-300))
+        return norm - v_max * tau_, (p1 * u1 + p2 * u2) / norm - v_max
+
+    tau = ca.SX(0)
+    for k in range(safe_steps + newton_steps):
+        g, dg = gap(tau)
+        if k < safe_steps:
+            step = ca.fmax(g, 0) / L
+        else:  # also back, if a step went past the root
+            step = g / ca.fmax(-dg, L / NEWTON_CAP)
+        tau = ca.fmin(ca.fmax(tau + step, 0), tau_max)
+    return ca.Function("arc_time_to_go", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
