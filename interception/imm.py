@@ -1,0 +1,291 @@
+"""An interacting-multiple-model (IMM) estimator of a person who may turn.
+
+Two models of the person on one state, x = [v_tx^R, v_ty^R, xi1, xi2, omega_t]
+(the state of eq. (7) with the person's turn rate):
+
+* ``"cv"``: the derived eq. (7), constant world velocity, the turn rate
+  set to 0 with no uncertainty (a person who walks straight);
+* ``"ct"``: the coordinated turn of ``derivations/turning.py``, its world
+  velocity turning at omega_t, with a random walk of the turn rate ``q_turn``.
+
+Both have the same white world acceleration (``q_cv``, ``q_ct``).
+
+Both are ``filterpy.kalman.ExtendedKalmanFilter``\\ s whose propagation and
+measurement are the generated functions (as in ``TargetEKF``), mixed by
+filterpy's ``IMMEstimator``. filterpy mixes the filters' x and P, which is why
+both models share the 5-dimensional state; it calls ``predict(u)`` and
+``update(z)`` with no other arguments, which is why each filter carries its
+measurement model. Three things are added around it:
+
+* the model transition matrix follows the step: the mean time a person keeps
+  walking straight (``sojourn_cv``) or turning (``sojourn_ct``) gives
+  p_stay = exp(-T / sojourn) for a step of T seconds;
+* a step without an accepted detection keeps the predicted mode
+  probabilities (filterpy would reuse the last posterior ones);
+* the gate, track loss and initialisation are ``TargetEKF``'s (the
+  :class:`~interception.ekf.FilterConfig`), applied to the mixture: the NIS
+  of the detection against the combined prediction.
+
+With the single model ``("ct",)`` it is the turning walker's EKF alone, with
+the same gate and track management.
+
+References: Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to
+Tracking and Navigation*, Wiley 2001, ch. 11 (the IMM, the coordinated turn).
+"""
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter, IMMEstimator
+
+from . import ekf_step, turning
+from . import generated as G
+from . import validation as check
+from .ekf import FilterConfig, Update, covariance, matrix
+
+STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
+
+
+@dataclass(frozen=True)
+class IMMConfig:
+    """Parameters of :class:`TurningIMM`, checked on construction.
+
+    The noise intensities and mode times were chosen on the ETH "Hotel"
+    recording (prediction error over 4.8 s) and checked on UCY "Zara01";
+    see the book's chapter on people who turn.
+    """
+
+    #: The gate, track loss, initialisation and camera noise (its ``q`` is not used).
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    models: tuple = ("cv", "ct")  #: the models mixed, or ("ct",) for the turning walker's EKF alone
+    #: White world acceleration of the straight model, m^2/s^3 (per axis). The same as
+    #: the turning model's, so that the two differ by the turn alone and the model
+    #: probabilities say whether the person turns, not how erratic they are.
+    q_cv: float = 0.05
+    q_ct: float = 0.05  #: white world acceleration of the turning model, m^2/s^3 (per axis)
+    q_turn: float = 0.005  #: random walk of the turn rate, rad^2/s^3: 0.07 rad/s drift in 1 s
+    sojourn_cv: float = 5.0  #: mean time a person keeps walking straight, s
+    sojourn_ct: float = 3.0  #: mean time a person keeps turning, s
+    mu_ct: float = 0.1  #: probability of the turning model at the first detection
+    #: Initial turn-rate standard deviation, rad/s: that of the recorded people (0.15-0.17
+    #: rad/s over 1.2 s on both scenes; 90 % turn slower than 0.24 rad/s).
+    sigma_turn0: float = 0.15
+
+    def __post_init__(self):
+        if not isinstance(self.filter, FilterConfig):
+            raise ValueError(f"filter must be a FilterConfig, got {self.filter!r}")
+        if tuple(self.models) not in (("cv", "ct"), ("ct",)):
+            raise ValueError(f"models must be ('cv', 'ct') or ('ct',), got {self.models!r}")
+        object.__setattr__(self, "models", tuple(self.models))
+        for name in ("q_cv", "q_ct", "q_turn"):
+            check.number(name, getattr(self, name), low=0.0)
+        for name in ("sojourn_cv", "sojourn_ct", "sigma_turn0"):
+            check.positive(name, getattr(self, name))
+        check.number("mu_ct", self.mu_ct, low=0.0, high=1.0, low_open=True, high_open=True)
+
+    def transition(self, T):
+        """The model transition matrix for a step of T seconds (rows: from cv, ct)."""
+        stay_cv, stay_ct = math.exp(-T / self.sojourn_cv), math.exp(-T / self.sojourn_ct)
+        return np.array([[stay_cv, 1 - stay_cv], [1 - stay_ct, stay_ct]])
+
+    def replace(self, **changes):
+        return replace(self, **changes)
+
+    def as_dict(self):
+        return asdict(self)
+
+
+class _ModelFilter(ExtendedKalmanFilter):
+    """filterpy's EKF on the 5-state with one model's generated propagation and
+    measurement, so that ``predict(u)`` and ``update(z)`` need nothing else."""
+
+    def __init__(self, model, q, q_turn, measurement):
+        super().__init__(dim_x=5, dim_z=2)
+        self.model = model
+        self._q, self._q_turn = q, q_turn
+        self._propagate = ekf_step.NumpyFunction(turning.predict_function(model))
+        self._innovate = ekf_step.NumpyFunction(turning.innovation_function(measurement))
+        self.noise = None  #: the measurement's noise argument: (sigma_d0, c_d, sigma_b) or R
+        self._x_next = None
+
+    def predict_x(self, u=0):
+        self.x = self._x_next
+
+    def predict(self, u=None):
+        v, omega, T = u
+        self._x_next, self.F, self.Q = self._propagate(self.x, v, omega, T, self._q, self._q_turn)
+        super().predict()
+        self.P = (self.P + self.P.T) / 2
+
+    def innovation(self, z):
+        """(h, H, R, y) at this filter's state."""
+        return self._innovate(self.x, z, self.noise)
+
+    def update(self, z):
+        h, H, R, y = self.innovation(z)
+        super().update(z.reshape(2, 1), lambda _x: H, lambda _x: h, R=R, residual=lambda _z, _h: y)
+        self.P = (self.P + self.P.T) / 2
+
+
+class TurningIMM:
+    """The IMM of the constant-velocity and the turning walker, in F_R.
+
+    The interface is :class:`~interception.ekf.TargetEKF`'s: ``predict(v,
+    omega, T)``, ``update(z)`` returning an :class:`~interception.ekf.Update`,
+    ``x``, ``P``, ``estimate()``, ``lost``; and ``mu``, the model
+    probabilities, and :meth:`predict_position`, the prediction along each
+    model mixed by them.
+
+    Examples
+    --------
+    >>> imm = TurningIMM(IMMConfig(filter=FilterConfig(measurement="cartesian")))
+    >>> imm.update([4.0, 1.0]).status
+    'initialised'
+    >>> imm.predict(0.0, 0.0, 0.4)
+    >>> imm.update([4.4, 1.0]).status
+    'accepted'
+    >>> [round(float(m), 2) for m in imm.mu]  # [cv, ct]
+    [0.84, 0.16]
+    """
+
+    def __init__(self, config=None):
+        self.config = config or IMMConfig()
+        c, f = self.config, self.config.filter
+        q = {"cv": c.q_cv, "ct": c.q_ct}
+        self.filters = [_ModelFilter(m, q[m], c.q_turn, f.measurement) for m in c.models]
+        self._innovate = ekf_step.NumpyFunction(turning.innovation_function(f.measurement))
+        self._R_default = f.sigma_position ** 2 * np.eye(2)
+        self._gate = f.gate
+        self.reset()
+
+    # ------------------------------------------------------------ state
+    def reset(self):
+        """Forget the track."""
+        self.initialised = False
+        self.since_accepted = 0.0
+        self.rejections = 0
+        self._imm = None
+
+    @property
+    def mu(self):
+        """The model probabilities, in the order of ``config.models``."""
+        return self._imm.mu.copy() if self._imm is not None else np.array([1.0])
+
+    @property
+    def x(self):
+        """The combined estimate [v_tx^R, v_ty^R, xi1, xi2, omega_t] (a copy)."""
+        return (self._imm.x if self._imm is not None else self.filters[0].x)[:, 0].copy()
+
+    @property
+    def P(self):
+        """The combined covariance (a copy)."""
+        return (self._imm.P if self._imm is not None else self.filters[0].P).copy()
+
+    @property
+    def lost(self):
+        f = self.config.filter
+        return self.initialised and (self.since_accepted > f.reinit_after or self.rejections >= f.max_rejections)
+
+    def estimate(self):
+        """(xi1, xi2, vtx_R, vty_R): the combined estimate in the controller's order."""
+        vx, vy, x1, x2, _ = self.x
+        return (float(x1), float(x2), float(vx), float(vy))
+
+    def predict_position(self, tau):
+        """The person's position after tau seconds in the current F_R: each model's
+        prediction (straight, or along the arc) mixed by the model probabilities."""
+        tau = check.number("tau", tau, low=0.0)
+        out = np.zeros(2)
+        for f, m in zip(self.filters, self.mu):
+            vx, vy, x1, x2, w = f.x[:, 0]
+            if f.model == "cv":
+                p = [float(o) for o in G.predict_goal(x1, x2, vx, vy, tau)]
+            else:
+                p = [float(o) for o in G.turn_predict(x1, x2, vx, vy, w, tau)[:2]]
+            out += m * np.asarray(p)
+        return out
+
+    # ------------------------------------------------------------ filter steps
+    def predict(self, v, omega, T):
+        """Propagate over T seconds during which the robot applied (v, omega)."""
+        v, omega = check.number("v", v), check.number("omega", omega)
+        T = check.positive("T", T)
+        if not self.initialised:
+            return
+        if self._imm is None:
+            self.filters[0].predict((v, omega, T))
+        else:
+            imm = self._imm
+            imm.M = self.config.transition(T)
+            imm._compute_mixing_probabilities()  # with this step's M
+            imm.predict((v, omega, T))
+            imm.mu = imm.cbar.copy()  # the predicted mode probabilities
+            imm._compute_state_estimate()
+        self.since_accepted += T
+
+    def innovation(self, z, R=None):
+        """(y, S, NIS) of the detection against the combined prediction."""
+        z = self._checked_z(z)
+        h, H, R_, y = self._innovate(self.x.reshape(5, 1), z, self._noise(R))
+        S = H @ self.P @ H.T + R_
+        return y, S, float((y.T @ np.linalg.solve(S, y)).item())
+
+    def update(self, z, R=None):
+        """Use one detection z ((depth, bearing) or (xi1, xi2)); None is a miss."""
+        if z is None:
+            return Update("missed", float("nan"))
+        z = self._checked_z(z)
+        f = self.config.filter
+        if R is not None and f.measurement != "cartesian":
+            raise ValueError("R must be None for range-bearing measurements (the noise model gives it)")
+        noise = self._noise(R)
+        if not self.initialised or self.lost:
+            status = "reinitialised" if self.initialised else "initialised"
+            self._initialise(z, noise)
+            return Update(status, float("nan"))
+        _, _, nis = self.innovation(z, R)
+        if nis > self._gate:
+            self.rejections += 1
+            return Update("rejected", nis)
+        for flt in self.filters:
+            flt.noise = noise
+        if self._imm is None:
+            self.filters[0].update(z)
+        else:
+            self._imm.update(z)
+        self.since_accepted, self.rejections = 0.0, 0
+        return Update("accepted", nis)
+
+    # ------------------------------------------------------------ helpers
+    def _checked_z(self, z):
+        z = matrix("z", z, (2,))
+        if self.config.filter.measurement == "range-bearing" and z[0] <= 0:
+            raise ValueError(f"z: the depth z[0] must be > 0, got {z[0]!r}")
+        return z
+
+    def _noise(self, R):
+        f = self.config.filter
+        if f.measurement == "range-bearing":
+            return np.array(f.noise)
+        return self._R_default if R is None else covariance("R", R, 2)
+
+    def _initialise(self, z, noise):
+        c, f = self.config, self.config.filter
+        if f.measurement == "range-bearing":
+            var_d, var_b = G.range_bearing_variance(z[0], *f.noise)
+            xi1, xi2, p11, p12, p22 = (float(o) for o in G.range_bearing_position(z[0], z[1], var_d, var_b))
+            position, P_pos = np.array([xi1, xi2]), np.array([[p11, p12], [p12, p22]])
+        else:
+            position, P_pos = z, noise
+        P = np.zeros((5, 5))
+        P[:2, :2] = f.sigma_velocity0 ** 2 * np.eye(2)
+        P[2:4, 2:4] = P_pos
+        P[4, 4] = c.sigma_turn0 ** 2
+        x = np.concatenate([np.zeros(2), position, [0.0]]).reshape(5, 1)
+        for flt in self.filters:
+            flt.x, flt.P = x.copy(), P.copy()
+        if len(self.filters) > 1:
+            self._imm = IMMEstimator(self.filters, np.array([1 - c.mu_ct, c.mu_ct]), c.transition(1.0))
+        self.initialised = True
+        self.since_accepted, self.rejections = 0.0, 0
