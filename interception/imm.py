@@ -3,8 +3,9 @@
 Two models of the person on one state, x = [v_tx^R, v_ty^R, xi1, xi2, omega_t]
 (the state of eq. (7) with the person's turn rate):
 
-* ``"cv"``: the derived eq. (7), constant world velocity, the turn rate
-  set to 0 with no uncertainty (a person who walks straight);
+* ``"cv"``: the derived eq. (7), constant world velocity (a person who walks
+  straight), the turn rate carried unchanged and unused (so that mixing keeps
+  what is known of it);
 * ``"ct"``: the coordinated turn of ``derivations/turning.py``, its world
   velocity turning at omega_t, with a random walk of the turn rate ``q_turn``.
 

@@ -27,8 +27,11 @@ def predict_function(model="ct"):
     """(x, v, omega, T, q, q_omega) -> (x_next, F, Q) on the 5-state.
 
     ``"ct"``: the coordinated turn (``turn_step``, its Jacobian, ``turn_process_noise``).
-    ``"cv"``: the derived eq. (7) (``relative_step``) on the first four states, the
-    turn rate set to 0 with no uncertainty: a person who walks straight.
+    ``"cv"``: the derived eq. (7) (``relative_step``) on the first four states: a
+    person who walks straight. The turn rate is carried unchanged and unused, so
+    that an IMM mixing the two keeps its belief about the turn rate: a straight
+    model that set it to 0 with no uncertainty would pull the turning model's
+    turn rate to 0 at every mixing, and it could not learn a turn.
     """
     x = ca.SX.sym("x", 5)
     v, omega, T, q, q_omega = (ca.SX.sym(n) for n in ("v", "omega", "T", "q", "q_omega"))
@@ -39,8 +42,8 @@ def predict_function(model="ct"):
         Q = ekf_step._rows(G.turn_process_noise(T, q, q_omega), 5, 5)
     elif model == "cv":
         x_cv, F_cv, Q_cv = ekf_step.predict_function("derived")(x[:4], v, omega, T, q)
-        x_next = ca.vertcat(x_cv, 0)
-        F = ca.diagcat(F_cv, ca.SX(1, 1))
+        x_next = ca.vertcat(x_cv, x[4])
+        F = ca.diagcat(F_cv, ca.SX.eye(1))
         Q = ca.diagcat(Q_cv, ca.SX(1, 1))
     else:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
