@@ -7,6 +7,7 @@ chapters:
   - file: errata
   - file: estimation
   - file: prediction
+  - file: turning
   - file: results
   - file: verification
   - file: usage

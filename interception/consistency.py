@@ -57,10 +57,12 @@ def start(walker, ahead=6.0, side=3.0):
 
 
 def _detect(rng, s, noise):
-    """A range-bearing detection of the relative state s = [xi1, xi2, ...]."""
+    """A range-bearing detection of the relative state s = [xi1, xi2, ...]; None (a miss)
+    when the noise would make the depth <= 0 (a person at the robot)."""
     depth, bearing = np.hypot(s[0], s[1]), np.arctan2(s[1], s[0])
     sd0, cd, sb = noise
-    return np.array([depth + rng.normal() * np.sqrt(sd0 ** 2 + (cd * depth) ** 2), bearing + rng.normal() * sb])
+    z = np.array([depth + rng.normal() * np.sqrt(sd0 ** 2 + (cd * depth) ** 2), bearing + rng.normal() * sb])
+    return z if z[0] > 0 else None
 
 
 def run(walker, name, seed, duration=20.0, imm_config=None, filter_config=None):
