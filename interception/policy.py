@@ -106,13 +106,39 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     # Eq. (14), and the switch law where eq. (14) is singular (e -> 0).
     v, omega = G.control_law(e, alpha, theta_e, sigma, vt, p["k1"], p["k2"])
 
-    # At the goal (e < e_switch, where eq. 14 loses its meaning) and at the
-    # safety stop, v = 0 and the switch law turns the robot to face the person.
+    # At the goal (e < e_switch, where eq. 14 loses its meaning) the switch law
+    # turns the robot to face the person; the envelope does the rest.
+    omega_face = G.switch_law(bearing, sigma, vt, p["k1"])
+    mode = ca.if_else(e < p["e_switch"], SETTLE, APPROACH)
+    x = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0], "omega_prev": previous[1],
+         "stopped": latched, "track_age": track_age, "track_confirmed": confirmed, "sigma_pos": sigma_pos, **p}
+    v, omega, mode, lam = envelope(x, v, omega, mode, omega_face)
+
+    outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
+    return ca.Function(
+        f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
+        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
+        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
+    )
+
+
+def envelope(x, v, omega, mode, omega_face):
+    """The safety envelope of every interceptor, on casadi symbols.
+
+    ``x``: the policy's inputs by name (a dict); ``v, omega``: the law's raw
+    command; ``mode``: ``APPROACH`` or ``SETTLE`` (at its goal: stand and
+    turn); ``omega_face``: the turn that faces the person. In this order: the
+    safety stop (latched), the speed limit near the person, the common-factor
+    saturation and the track gate. Returns ``v, omega, mode, lambda``.
+    """
+    p = x  # the parameters among them, by name
+    latched, track_age, confirmed, sigma_pos = x["stopped"], x["track_age"], x["track_confirmed"], x["sigma_pos"]
+    distance, bearing, _, _, _ = G.error_coordinates(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], p["beta"])
+    # The safety stop: v = 0 and the switch law turns the robot to face the person.
     # The stop band is e_switch deep, so that a robot converging on the
     # stand-off point enters it, widened by stop_margin, an allowance for the
     # error of the estimated distance, and acts one sample early, so that one
     # more sample at full speed cannot bring the robot inside d_stop.
-    omega_face = G.switch_law(bearing, sigma, vt, p["k1"])
     # The track gate (see the docstring): trusted in [0, 1], 0 shuts it.
     ramp_age = _ramp(track_age, p["max_track_age"])
     ramp_sigma = _ramp(sigma_pos, p["max_sigma_pos"])
@@ -123,9 +149,8 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     # back outside the band must not creep the robot closer. It is entered only
     # on a trusted track: an estimate that is not trusted must not end the approach.
     stop = ca.logic_or(latched, ca.logic_and(trusted > 0, near))
-    settle = e < p["e_switch"]
-    mode = ca.if_else(stop, STOP, ca.if_else(settle, SETTLE, APPROACH))
-    halt = ca.logic_or(stop, settle)
+    halt = ca.logic_or(stop, mode == SETTLE)
+    mode = ca.if_else(stop, STOP, mode)
     v = ca.if_else(halt, 0, v)
     omega = ca.if_else(halt, omega_face, omega)
 
@@ -145,12 +170,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     omega = ca.if_else(stop, omega, ca.if_else(reacquire, omega_turn, trusted * omega))
     mode = ca.if_else(reacquire, REACQUIRE, mode)
 
-    outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
-    return ca.Function(
-        f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
-        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
-        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
-    )
+    return v, omega, mode, lam
 
 
 def _ramp(x, limit):

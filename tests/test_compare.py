@@ -32,17 +32,27 @@ def test_mean_interval():
 
 
 @pytest.fixture(scope="module")
-def rows(tmp_path_factory):
+def one_person(tmp_path_factory):
+    """A recording of one person: the recorded scenario's, cut from its file."""
+    rows = [line for line in pedestrians.RECORDED_TRACK.read_text().splitlines()
+            if line.split() and float(line.split()[1]) == pedestrians.RECORDED_PERSON]
+    path = tmp_path_factory.mktemp("track") / "person.obsmat.txt"
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def rows(tmp_path_factory, one_person):
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("INTERCEPTION_CACHE", str(tmp_path_factory.mktemp("cache")))
-        yield compare.compare(["straight"], tracks=[pedestrians.RECORDED_TRACK], interceptor_names=("ours", "png"),
+        yield compare.compare(["straight"], tracks=[one_person], interceptor_names=("ours", "png"),
                               seeds=2, min_duration=8.0)
 
 
-def test_rows(rows):
+def test_rows(rows, one_person):
     assert [(r["interceptor"], r["scenario"]) for r in rows] == [
-        ("ours", "straight"), ("ours", pedestrians.RECORDED_TRACK.name),
-        ("png", "straight"), ("png", pedestrians.RECORDED_TRACK.name)]
+        ("ours", "straight"), ("ours", one_person.name),
+        ("png", "straight"), ("png", one_person.name)]
     for r in rows:
         assert KEYS <= set(r)
         assert 0 <= r["success_rate"] <= 1

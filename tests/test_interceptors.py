@@ -2,6 +2,7 @@
 
 import casadi as ca
 import numpy as np
+from conftest import examples
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -34,37 +35,55 @@ def test_policy_through_the_interface_is_the_policy(name):
     np.testing.assert_array_equal(wrapped.mode, reference.mode)
 
 
-@settings(max_examples=200)
+#: A fresh, confirmed track, known to the centimetre.
+FRESH = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.01}
+
+
+@settings(max_examples=examples(200))
 @given(xi1=st.floats(-12, 12), xi2=st.floats(-12, 12), vx=st.floats(-1.5, 1.5), vy=st.floats(-1.5, 1.5),
-       v_prev=st.floats(0, 1), stopped=st.booleans())
-def test_envelope_leaves_the_policy_unchanged(xi1, xi2, vx, vy, v_prev, stopped):
+       v_prev=st.floats(0, 1), omega_prev=st.floats(-1.5, 1.5), stopped=st.booleans())
+def test_the_envelope_once_more_leaves_the_policy_unchanged(xi1, xi2, vx, vy, v_prev, omega_prev, stopped):
+    """The policy already is inside the envelope: on a fresh track, applying it
+    again (the policy's halt as a law's own stop) changes nothing."""
     p = _parameters(scenarios.get("straight").controller)
-    x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": v_prev, "omega_prev": 0.0,
-         "stopped": float(stopped), **p}
+    x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": v_prev, "omega_prev": omega_prev,
+         "stopped": float(stopped), **FRESH, **p}
     raw = policy.policy().call(x)
-    out = interceptors.get("ours").function().call(x)
+    halted = float(raw["mode"]) in (policy.STOP, policy.SETTLE)
+    again = interface.envelope_function().call({**x, "v_raw": raw["v"], "omega_raw": raw["omega"],
+                                                "mode_raw": policy.STOP if halted else policy.APPROACH})
     for n in ("v", "omega", "mode"):
-        assert float(out[n]) == pytest.approx(float(raw[n]), abs=1e-12)
+        assert float(again[n]) == pytest.approx(float(raw[n]), abs=1e-12), n
+    ours = interceptors.get("ours").function().call(x)
+    for n in ("v", "omega", "mode"):
+        assert float(ours[n]) == float(raw[n]), n
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(xi1=st.floats(-12, 12), xi2=st.floats(-12, 12), vx=st.floats(-1.5, 1.5), vy=st.floats(-1.5, 1.5),
-       v_raw=st.floats(-50, 50), omega_raw=st.floats(-50, 50), stopped=st.booleans())
-def test_envelope_bounds_any_command(xi1, xi2, vx, vy, v_raw, omega_raw, stopped):
-    """Whatever a law asks for: within the limits, the brake near the person, v = 0 in the band or once stopped."""
+       v_raw=st.floats(-50, 50), omega_raw=st.floats(-50, 50), stopped=st.booleans(),
+       age=st.floats(0, 2), confirmed=st.booleans())
+def test_envelope_bounds_any_command(xi1, xi2, vx, vy, v_raw, omega_raw, stopped, age, confirmed):
+    """Whatever a law asks for: within the limits and the speed limit near the
+    person, v = 0 in the stop band, once stopped, and on a track that is stale
+    or unconfirmed (the track gate)."""
     c = scenarios.get("straight").controller
     x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": 0.0, "omega_prev": 0.0,
-         "stopped": float(stopped), **_parameters(c)}
+         "stopped": float(stopped), "track_age": age, "track_confirmed": float(confirmed), "sigma_pos": 0.01,
+         **_parameters(c)}
     out = interface.envelope_function().call({**x, "v_raw": v_raw, "omega_raw": omega_raw,
                                               "mode_raw": policy.APPROACH})
     v, omega, mode = (float(out[n]) for n in ("v", "omega", "mode"))
     distance = np.hypot(xi1, xi2)
     assert abs(v) <= c.v_max * (1 + 1e-12) and abs(omega) <= c.omega_max * (1 + 1e-12)
     assert abs(v) <= max(c.brake * (distance - c.d_stop), 1e-9) * (1 + 1e-12)
+    trusted = confirmed and age < c.max_track_age
     in_band = distance <= c.d_stop + c.stop_margin + c.e_switch + c.v_max * c.T
-    assert (mode == policy.STOP) == (in_band or stopped)
-    if in_band or stopped:
+    assert (mode == policy.STOP) == (stopped or (trusted and in_band))
+    if in_band or stopped or not trusted:
         assert v == 0.0
+    if not trusted and not stopped:
+        assert mode == policy.REACQUIRE
 
 
 def test_unknown_input_of_a_law_is_refused():

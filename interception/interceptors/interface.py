@@ -14,13 +14,15 @@ its own facing turn), with the error coordinates of the point it aims at
 :func:`envelope`, so that every interceptor has the same
 
 * safety stop: v = 0 and turn to face the person (generated ``switch_law``)
-  once the person is within d_stop + stop_margin + e_switch + v_max T, latched;
+  once the person is within the stop band, latched;
 * brake: |v| <= brake (distance - d_stop) near the person;
 * saturation: (v, omega) scaled by one common factor (generated ``saturate``)
-  to |v| <= v_max, |omega| <= omega_max.
+  to |v| <= v_max, |omega| <= omega_max;
+* track gate: no motion on a stale, unconfirmed or uncertain track.
 
-For the policy, which has them already, the envelope changes nothing (the
-tests check it). Interceptors that are not closed-form (the MPC) compute the
+It is :func:`interception.policy.envelope`, the policy's own: the policy is
+wrapped as it is, and on a fresh track the envelope applied once more changes
+nothing (the tests check it). Interceptors that are not closed-form (the MPC) compute the
 raw command in Python and pass it through the same envelope
 (:func:`envelope_function`).
 """
@@ -36,6 +38,8 @@ from ..controller import Command, InterceptionController
 
 #: What every interceptor returns.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "lambda")
+#: The track's state where a caller gives none: fresh and confirmed.
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0}
 #: The law's raw outputs the envelope reads.
 LAW_OUTPUTS = ("v", "omega", "mode")
 
@@ -50,21 +54,17 @@ def _symbols():
 
 
 def _envelope(x, v, omega, mode):
-    """The shared stop, brake and saturation (see the module docstring), on symbols ``x``."""
+    """The policy's envelope (:func:`interception.policy.envelope`) on symbols ``x``,
+    for a law whose command is ``v, omega`` in ``mode``: a law that stops
+    (``policy.STOP``) stands with its own turn; otherwise the robot faces the
+    person by the generated switch law when it halts."""
     distance, bearing, _, sigma_now, vt_now = G.error_coordinates(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"],
                                                                   x["beta"])
     sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
-    band = x["d_stop"] + x["stop_margin"] + x["e_switch"] + x["v_max"] * x["T"]
-    stop = ca.logic_or(x["stopped"], distance <= band)
-    # A law that already stops (the policy) keeps its own facing turn.
     own = mode == _policy.STOP
     omega_face = ca.if_else(own, omega, G.switch_law(bearing, sigma_now, vt_now, x["k1"]))
-    v = ca.if_else(stop, 0, v)
-    omega = ca.if_else(stop, omega_face, omega)
-    mode = ca.if_else(stop, _policy.STOP, mode)
-    v_limit = ca.fmin(x["v_max"], ca.fmax(x["brake"] * (distance - x["d_stop"]), 1e-9))
-    v, omega, lam = G.saturate(v, omega, v_limit, x["omega_max"])
-    return v, omega, mode, lam
+    mode = ca.if_else(own, _policy.SETTLE, mode)
+    return _policy.envelope(x, v, omega, mode, omega_face)
 
 
 @functools.cache
@@ -78,16 +78,20 @@ def envelope_function():
                        [*x, "v_raw", "omega_raw", "mode_raw"], ["v", "omega", "mode", "lambda"])
 
 
-def interceptor(name, law):
+def interceptor(name, law, enveloped=False):
     """The casadi Function of an interceptor: ``law`` (a casadi Function with
     named inputs among :func:`input_names` and outputs including
-    ``LAW_OUTPUTS``) inside the :func:`envelope`."""
+    ``LAW_OUTPUTS``) inside the envelope; ``enveloped``: the law has it already
+    (the policy), and is only given the interface's outputs."""
     x = _symbols()
     unknown = set(law.name_in()) - set(x)
     if unknown:
         raise ValueError(f"law {law.name()}: unknown inputs {sorted(unknown)}; known: {', '.join(x)}")
     out = law.call({n: x[n] for n in law.name_in()})
-    v, omega, mode, lam = _envelope(x, out["v"], out["omega"], out["mode"])
+    if enveloped:
+        v, omega, mode, lam = out["v"], out["omega"], out["mode"], out["lambda"]
+    else:
+        v, omega, mode, lam = _envelope(x, out["v"], out["omega"], out["mode"])
     extra = [out.get(n, ca.SX(np.nan)) for n in ("e", "alpha", "theta_e", "sigma")]
     return ca.Function(name.replace("-", "_"), list(x.values()), [v, omega, mode, *extra, lam],
                        list(x), list(OUTPUTS))
@@ -119,8 +123,10 @@ class Controller:
 
     def inputs(self, xi1, xi2, vtx_R, vty_R, **extra):
         """The Function's named inputs for an estimate (``extra``: inputs the policy gained)."""
+        # without the track's state, a fresh confirmed track (as InterceptionController takes it)
         x = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx_R, "vty_R": vty_R, "v_prev": self._last[0],
-             "omega_prev": self._last[1], "stopped": float(self._stopped), **self._parameters, **extra}
+             "omega_prev": self._last[1], "stopped": float(self._stopped), **FRESH_TRACK, **self._parameters,
+             **{n: float(value) for n, value in extra.items()}}
         return {n: x[n] for n in self.function.name_in() if n in x}
 
     def _command(self, out, x):

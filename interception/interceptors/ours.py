@@ -19,9 +19,9 @@ from .interface import interceptor
 def function(design="ours"):
     """The interceptor Function of ``design`` ("ours" or "paper")."""
     if design == "ours":
-        return interceptor("ours", _policy.policy())
+        return interceptor("ours", _policy.policy(), enveloped=True)
     if design == "paper":
-        return interceptor("paper", _policy.policy(goal="person", horizon="fixed"))
+        return interceptor("paper", _policy.policy(goal="person", horizon="fixed"), enveloped=True)
     raise ValueError(f"design must be 'ours' or 'paper', got {design!r}")
 
 
