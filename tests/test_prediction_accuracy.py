@@ -1,7 +1,6 @@
 """ADE/FDE of the predictors: the windows, the measure, synthetic people with
 known answers, and the recorded scenes (the table of the book)."""
 
-import pathlib
 
 import numpy as np
 import pytest
@@ -11,20 +10,15 @@ from interception import prediction_accuracy as pa
 from interception.pedestrians import Track
 from interception.walkers import CircleWalker, StraightWalker
 
-DATA = pathlib.Path(pedestrians.__file__).resolve().parent / "data"
-
-
 def data_file(name):
-    path = DATA / name
-    if not path.exists():
-        pytest.skip(f"recorded pedestrians not found at {path}")
-    return path
+    """A shipped recording, by its file name."""
+    return pedestrians.recording(name.removesuffix(".obsmat.txt"))
 
 
 def sampled(walker, seconds, period=pa.PERIOD, noise=0.0, seed=0):
     t = np.arange(0.0, seconds + 1e-9, period)
     xy = walker.states(t)[0] + np.random.default_rng(seed).normal(0.0, noise, (t.size, 2))
-    return Track("synthetic", 0, t, xy)
+    return Track("synthetic", 0, t, xy, period / 10)  # 10 frames per sample, as the shipped files
 
 
 def test_windows_are_every_run_of_twenty_regular_samples():
@@ -32,7 +26,7 @@ def test_windows_are_every_run_of_twenty_regular_samples():
     assert len(list(pa.windows(tr))) == 40 - 20 + 1
     first = next(pa.windows(tr))
     np.testing.assert_array_equal(first, tr.xy[:20])
-    gap = Track("gap", 1, np.delete(tr.t, 12), np.delete(tr.xy, 12, axis=0))  # sample 12 missing
+    gap = Track("gap", 1, np.delete(tr.t, 12), np.delete(tr.xy, 12, axis=0), tr.frame_period_s)  # sample 12 missing
     assert len(list(pa.windows(gap))) == 27 - 20 + 1  # none in samples 0-11, 8 in 13-39
     assert list(pa.windows(sampled(StraightWalker(), 0.4 * 10))) == []
 
@@ -72,7 +66,7 @@ TABLE = {
     ("eth_hotel.obsmat.txt", "imm"): (1197, 0.253, 0.490),
     ("ucy_zara01.obsmat.txt", "cv-last"): (2234, 0.449, 0.999),
     ("ucy_zara01.obsmat.txt", "cv-ekf"): (2234, 0.474, 1.029),
-    ("ucy_zara01.obsmat.txt", "imm"): (2234, 0.515, 1.089),
+    ("ucy_zara01.obsmat.txt", "imm"): (2234, 0.513, 1.086),
 }
 
 
