@@ -24,7 +24,7 @@ check: $(STAMP)
 	$(BIN)/interception verify
 
 unit: $(STAMP)
-	$(BIN)/python -m pytest -m "not browser"
+	$(BIN)/python -m pytest -m "not browser" -n auto
 
 ## book: every page executed afresh; any cell error or Sphinx warning fails the build
 book: $(STAMP)
