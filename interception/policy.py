@@ -71,37 +71,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     p = {n: ca.SX.sym(n) for n in PARAMETERS}
     xi1, xi2, vtx, vty = state
 
-    # The point to predict: the person, or the stand-off point in front of
-    # them (sigma of eq. 12 depends on the target velocity only; for a target
-    # with no walking direction, the line of sight).
-    distance, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, p["beta"])
-    sigma_now = ca.if_else(vt_now < p["v_walk_min"], bearing, sigma_now)
-    if goal == "stand-off":
-        # where the robot will stop: d_stop widened by the margin for sensing error
-        s1, s2 = G.standoff_point(xi1, xi2, sigma_now, p["d_stop"] + p["stop_margin"])
-    else:
-        s1, s2 = xi1, xi2
-    if horizon == "time-to-go":
-        tau = G.time_to_go(s1, s2, vtx, vty, p["v_plan"], p["tau_max"])
-    else:
-        tau = p["tau"]
-
-    # Eq. (8): the goal is that point predicted tau ahead.
-    if prediction == "target":
-        xs1, xs2 = G.predict_goal(s1, s2, vtx, vty, tau)
-    else:
-        xs1, xs2 = G.predict_goal_paper(s1, s2, vtx, vty, *previous, tau)
-
-    # Eqs. (10)-(12). A target slower than v_walk_min has no reliable walking
-    # direction: the desired heading is then the line of sight (as if it walked
-    # straight at the robot, beta = 0), so the robot approaches it directly.
-    coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, p["beta"])
-    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-    slow = vt < p["v_walk_min"]
-    alpha = ca.if_else(slow, alpha0, alpha)
-    theta_e = ca.if_else(slow, theta_e0, theta_e)
-    sigma = ca.if_else(slow, sigma0, sigma)
+    g = predicted_goal({"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
+                        "omega_prev": previous[1], **p}, labels, prediction, goal, horizon)
+    e, alpha, theta_e, sigma, vt = (g[n] for n in ("e", "alpha", "theta_e", "sigma", "vt"))
+    distance, bearing, tau = g["distance"], g["bearing"], g["tau"]
 
     # Eq. (14), and the switch law where eq. (14) is singular (e -> 0).
     v, omega = G.control_law(e, alpha, theta_e, sigma, vt, p["k1"], p["k2"])
@@ -120,6 +93,53 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
         [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
         ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
     )
+
+
+def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+    """The goal of eq. (8) and its error coordinates (10)-(12), on casadi symbols.
+
+    ``x``: the policy's inputs by name (a dict; only those the variant reads);
+    the variants as in :func:`policy`. Returns a dict: ``distance``,
+    ``bearing`` (of the person now), ``sigma_now``, ``vt_now`` (eq. 12 now),
+    ``tau`` (the horizon), ``xs1``, ``xs2`` (the goal in F_R), and ``e``,
+    ``alpha``, ``theta_e``, ``sigma``, ``vt`` at the goal. Every interceptor
+    that predicts as ours does calls this.
+    """
+    xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
+    # The point to predict: the person, or the stand-off point in front of
+    # them (sigma of eq. 12 depends on the target velocity only; for a target
+    # with no walking direction, the line of sight).
+    distance, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
+    sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
+    if goal == "stand-off":
+        # where the robot will stop: d_stop widened by the margin for sensing error
+        s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
+    else:
+        s1, s2 = xi1, xi2
+    if horizon == "time-to-go":
+        tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
+    else:
+        tau = x["tau"]
+
+    # Eq. (8): the goal is that point predicted tau ahead.
+    if prediction == "target":
+        xs1, xs2 = G.predict_goal(s1, s2, vtx, vty, tau)
+    else:
+        xs1, xs2 = G.predict_goal_paper(s1, s2, vtx, vty, x["v_prev"], x["omega_prev"], tau)
+
+    # Eqs. (10)-(12). A target slower than v_walk_min has no reliable walking
+    # direction: the desired heading is then the line of sight (as if it walked
+    # straight at the robot, beta = 0), so the robot approaches it directly.
+    coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
+    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
+    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+    slow = vt < x["v_walk_min"]
+    alpha = ca.if_else(slow, alpha0, alpha)
+    theta_e = ca.if_else(slow, theta_e0, theta_e)
+    sigma = ca.if_else(slow, sigma0, sigma)
+
+    return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
+            "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
 
 
 def envelope(x, v, omega, mode, omega_face):

@@ -39,17 +39,8 @@ def law():
     names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "v_max", "d_stop", "stop_margin", "v_walk_min", "v_plan",
              "tau_max", "T")
     x = {n: ca.SX.sym(n) for n in names}
-    xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
-    _, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
-    s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
-    tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
-    g1, g2 = G.predict_goal(s1, s2, vtx, vty, tau)
-    e, alpha, theta_e, sigma, vt = G.error_coordinates(g1, g2, vtx, vty, x["beta"])
-    _, alpha0, theta_e0, sigma0, _ = G.error_coordinates(g1, g2, -g1, -g2, 0)
-    slow = vt < x["v_walk_min"]  # no walking direction: approach along the line of sight
-    alpha, theta_e, sigma = (ca.if_else(slow, a0, a) for a0, a in ((alpha0, alpha), (theta_e0, theta_e),
-                                                                   (sigma0, sigma)))
+    g = _policy.predicted_goal(x)  # the same prediction as ours
+    e, alpha, theta_e, sigma = g["e"], g["alpha"], g["theta_e"], g["sigma"]
     v, omega = G.impact_angle_law(e, alpha, sigma, x["v_max"], x["T"])
     return ca.Function("impact_angle_law", list(x.values()), [v, omega, _policy.APPROACH, e, alpha, theta_e, sigma],
                        list(x), ["v", "omega", "mode", "e", "alpha", "theta_e", "sigma"])

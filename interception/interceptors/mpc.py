@@ -57,15 +57,9 @@ def goal_function():
     the same prediction as ours (module docstring)."""
     names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "d_stop", "stop_margin", "v_walk_min", "v_plan", "tau_max")
     x = {n: ca.SX.sym(n) for n in names}
-    xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
-    _, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
-    s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
-    tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
-    g1, g2 = G.predict_goal(s1, s2, vtx, vty, tau)
-    _, _, _, sigma, vt = G.error_coordinates(g1, g2, vtx, vty, x["beta"])
-    sigma0 = G.error_coordinates(g1, g2, -g1, -g2, 0)[3]
-    sigma = ca.if_else(vt < x["v_walk_min"], sigma0, sigma)
+    g = _policy.predicted_goal(x)
+    g1, g2, sigma, bearing, sigma_now, vt_now = (g[n] for n in ("xs1", "xs2", "sigma", "bearing", "sigma_now",
+                                                                "vt_now"))
     return ca.Function("mpc_goal", list(x.values()), [g1, g2, sigma, bearing, sigma_now, vt_now], list(x),
                        ["g1", "g2", "sigma", "bearing", "sigma_now", "vt_now"])
 
