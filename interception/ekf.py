@@ -171,6 +171,17 @@ def covariance(name, value, n):
     return a
 
 
+def detected_position(measurement, z, noise):
+    """A detection's position in F_R and its covariance: from (depth, bearing)
+    with the noise model ``noise`` = (sigma_depth0, depth_fraction,
+    sigma_bearing) through the generated ``range_bearing_position``, or the
+    Cartesian detection with its covariance ``noise``."""
+    if measurement == "range-bearing":
+        var_d, var_b = G.range_bearing_variance(z[0], *noise)
+        xi1, xi2, p11, p12, p22 = (float(o) for o in G.range_bearing_position(z[0], z[1], var_d, var_b))
+        return np.array([xi1, xi2]), np.array([[p11, p12], [p12, p22]])
+    return z, noise
+
 class _Filter(ExtendedKalmanFilter):
     """filterpy's EKF with the nonlinear state propagation supplied per step."""
 
@@ -393,12 +404,7 @@ class TargetEKF:
     def _initialise(self, z, R):
         """Position from the detection, with its covariance; velocity 0 +- sigma_velocity0."""
         c = self.config
-        if c.measurement == "range-bearing":
-            var_d, var_b = G.range_bearing_variance(z[0], *c.noise)
-            xi1, xi2, p11, p12, p22 = (float(o) for o in G.range_bearing_position(z[0], z[1], var_d, var_b))
-            position, P_pos = np.array([xi1, xi2]), np.array([[p11, p12], [p12, p22]])
-        else:
-            position, P_pos = z, R
+        position, P_pos = detected_position(c.measurement, z, c.noise if c.measurement == "range-bearing" else R)
         P = np.zeros((4, 4))
         P[:2, :2] = c.sigma_velocity0 ** 2 * np.eye(2)
         P[2:, 2:] = P_pos

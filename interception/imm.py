@@ -43,7 +43,7 @@ from filterpy.kalman import ExtendedKalmanFilter, IMMEstimator
 from . import ekf_step, turning
 from . import generated as G
 from . import validation as check
-from .ekf import FilterConfig, Update, covariance, matrix
+from .ekf import FilterConfig, Update, covariance, detected_position, matrix
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
 
@@ -273,12 +273,7 @@ class TurningIMM:
 
     def _initialise(self, z, noise):
         c, f = self.config, self.config.filter
-        if f.measurement == "range-bearing":
-            var_d, var_b = G.range_bearing_variance(z[0], *f.noise)
-            xi1, xi2, p11, p12, p22 = (float(o) for o in G.range_bearing_position(z[0], z[1], var_d, var_b))
-            position, P_pos = np.array([xi1, xi2]), np.array([[p11, p12], [p12, p22]])
-        else:
-            position, P_pos = z, noise
+        position, P_pos = detected_position(f.measurement, z, f.noise if f.measurement == "range-bearing" else noise)
         P = np.zeros((5, 5))
         P[:2, :2] = f.sigma_velocity0 ** 2 * np.eye(2)
         P[2:4, 2:4] = P_pos
