@@ -66,7 +66,8 @@ def clutter_bound(p_detect, clutter_density):
     clutter_density)); infinite without clutter."""
     if clutter_density == 0:
         return float("inf")
-    return float(2 * np.log(p_detect / (2 * np.pi * clutter_density)))
+    # as a difference of logarithms: a density near 0 must not overflow the ratio
+    return float(2 * (np.log(p_detect) - np.log(2 * np.pi * clutter_density)))
 
 
 @dataclass(frozen=True)
