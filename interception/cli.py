@@ -15,6 +15,7 @@ allowed range.
 """
 
 import argparse
+import importlib.util
 import json
 import math
 import os
@@ -558,14 +559,13 @@ def _sweep(args):
 
 
 def _verify(args):
-    try:
-        import flint  # noqa: F401
-        import sympy  # noqa: F401
-    except ImportError as exc:
-        print(f"interception verify: error: needs sympy and python-flint ({exc}); "
+    # the claims are checked on the derivations: they need sympy and python-flint
+    missing = [m for m in ("sympy", "flint") if importlib.util.find_spec(m) is None]
+    if missing:
+        print(f"interception verify: error: needs sympy and python-flint (missing: {', '.join(missing)}); "
               "install with: pip install 'interception[verify]'", file=sys.stderr)
         return 2
-    from .certify import report
+    from derivations.certify import report
 
     return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record)
 

@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 from derivations import cache
 from derivations import sampled as S
 from derivations.arb import Dual, lambdify_arb
-from interception.certify import boxes as B
-from interception.certify import sampled as SC
-from interception.certify.enclose import tight
+from derivations.certify import boxes as B
+from derivations.certify import sampled as SC
+from derivations.certify.enclose import tight
 
 x, y = sp.symbols("x y", real=True)
 

@@ -19,9 +19,9 @@ from derivations import lyapunov as lyap
 from derivations import sampled as S
 from derivations import safety as SF
 from interception import cli
-from interception.certify import boxes as B
-from interception.certify import claims as C
-from interception.certify import report
+from derivations.certify import boxes as B
+from derivations.certify import claims as C
+from derivations.certify import report
 from interception.controller import ControllerConfig, InterceptionController
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -41,7 +41,7 @@ def claim(id, statement, method, status, **figures):
 
 def defaults():
     """The shipped controller's parameters, read by name from its configuration."""
-    from ..controller import ControllerConfig
+    from interception.controller import ControllerConfig
 
     c = ControllerConfig()
     names = ("k1", "k2", "v_max", "omega_max", "T", "d_stop", "stop_margin", "e_switch", "brake")
@@ -275,8 +275,8 @@ def policy_rule(n, seed=3):
     """Falsify the two properties of the policy the proof uses, on the shipped casadi policy:
     v = 0 when the estimated distance is at most the stop threshold (or when latched), and
     |v| <= min(v_max, brake (d_hat - d_stop)) otherwise. Inputs are passed by name."""
-    from .. import policy as P
-    from ..controller import ControllerConfig
+    from interception import policy as P
+    from interception.controller import ControllerConfig
 
     fn = P.policy()
     cfg = ControllerConfig()
@@ -315,7 +315,7 @@ def policy_rule(n, seed=3):
 
 # ------------------------------------------------------------------ claim 4: motion limits
 def motion_limits():
-    from .. import policy as P
+    from interception import policy as P
 
     names = [p for p in P.PARAMETERS if "accel" in p or p in ("a_max", "alpha_max", "dv_max", "domega_max")]
     return [claim(
