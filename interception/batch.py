@@ -56,24 +56,54 @@ class Task(NamedTuple):
     scenario: object
     config: object = None  #: ControllerConfig; the scenario's by default
     perfect: bool = False  #: the true state instead of the camera + EKF
+    #: A closed-form interceptor by name (:data:`interception.interceptors.NAMES`, all but the MPC):
+    #: the episode of ``simulate(scenario, config, controller=interceptors.controller(name, config))``,
+    #: with ``config`` as that interceptor sets it up; None: the policy of ``config``.
+    interceptor: str = None
 
 
 def _task(task):
     task = Task(*task) if isinstance(task, tuple) and not isinstance(task, Task) else task
     if not isinstance(task, Task):
         task = Task(task)
-    return task._replace(config=task.config or task.scenario.controller)
+    config = task.config or task.scenario.controller
+    if task.interceptor is not None:
+        config = _interceptor(task.interceptor).configure(config)
+    return task._replace(config=config)
+
+
+def _interceptor(name):
+    from . import interceptors
+
+    spec = interceptors.get(name)
+    if spec.function is None:
+        raise ValueError(f"interceptor {name!r} is not a casadi Function and cannot run on the batch engine "
+                         f"(use simulation.simulate with its controller); the batch engine runs: "
+                         f"{', '.join(n for n in interceptors.NAMES if interceptors.get(n).function is not None)}")
+    return spec
+
+
+def interceptor_function(name):
+    """The casadi Function the step calls for interceptor ``name``: None for the
+    policy's own (ours, the paper's design: the policy of the task's config,
+    which the interceptor wraps unchanged), else the interceptor's."""
+    if name is None:
+        return None
+    spec = _interceptor(name)
+    return None if spec.policy else spec.function()
 
 
 def variant(task):
-    """The structural choices of an episode, which select the compiled Function."""
+    """The structural choices of an episode, which select the compiled Function;
+    the last is the interceptor (None: the policy)."""
     c, e = task.config, task.scenario.estimation
     if not task.perfect and e.camera.latency != 0:
         raise ValueError(f"camera latency must be 0 for the batch engine (it does not replay late detections), "
                          f"got {e.camera.latency!r}")
     f = e.filter_config()
+    name = task.interceptor if interceptor_function(task.interceptor) is not None else None
     return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement,
-            "perfect" if task.perfect else "camera-ekf")
+            "perfect" if task.perfect else "camera-ekf", name)
 
 
 def steps(task):
@@ -180,7 +210,7 @@ def chunk_function(variant, rows=False):
     """``CHUNK`` steps of one episode: ``(state, inputs[INPUTS x CHUNK],
     parameters) -> state`` (and the rows ``ROW x CHUNK`` with ``rows``).
     Once the episode has ended, the steps are skipped."""
-    step = episode_step.step_function(*variant)
+    step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
     s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", STATE), ("u", INPUTS), ("p", PARAMETERS)))
     state_next, row = step(s, u, p)
     name = step.name().replace("episode_step", "rows" if rows else "chunk")

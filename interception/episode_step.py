@@ -288,13 +288,21 @@ def _perfect(s, person, velocity):
 
 
 # ---------------------------------------------------------------- control
-def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon):
+def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None):
     """InterceptionController on the estimate and the track (age, confirmed,
-    sigma_pos): the policy's outputs, its stop latched once the episode has arrived."""
-    policy = _policy.policy(labels, prediction, goal, horizon)
-    out = dict(zip(_policy.OUTPUTS, policy(*ca.vertsplit(estimate), last[0], last[1], arrived,
-                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS))))
-    return out
+    sigma_pos): the policy's outputs, its stop latched once the episode has arrived.
+    ``controller``: another interceptor's casadi Function instead of the policy
+    (:func:`interception.interceptors.interceptor`: the policy's inputs by name,
+    outputs ``interceptors.OUTPUTS``), as its :class:`~interception.interceptors.Controller`
+    calls it: the previous command and the latched stop are its own."""
+    policy = _policy.policy(labels, prediction, goal, horizon) if controller is None else controller
+    x = dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), ca.vertsplit(estimate)))
+    x.update(v_prev=last[0], omega_prev=last[1], stopped=arrived, **dict(zip(_policy.TRACK, ca.vertsplit(track))))
+    x.update({n: p[n] for n in _policy.PARAMETERS})
+    unknown = set(policy.name_in()) - set(x)
+    if unknown:
+        raise ValueError(f"controller {policy.name()}: unknown inputs {sorted(unknown)}")
+    return policy.call({n: x[n] for n in policy.name_in()})
 
 
 #: The controller's parameters: ``policy.PARAMETERS``.
@@ -302,17 +310,21 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 
 
 @functools.cache
-def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+                     controller=None):
     """The controller with the latched stop as a casadi Function: ``(estimate,
     last, arrived, parameters, track) -> (command, mode, last_next)``: the command
     applied (v, omega), the mode (``policy.MODES``), and the policy's own output
     (for the paper's prediction at the next step); ``track`` is (track_age,
-    track_confirmed, sigma_pos), ``policy.TRACK``."""
+    track_confirmed, sigma_pos), ``policy.TRACK``. ``controller``: an
+    interceptor's casadi Function instead of the policy (see :func:`_control`)."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
     parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
-                   goal, horizon)
+                   goal, horizon, controller)
     name = f"control_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_")
+    if controller is not None:
+        name = f"control_{controller.name()}"
     return ca.Function(name, [estimate, last, arrived, parameters, track],
                        [ca.vertcat(out["v"], out["omega"]), out["mode"],
                         ca.vertcat(out["v"], out["omega"])],
@@ -322,13 +334,16 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
 # ---------------------------------------------------------------- the step
 @functools.cache
 def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
-                  process="derived", measurement="range-bearing", sensing="camera-ekf"):
+                  process="derived", measurement="range-bearing", sensing="camera-ekf", controller=None):
     """The step as a casadi Function ``(state, inputs, parameters) -> (state_next, row)``.
 
     The structural choices (the policy's, the filter's models, the sensing)
     select the Function; everything numeric is an input (``PARAMETERS``), so
     one compiled Function serves a whole sweep. Layouts: ``STATE``,
-    ``INPUTS``, ``PARAMETERS``, ``ROW``.
+    ``INPUTS``, ``PARAMETERS``, ``ROW``. ``controller``: a closed-form
+    interceptor's casadi Function (:mod:`interception.interceptors`) in place
+    of the policy, the episode of ``simulate(controller=...)`` with its
+    controller object (the MPC, a solver in Python, is not one).
     """
     if sensing not in SENSING:
         raise ValueError(f"sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
@@ -353,7 +368,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
         estimate, tracked, track = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0)
 
     # 3. The policy; after the arrival its stop is latched.
-    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon)
+    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 
@@ -401,5 +416,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
                     "distance": distance, "bearing": bearing, "saturation": saturation, "tracked": tracked,
                     "active": active, "track": track})
     name = "_".join(("episode_step", labels, prediction, goal, horizon, process, measurement, sensing))
+    if controller is not None:
+        name = "_".join(("episode_step", controller.name(), process, measurement, sensing))
     return ca.Function(name.replace("-", "_"), [state, inputs, parameters], [state_next, row],
                        ["state", "inputs", "parameters"], ["state_next", "row"])

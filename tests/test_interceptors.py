@@ -154,3 +154,45 @@ def test_mpc_falls_back_when_late_and_recovers():
 def test_mpc_solve_period_is_checked():
     with pytest.raises(ValueError, match="every"):
         mpc.MPCController(scenarios.get("straight").controller, every=0)
+
+
+# ---------------------------------------------------------------- the batch engine
+ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance",
+              "bearing", "saturation", "track")
+#: (scenario, seed, perfect sensing): a walker that turns, one that circles, and the straight one without noise.
+BATCH_CASES = (("sine-high", 3, False), ("circle", 1, False), ("straight", 0, True))
+
+
+@pytest.mark.parametrize("name", CLOSED_FORM)
+def test_the_batch_engine_runs_the_interceptor_as_the_readable_path(name):
+    """Whole episodes of every closed-form interceptor on the batch engine (the
+    interceptor's Function in the step) equal simulate(controller=...) to 1e-9:
+    every row, the modes, the arrival, and the metrics of the summary."""
+    from interception import batch, build, metrics
+
+    engine = "compiled" if build.compiler() else "vm"
+    tasks = [batch.Task(scenarios.get(w).replace(seed=seed), None, perfect, name) for w, seed, perfect in BATCH_CASES]
+    episodes = batch.run_batch(tasks, engine, rows=True)
+    summaries = batch.run(tasks, engine)
+    for task, got, summary in zip(tasks, episodes, summaries):
+        want = _episode(name, task.scenario, task.perfect)
+        assert len(got.t) == len(want.t), (name, task.scenario.name)
+        for field in ROW_FIELDS:
+            a, b = np.asarray(getattr(got, field), float), np.asarray(getattr(want, field), float)
+            assert np.array_equal(np.isnan(a), np.isnan(b)), field
+            assert np.nanmax(np.abs(a - b), initial=0.0) <= 1e-9, (name, task.scenario.name, field)
+        assert (got.mode == want.mode).all() and got.arrival_index == want.arrival_index
+        for key, value in want.metrics.items():
+            if isinstance(value, float):
+                assert summary[key] == pytest.approx(value, abs=1e-9, nan_ok=True), key
+            else:
+                assert summary[key] == value, key
+        assert summary["failure"] == metrics.failure(want)
+    assert len({s["arrival_time_s"] for s in summaries}) == len(summaries)  # the cases do differ
+
+
+def test_the_mpc_is_refused_by_the_batch_engine_with_a_reason():
+    from interception import batch
+
+    with pytest.raises(ValueError, match="mpc.*simulate"):
+        batch.variant(batch._task(batch.Task(scenarios.get("straight"), None, False, "mpc")))
