@@ -18,9 +18,12 @@ The oracle's rate is a lower bound of what is possible, not an upper one: a
 person it finds no solution for may still be reachable (ipopt is a local
 solver). Where it does find one, the solution is certified by simulation.
 
-Policy interceptors (ours, the paper's design) run on the batch engine
-(:mod:`interception.batch`); the others through :func:`interception.simulation.simulate`
-with their controller object (the batch engine's step calls the policy itself).
+Every closed-form interceptor (ours and the paper's design with and without
+prediction, pursuit, PNG, impact-angle) runs on the batch engine
+(:mod:`interception.batch`, the interceptor's casadi Function in the step;
+equal to ``simulate(controller=...)`` to 1e-9); the MPC, a solver in Python,
+runs through :func:`interception.simulation.simulate` with its controller
+object, one episode at a time, and is by far the slowest row.
 """
 
 import math
@@ -95,11 +98,13 @@ def _python_episode(task):
     return out
 
 
-def _batch_episodes(name, tasks, perfect):
-    spec = interceptors.get(name)
-    jobs = [batch.Task(s, spec.configure(s.controller), perfect) for s, _ in tasks]
+def _batch_part(job):
+    """The figures of episodes on the batch engine (a worker's task): ``job =
+    (name, [(scenario, keep_path)], perfect)``."""
+    name, part, perfect = job
+    tasks = [batch.Task(s, None, perfect, name) for s, _ in part]
     out = []
-    for (s, keep), ep in zip(tasks, batch.run_batch(jobs, rows=True)):
+    for (_, keep), ep in zip(part, batch.run_batch(tasks, rows=True)):
         r = _episode_figures(ep)
         if keep:
             r["path"] = ep.pose[:, :2].tolist()
@@ -107,10 +112,24 @@ def _batch_episodes(name, tasks, perfect):
     return out
 
 
+def _batch_episodes(name, tasks, perfect, processes):
+    """:func:`_batch_part` over ``tasks``, split between ``processes`` worker processes."""
+    for key in {batch.variant(batch._task(batch.Task(s, None, perfect, name))) for s, _ in tasks}:
+        batch.chunk(key, True)  # build (or load) before the workers start
+    processes = max(1, min(int(processes), len(tasks)))
+    size = min(batch.BATCH, math.ceil(len(tasks) / processes))
+    jobs = [(name, tasks[i:i + size], perfect) for i in range(0, len(tasks), size)]
+    if processes == 1 or len(jobs) == 1:
+        return [r for job in jobs for r in _batch_part(job)]
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        return [r for part in pool.map(_batch_part, jobs, chunksize=1) for r in part]
+
+
 def _run(name, tasks, perfect, processes):
-    """The figures of the episodes ``tasks`` ([(scenario, keep_path)]) with interceptor ``name``."""
-    if interceptors.get(name).policy:
-        return _batch_episodes(name, tasks, perfect)
+    """The figures of the episodes ``tasks`` ([(scenario, keep_path)]) with interceptor ``name``:
+    on the batch engine for a casadi Function, through simulate for the MPC."""
+    if interceptors.get(name).function is not None:
+        return _batch_episodes(name, tasks, perfect, processes)
     jobs = [(name, s, perfect, keep) for s, keep in tasks]
     processes = max(1, min(int(processes), len(jobs)))
     if processes == 1:
@@ -182,7 +201,7 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     perfect : bool
         The true state instead of the camera + EKF.
     processes : int
-        Worker processes for the interceptors that run in Python.
+        Worker processes (the batch engine's and the MPC's episodes, the oracles).
     plots : path, optional
         Write one figure per scenario here: the paths of all interceptors
         (seed 0; a file's first person) and the oracle's.
