@@ -1,9 +1,12 @@
 """Many episodes: the paper's Table I, the recorded pedestrians, the figures.
 
-Episodes run in worker processes (two by default, the cores of the target
-machine); each returns its metrics (:mod:`interception.metrics`) with the
-failure reason. Every episode is seeded, so a run is reproducible whatever the
-number of processes.
+Episodes run on the batch engine (:mod:`interception.batch`, equal to the
+readable path :func:`~interception.simulation.simulate` to 1e-9), in worker
+processes (two by default, the cores of the target machine); a camera with
+latency, which the batch engine does not model, runs the readable path. Each
+episode returns its metrics (:mod:`interception.metrics`) with the failure
+reason. Every episode is seeded, so a run is reproducible whatever the number
+of processes.
 
 Table I compares the controller with and without prediction. "With
 prediction" is the default controller (the stand-off goal, predicted with the
@@ -18,7 +21,7 @@ over the runs that arrived; the arrival time over the same runs.
 import multiprocessing
 import os
 
-from . import metrics, scenarios, simulation
+from . import batch, metrics, scenarios, simulation
 from .progress import Bar
 
 #: Worker processes by default: the two cores of the target machine.
@@ -69,6 +72,16 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
     return results
 
 
+def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
+    """The results of :func:`run_episode` for each task, in order: on the batch
+    engine (the same figures), or with :func:`run_many` where a camera has
+    latency (the batch engine does not replay late detections)."""
+    tasks = list(tasks)
+    if all(perfect or s.estimation.camera.latency == 0 for s, _, perfect in tasks):
+        return batch.run(tasks, processes=processes, progress=progress, label=label)
+    return run_many(tasks, processes, label, progress)
+
+
 # ---------------------------------------------------------------- Table I
 def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perfect=False,
             processes=PROCESSES, progress=True):
@@ -93,7 +106,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
                 config = DESIGNS[design](scenario.controller).replace(predict=prediction)
                 keys.append((walker, design, prediction))
                 tasks.extend((scenario.replace(seed=seed), config, perfect) for seed in range(int(seeds)))
-    results = run_many(tasks, processes, "Table I", progress)
+    results = run_tasks(tasks, processes, "Table I", progress)
     rows = []
     for i, (walker, design, prediction) in enumerate(keys):
         runs = results[i * int(seeds):(i + 1) * int(seeds)]
@@ -201,7 +214,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration, frame_period=frame_period)
                 for p in ids)
     tasks = [(s, s.controller, perfect) for s in recorded]
-    results = run_many(tasks, processes, os.path.basename(str(path)), progress)
+    results = run_tasks(tasks, processes, os.path.basename(str(path)), progress)
     summary = metrics.aggregate(results)
     people = []
     for p, r in zip(ids, results):

@@ -101,3 +101,46 @@ def test_shipped_recordings_have_people():
     for name in compare.RECORDINGS:
         path = recording(name)
         assert len(pedestrians.people(path, compare.MIN_DURATION)) > 0
+
+
+def test_table_and_pedestrians_run_on_the_batch_engine(monkeypatch):
+    """Table I's and the pedestrian sweep's episodes run on the batch engine (the
+    readable path is not called), with the readable path's figures to 1e-9."""
+    from interception import experiments
+
+    path = pedestrians.recording("eth_hotel")
+    ids = pedestrians.people(path, 30.0)
+    tasks = [(scenarios.recorded(path, p, seed=p, min_duration=30.0), None, False) for p in ids]
+    tasks = [(s, s.controller, False) for s, _, _ in tasks]
+    base = scenarios.get("sine-high")
+    tasks += [(base.replace(seed=k), base.controller.replace(predict=k == 0), k == 1) for k in range(2)]
+    want = experiments.run_many(tasks, 1, progress=False)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the readable path ran")
+
+    monkeypatch.setattr(experiments, "run_many", refuse)
+    got = experiments.run_tasks(tasks, 1, progress=False)
+    for a, b in zip(got, want):
+        assert set(a) == set(b)
+        for key, value in b.items():
+            if isinstance(value, float):
+                assert a[key] == pytest.approx(value, abs=1e-9), key
+            else:
+                assert a[key] == value, key
+    report = experiments.pedestrian_sweep(path, 30.0, processes=1, progress=False)
+    assert [p["person"] for p in report["people"]] == list(ids)
+    assert [p["intercepted"] for p in report["people"]] == [r["intercepted"] for r in want[:len(ids)]]
+    rows = experiments.table_i(2, designs=("ours",), walkers=("straight",), processes=1, progress=False)
+    assert [r["runs"] for r in rows] == [2, 2]
+
+
+def test_a_camera_with_latency_runs_the_readable_path(monkeypatch):
+    """The batch engine does not replay late detections: such episodes run simulate."""
+    from interception import batch, experiments
+
+    s = scenarios.get("straight")
+    late = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=0.1)), duration=3.0)
+    monkeypatch.setattr(batch, "run", lambda *a, **k: pytest.fail("the batch engine ran"))
+    [result] = experiments.run_tasks([(late, late.controller, False)], 1, progress=False)
+    assert result["seed"] == late.seed
