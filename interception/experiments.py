@@ -22,6 +22,7 @@ import multiprocessing
 import os
 
 from . import batch, metrics, scenarios, simulation
+from .compare import mean_ci, wilson
 from .progress import Bar
 
 #: Worker processes by default: the two cores of the target machine.
@@ -115,6 +116,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
                                      else abs(r["approach_angle_error_deg"]) for r in arrived)
         arrival = metrics.distribution(r["arrival_time_s"] for r in arrived)
         (low, high), paper_arrival = PAPER_TABLE_I.get(walker, {}).get(prediction, ((None, None), None))
+        wins = sum(bool(r["intercepted"]) for r in runs)
         rows.append({
             "walker": walker, "design": design, "prediction": prediction,
             "approach_angle_error_deg": {"mean": angle["mean"], "std": angle["std"]},
@@ -124,8 +126,18 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             **metrics.tracking_totals(runs),
             "sensing": "perfect" if perfect else "camera-ekf",
             "paper": {"approach_angle_error_deg": {"low": low, "high": high}, "arrival_time_s": paper_arrival},
+            # the spread of each figure (compare.wilson, compare.mean_ci): 95 % intervals
+            "success_rate_ci95": list(wilson(wins, len(runs))),
+            "approach_angle_error_ci95_deg": _interval(angle["mean"], arrived, "approach_angle_error_deg"),
+            "arrival_time_ci95_s": _interval(arrival["mean"], arrived, "arrival_time_s"),
         })
     return rows
+
+
+def _interval(mean, runs, key):
+    """[low, high] of the 95 % interval of the mean |runs[key]| (Student t); None for fewer than 2."""
+    m, half = mean_ci(None if r[key] is None else abs(r[key]) for r in runs)
+    return None if half is None else [m - half, m + half]
 
 
 def claim(rows):
@@ -149,10 +161,16 @@ def claim(rows):
     return out
 
 
-def _fmt(stat, digits=1):
+def _fmt(stat, digits=1, ci=None):
     if stat["mean"] is None:
         return "-"
-    return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
+    text = f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
+    return text if ci is None else text + f" [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+
+
+def _rate(rate, ci):
+    low, high = ci
+    return f"{100 * rate:.0f} %" + ("" if low is None else f" [{100 * low:.0f}, {100 * high:.0f}]")
 
 
 def _paper(row):
@@ -171,8 +189,9 @@ def table_text(rows, markdown=False):
     for r in rows:
         paper_angle, paper_arrival = _paper(r)
         body.append([r["walker"], r["design"], "with" if r["prediction"] else "without",
-                     _fmt(r["approach_angle_error_deg"]), paper_angle, _fmt(r["arrival_time_s"], 2), paper_arrival,
-                     f"{100 * r['success_rate']:.0f} %"])
+                     _fmt(r["approach_angle_error_deg"], 1, r.get("approach_angle_error_ci95_deg")), paper_angle,
+                     _fmt(r["arrival_time_s"], 2, r.get("arrival_time_ci95_s")), paper_arrival,
+                     _rate(r["success_rate"], r.get("success_rate_ci95", (None, None)))])
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
         lines += ["| " + " | ".join(row) + " |" for row in body]
@@ -181,7 +200,8 @@ def table_text(rows, markdown=False):
         lines = ["  ".join(x.ljust(w) for x, w in zip(row, widths)).rstrip() for row in [head, *body]]
     n = rows[0]["runs"] if rows else 0
     lines.append("")
-    lines.append(f"mean ± std over {n} seeded runs ({rows[0]['sensing'] if rows else ''}); angle error: "
+    lines.append(f"mean ± std [95 % interval of the mean, Student t] over {n} seeded runs "
+                 f"({rows[0]['sensing'] if rows else ''}); success [95 % Wilson interval]; angle error: "
                  "|approach-angle error| at arrival; paper: Table I of He, Fang, Zhang.")
     lines.append("The paper's claim, with prediction (smaller angle error; earlier arrival):")
 
@@ -237,6 +257,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
         "min_duration_s": float(min_duration),
         "sensing": "perfect" if perfect else "camera-ekf",
         "people": people,
+        "success_rate_ci95": list(wilson(sum(bool(q["intercepted"]) for q in people), summary["episodes"])),
     }
 
 
@@ -247,8 +268,10 @@ def pedestrian_text(report):
              f"({report['sensing']}; frame period {report['frame_period_s']:.4g} s, {report['clock']['source']})"]
     if not report["episodes"]:
         return lines[0] + ": none"
+    low, high = report["success_rate_ci95"]
     lines.append(f"  success rate {100 * report['success_rate']:.1f} % "
-                 f"({report['episodes'] - len(report['failures'])} of {report['episodes']})")
+                 f"({report['episodes'] - len(report['failures'])} of {report['episodes']}; "
+                 f"95 % Wilson interval {100 * low:.1f}-{100 * high:.1f} %)")
     if a["n"]:
         lines.append(f"  arrival time: median {a['median']:.2f} s (10-90 %: {a['p10']:.2f}-{a['p90']:.2f} s), "
                      f"mean {a['mean']:.2f} ± {a['std']:.2f} s over {a['n']} arrivals")

@@ -131,8 +131,18 @@ def test_table_and_pedestrians_run_on_the_batch_engine(monkeypatch):
     report = experiments.pedestrian_sweep(path, 30.0, processes=1, progress=False)
     assert [p["person"] for p in report["people"]] == list(ids)
     assert [p["intercepted"] for p in report["people"]] == [r["intercepted"] for r in want[:len(ids)]]
-    rows = experiments.table_i(2, designs=("ours",), walkers=("straight",), processes=1, progress=False)
-    assert [r["runs"] for r in rows] == [2, 2]
+    rows = experiments.table_i(3, designs=("ours",), walkers=("sine-high",), processes=1, progress=False)
+    assert [r["runs"] for r in rows] == [3, 3]
+    for r in rows:  # the intervals beside each figure, from the same function as compare's
+        ci = stats.binomtest(round(r["success_rate"] * 3), 3).proportion_ci(0.95, method="wilson")
+        assert r["success_rate_ci95"] == pytest.approx([ci.low, ci.high], abs=1e-9)
+        mean, std, n = r["arrival_time_s"]["mean"], r["arrival_time_s"]["std"], r["arrived"]
+        if n >= 2:
+            low, high = stats.t.interval(0.95, n - 1, loc=mean, scale=std / np.sqrt(n))
+            assert r["arrival_time_ci95_s"] == pytest.approx([low, high], rel=1e-9)
+    text = experiments.table_text(rows)
+    assert "95 % Wilson interval" in text and "[" in text.splitlines()[1]
+    assert "95 % Wilson interval" in experiments.pedestrian_text(report)
 
 
 def test_a_camera_with_latency_runs_the_readable_path(monkeypatch):
