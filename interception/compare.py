@@ -178,7 +178,8 @@ def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
         row["solve_time_s"] = {"solves": int(t.size), "median": float(np.median(t)),
                                "p99": float(np.percentile(t, 99)), "max": float(t.max()),
                                "period": max(r.get("period", 0.0) for r in runs),
-                               "fallbacks": int(sum(r.get("fallbacks", 0) for r in runs))}
+                               "fallbacks": int(sum(r.get("fallbacks", 0) for r in runs)),
+                               "p95": float(np.percentile(t, 95))}
     return row
 
 
@@ -306,7 +307,9 @@ def text(rows, markdown=False, notes=True):
         body = []
         for r in part:
             low, high = r["success_rate_ci95"]
-            body.append([r["interceptor"], f"{100 * r['success_rate']:.0f} % ({100 * low:.0f}-{100 * high:.0f})",
+            # a row over fewer (or more) episodes than the table's title says it
+            name = r["interceptor"] + ("" if r["episodes"] == first["episodes"] else f" ({r['episodes']} episodes)")
+            body.append([name, f"{100 * r['success_rate']:.0f} % ({100 * low:.0f}-{100 * high:.0f})",
                          _f(r["arrival_time_s"], 2, r["arrival_time_ci95_s"]), _f(r["arrival_ratio_to_bound"], 2),
                          _f(r["approach_angle_error_deg"], 1, r["approach_angle_error_ci95_deg"]),
                          _f(r["min_distance_m"], 2), _f(r["control_effort"]["omega_squared_rad2_per_s"], 2),
@@ -330,6 +333,6 @@ def text(rows, markdown=False, notes=True):
         if "solve_time_s" in r:
             t = r["solve_time_s"]
             lines.append(f"{r['interceptor']} on {r['scenario']}: {t['solves']} solves, median "
-                         f"{1e3 * t['median']:.1f} ms, p99 {1e3 * t['p99']:.1f} ms, max {1e3 * t['max']:.1f} ms "
+                         f"{1e3 * t['median']:.1f} ms, p95 {1e3 * t['p95']:.1f} ms, p99 {1e3 * t['p99']:.1f} ms, max {1e3 * t['max']:.1f} ms "
                          f"(period {1e3 * t['period']:.0f} ms); {t['fallbacks']} fallbacks to stop-and-face")
     return "\n".join(lines)

@@ -179,12 +179,13 @@ class MPCController(Controller):
         return self._command(out, x)
 
     def timing(self):
-        """The solve times against the solve period: median, p99, max (s), the period, and the fallbacks."""
+        """The solve times against the solve period: median, p99, max, p95 (s), the period, and the fallbacks."""
         t = np.array(self.solve_times)
         stats = {"solves": int(t.size), "period_s": self.every * self.config.T, "fallbacks": self.fallbacks,
                  "failures": self.failures, "late": self.late}
         if t.size:
-            stats.update(median_s=float(np.median(t)), p99_s=float(np.percentile(t, 99)), max_s=float(t.max()))
+            stats.update(median_s=float(np.median(t)), p99_s=float(np.percentile(t, 99)), max_s=float(t.max()),
+                         p95_s=float(np.percentile(t, 95)))
         return stats
 
 
