@@ -56,7 +56,7 @@ class Task(NamedTuple):
     scenario: object
     config: object = None  #: ControllerConfig; the scenario's by default
     perfect: bool = False  #: the true state instead of the camera + EKF
-    #: A closed-form interceptor by name (:data:`interception.interceptors.NAMES`, all but the MPC):
+    #: A closed-form interceptor by name (``interception.interceptors.NAMES``, all but the MPC):
     #: the episode of ``simulate(scenario, config, controller=interceptors.controller(name, config))``,
     #: with ``config`` as that interceptor sets it up; None: the policy of ``config``.
     interceptor: str = None

@@ -292,8 +292,8 @@ def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizo
     """InterceptionController on the estimate and the track (age, confirmed,
     sigma_pos): the policy's outputs, its stop latched once the episode has arrived.
     ``controller``: another interceptor's casadi Function instead of the policy
-    (:func:`interception.interceptors.interceptor`: the policy's inputs by name,
-    outputs ``interceptors.OUTPUTS``), as its :class:`~interception.interceptors.Controller`
+    (``interception.interceptors.interceptor``: the policy's inputs by name,
+    outputs ``interceptors.OUTPUTS``), as its ``interceptors.Controller``
     calls it: the previous command and the latched stop are its own."""
     policy = _policy.policy(labels, prediction, goal, horizon) if controller is None else controller
     x = dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), ca.vertsplit(estimate)))
@@ -317,7 +317,7 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
     applied (v, omega), the mode (``policy.MODES``), and the policy's own output
     (for the paper's prediction at the next step); ``track`` is (track_age,
     track_confirmed, sigma_pos), ``policy.TRACK``. ``controller``: an
-    interceptor's casadi Function instead of the policy (see :func:`_control`)."""
+    interceptor's casadi Function instead of the policy (see ``_control``)."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
     parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
@@ -341,7 +341,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     select the Function; everything numeric is an input (``PARAMETERS``), so
     one compiled Function serves a whole sweep. Layouts: ``STATE``,
     ``INPUTS``, ``PARAMETERS``, ``ROW``. ``controller``: a closed-form
-    interceptor's casadi Function (:mod:`interception.interceptors`) in place
+    interceptor's casadi Function (``interception.interceptors``) in place
     of the policy, the episode of ``simulate(controller=...)`` with its
     controller object (the MPC, a solver in Python, is not one).
     """
