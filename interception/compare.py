@@ -333,6 +333,7 @@ def text(rows, markdown=False, notes=True):
         if "solve_time_s" in r:
             t = r["solve_time_s"]
             lines.append(f"{r['interceptor']} on {r['scenario']}: {t['solves']} solves, median "
-                         f"{1e3 * t['median']:.1f} ms, p95 {1e3 * t['p95']:.1f} ms, p99 {1e3 * t['p99']:.1f} ms, max {1e3 * t['max']:.1f} ms "
+                         f"{1e3 * t['median']:.1f} ms, p95 {1e3 * t['p95']:.1f} ms, p99 {1e3 * t['p99']:.1f} ms, "
+                         f"max {1e3 * t['max']:.1f} ms "
                          f"(period {1e3 * t['period']:.0f} ms); {t['fallbacks']} fallbacks to stop-and-face")
     return "\n".join(lines)
