@@ -76,6 +76,18 @@ def variant(task):
             "perfect" if task.perfect else "camera-ekf")
 
 
+def _variants(tasks):
+    """variant of each task, computed once per (controller, estimation, sensing) object."""
+    seen = {}
+    out = []
+    for t in tasks:
+        k = (id(t.config), id(t.scenario.estimation), t.perfect)
+        if k not in seen:
+            seen[k] = variant(t)
+        out.append(seen[k])
+    return out
+
+
 def steps(task):
     """The episode's number of control steps: simulate's round(duration / T)."""
     return int(round(task.scenario.duration / task.config.T))
@@ -119,40 +131,71 @@ def _parameters(c, e, start_xy):
 def initial_state(task):
     """The episode's ``STATE`` at step 0: the robot at its start, nothing sensed yet.
     The filter's x and P are placeholders (finite), replaced at the lock-on."""
+    s = _initial_state().copy()
+    s[_ST["pose"]] = task.scenario.robot_start
+    return s
+
+
+@functools.cache
+def _initial_state():
     s = np.zeros(STATE.size)
-    s[STATE.slice("pose")] = task.scenario.robot_start
     s[STATE.slice("x")] = (0.0, 0.0, 1.0, 0.0)
     s[STATE.slice("P")] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
+    s.setflags(write=False)
     return s
 
 
-def fill_inputs(task, out):
-    """Write the episode's ``INPUTS``, one row per step, into ``out`` (n x INPUTS.size)."""
+_IN = {name: INPUTS.slice(name) for name in INPUTS.names}
+_ST = {name: STATE.slice(name) for name in STATE.names}
+
+
+@functools.lru_cache(maxsize=256)
+def _static_inputs(T, n, last, rate, occlusions):
+    """The columns of an episode's inputs that depend only on its schedule: t (k * T,
+    as simulate computes it), live (k <= last), the camera's frames (up to the
+    last step; ``rate`` None: no camera) and occlusions; the others 0. Also the
+    steps with a frame and how many."""
+    out = np.zeros((n, INPUTS.size))
+    t = np.arange(n) * T
+    out[:, _IN["t"]] = t[:, None]
+    out[:, _IN["live"]] = (np.arange(n) <= last)[:, None]
+    frames = np.zeros(n, bool)
+    if rate is not None:
+        frames = frame_steps(T, rate, n).copy()
+        frames[last + 1:] = False
+        out[:, _IN["frame"]] = frames[:, None]
+        if occlusions:
+            out[:, _IN["occluded"]] = np.any([(a <= t) & (t < b) for a, b in occlusions], axis=0)[:, None]
+    for a in (out, t, frames):
+        a.setflags(write=False)
+    return out, t, np.flatnonzero(frames), int(frames.sum())
+
+
+def fill_inputs(task, out, written=None):
+    """Write the episode's ``INPUTS``, one row per step, into ``out`` (n x INPUTS.size).
+
+    The columns that depend only on the episode's schedule are written unless
+    ``written``, the key returned by the previous call on the same ``out``, says
+    they are there already. Returns their key.
+    """
     n = out.shape[0]
     T, last = task.config.T, steps(task)
-    t = np.arange(n) * T  # k * T, as simulate computes it
+    cam = None if task.perfect else task.scenario.estimation.camera
+    key = (T, n, last, None, ()) if cam is None else (T, n, last, cam.rate, cam.occlusions)
+    static, t, frame_rows, count = _static_inputs(*key)
+    if written != key:
+        out[:] = static
     position, velocity = task.scenario.walker.states(t)
-    out[:, INPUTS.slice("t")] = t[:, None]
-    out[:, INPUTS.slice("person")] = position
-    out[:, INPUTS.slice("person_velocity")] = velocity
-    out[:, INPUTS.slice("live")] = (np.arange(n) <= last)[:, None]
-    draws = out[:, INPUTS.slice("draws")]
-    draws[:] = 0.0
-    if not task.perfect:
-        frames = frame_steps(T, task.scenario.estimation.camera.rate, n).copy()
-        frames[last + 1:] = False
-        out[:, INPUTS.slice("frame")] = frames[:, None]
-        drawn = _draws(task.scenario.seed, int(frames.sum()))
-        draws[0] = drawn[0]
-        draws[frames] = drawn[1:]
-        occlusions = task.scenario.estimation.camera.occlusions
-        out[:, INPUTS.slice("occluded")] = np.any([(a <= t) & (t < b) for a, b in occlusions], axis=0)[:, None] \
-            if occlusions else 0.0
-    else:
-        out[:, INPUTS.slice("frame")] = 0.0
-        out[:, INPUTS.slice("occluded")] = 0.0
+    out[:, _IN["person"]] = position
+    out[:, _IN["person_velocity"]] = velocity
+    if cam is not None:
+        drawn = _draws(task.scenario.seed, count)
+        draws = _IN["draws"]
+        out[0, draws] = drawn[0]
+        out[frame_rows, draws] = drawn[1:]
+    return key
 
 
 _DRAWN = collections.OrderedDict()
@@ -227,6 +270,8 @@ class _Buffered:
             self._buffer.set_arg(i, memoryview(a))
         for i, r in enumerate(self.res):
             self._buffer.set_res(i, memoryview(r))
+        #: per episode, the key of the schedule's inputs written (fill_inputs)
+        self.written = [None] * function.size2_in(0)
 
     def __call__(self):
         self._evaluate()
@@ -239,8 +284,8 @@ def run_batch(tasks, engine="auto", rows=False):
     tasks = [_task(t) for t in tasks]
     out = [None] * len(tasks)
     groups = {}
-    for i, task in enumerate(tasks):
-        groups.setdefault((variant(task), math.ceil((steps(task) + 1) / CHUNK)), []).append(i)
+    for i, (task, key) in enumerate(zip(tasks, _variants(tasks))):
+        groups.setdefault((key, math.ceil((steps(task) + 1) / CHUNK)), []).append(i)
     for (key, chunks), members in groups.items():
         for start in range(0, len(members), BATCH):
             part = members[start:start + BATCH]
@@ -249,7 +294,7 @@ def run_batch(tasks, engine="auto", rows=False):
             states, inputs, params = (a.reshape(len(part), -1) for a in f.args)
             for j, i in enumerate(part):
                 states[j] = initial_state(tasks[i])
-                fill_inputs(tasks[i], inputs[j].reshape(n, INPUTS.size))
+                f.written[j] = fill_inputs(tasks[i], inputs[j].reshape(n, INPUTS.size), f.written[j])
                 params[j] = parameters(tasks[i])
             f()
             final = f.res[0].reshape(len(part), STATE.size)
@@ -266,7 +311,7 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
     address of a Dask scheduler, or a ``dask.distributed`` Client or cluster),
     on a Dask cluster: the same batches, each run by :func:`run_batch` on a worker."""
     tasks = [_task(t) for t in tasks]
-    for key in {variant(t) for t in tasks}:  # build (or load) before the workers start
+    for key in set(_variants(tasks)):  # build (or load) before the workers start
         chunk(key, False, engine)
     batches = [tasks[i:i + BATCH] for i in range(0, len(tasks), BATCH)]
     processes = max(1, min(int(processes), len(batches) or 1))
@@ -338,7 +383,7 @@ def _check_acquired(task, final):
 def summarize(task, final):
     """The metrics of an episode from its final state: :func:`~interception.metrics.outcome`
     and :func:`~interception.metrics.failure_reason` of the figures accumulated in the rollout."""
-    s = {name: final[STATE.slice(name)] for name in STATE.names}
+    s = {name: final[block] for name, block in _ST.items()}
     c = task.config
     arrived = bool(s["arrived"][0])
     arrival = (s["t_arrival"][0], s["arrival_xy"], s["arrival_person"], s["arrival_velocity"]) if arrived else None
