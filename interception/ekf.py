@@ -149,7 +149,7 @@ def matrix(name, value, shape):
         raise ValueError(f"{name} must be an array of numbers of shape {shape}, got {value!r}") from None
     if a.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} must be finite (no nan or inf), got {value!r}")
     return a
 
@@ -320,12 +320,16 @@ class TargetEKF:
         T = check.positive("T", T)
         if not self.initialised:
             return
+        self._propagate(v, omega, T)
+        self.since_accepted += T
+
+    def _propagate(self, v, omega, T):
+        """x and P over T: filterpy's predict with the generated step, F and Q."""
         x_next, F, Q = self._predict(self._kf.x, v, omega, T, self.config.q)
         kf = self._kf
         kf.x_next, kf.F, kf.Q = x_next, F, Q
         kf.predict()
         kf.P = (kf.P + kf.P.T) / 2
-        self.since_accepted += T
 
     def measurement_model(self, R=None):
         """(h, H, R) at the current state; R as given (cartesian) or from the noise model."""
@@ -366,10 +370,24 @@ class TargetEKF:
             status = "reinitialised" if self.initialised else "initialised"
             self._initialise(z, R_given)
             return Update(status, float("nan"))
-        h, H, R, y, S, nis = self._innovation(z, R_given)
-        if nis > self._gate or nis + np.log(np.linalg.det(S)) > self._clutter_bound(z):
+        nis, log_det_S, innovation = self._gated(z, R_given)
+        if nis > self._gate or nis + log_det_S > self._clutter_bound(z):
             self.rejections += 1
             return Update("rejected", nis)
+        self._correct(z, innovation)
+        c = self.config
+        self.hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
+        self.since_accepted, self.rejections = 0.0, 0
+        return Update("accepted", nis)
+
+    def _gated(self, z, R):
+        """(NIS, ln det S, what :meth:`_correct` needs) of z at the current state."""
+        h, H, R, y, S, nis = self._innovation(z, R)
+        return nis, np.log(np.linalg.det(S)), (h, H, R, y)
+
+    def _correct(self, z, innovation):
+        """filterpy's update (Joseph form), symmetrised; refused if P would not be positive definite."""
+        h, H, R, y = innovation
         saved = self.snapshot()
         kf = self._kf
         kf.update(z.reshape(2, 1), lambda _x: H, lambda _x: h, R=R, residual=lambda _z, _h: y)
@@ -379,10 +397,6 @@ class TargetEKF:
         except np.linalg.LinAlgError:  # cannot happen with R > 0 (Joseph form); never keep such a P
             self.restore(saved)
             raise ValueError("the update would make P indefinite; it was not applied") from None
-        c = self.config
-        self.hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
-        self.since_accepted, self.rejections = 0.0, 0
-        return Update("accepted", nis)
 
     # ------------------------------------------------------------ helpers
     def _clutter_bound(self, z):
@@ -410,3 +424,110 @@ class TargetEKF:
         P[:2, :2] = c.sigma_velocity0 ** 2 * np.eye(2)
         P[2:, 2:] = P_pos
         self.set_state(np.concatenate([np.zeros(2), position]), P)
+
+
+class _Moments:
+    """x (4 x 1) and P (4 x 4) as filterpy's filter has them, kept in the flat
+    column-major arrays ``flat_x``, ``flat_P`` that the generated steps read in place."""
+
+    __slots__ = ("flat_x", "flat_P")
+
+    def __init__(self):
+        self.flat_x, self.flat_P = np.zeros(4), np.eye(4).ravel(order="F")
+
+    @property
+    def x(self):
+        return self.flat_x.reshape(4, 1)
+
+    @x.setter
+    def x(self, value):
+        self.flat_x[:] = np.ravel(value)
+
+    @property
+    def P(self):
+        return self.flat_P.reshape(4, 4, order="F")
+
+    @P.setter
+    def P(self, value):
+        self.flat_P[:] = np.ravel(value, order="F")
+
+
+class _Call:
+    """A casadi Function evaluated on preallocated numpy buffers (casadi's
+    FunctionBuffer): its inputs ``args`` and outputs ``res``, flat, column-major;
+    ``args`` given are used in place (shared with the caller)."""
+
+    def __init__(self, function, **args):
+        self._buffer, self._evaluate = function.buffer()
+        names = function.name_in()
+        self.args = [args.get(names[i], np.zeros(function.nnz_in(i))) for i in range(function.n_in())]
+        self.res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res):
+            self._buffer.set_res(i, memoryview(r))
+
+    def __call__(self):
+        self._evaluate()
+
+
+class FastTargetEKF(TargetEKF):
+    """:class:`TargetEKF` with its predict and update through the generated EKF
+    steps (:func:`~interception.ekf_step.covariance_predict_function`,
+    :func:`~interception.ekf_step.update_function`: filterpy's algebra, operation
+    for operation) evaluated on preallocated buffers: a few microseconds a step
+    instead of filterpy's hundred or more. Everything else (gating, clutter test,
+    confirmation, loss, checks) is TargetEKF's; the numbers equal its filterpy
+    path to rounding (the tests hold them to 1e-12). ``TargetEKF`` stays the
+    readable reference.
+
+    Examples
+    --------
+    >>> ekf = FastTargetEKF()
+    >>> ekf.update([5.0, 0.3]).status
+    'initialised'
+    >>> ekf.predict(0.5, 0.0, 0.02)
+    >>> ekf.update([4.98, 0.301]).status
+    'accepted'
+    """
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        c = self.config
+        state = {"x": self._kf.flat_x, "P": self._kf.flat_P}  # read in place
+        self._fast_predict = _Call(ekf_step.covariance_predict_function(c.process), **state)
+        self._fast_update = _Call(ekf_step.update_function(c.measurement), **state)
+        self._fast_predict.args[5][0] = c.q
+        if c.measurement == "range-bearing":
+            self._fast_update.args[3][:] = c.noise
+
+    def reset(self):
+        super().reset()
+        if not hasattr(self, "_moments"):
+            self._moments = _Moments()
+        self._kf = self._moments  # the same arrays, which the buffers read
+        self._kf.x, self._kf.P = np.zeros((4, 1)), np.eye(4)
+
+    def _propagate(self, v, omega, T):
+        f, kf = self._fast_predict, self._kf
+        a = f.args
+        a[2][0], a[3][0], a[4][0] = v, omega, T
+        f()
+        kf.flat_x[:] = f.res[0]
+        kf.flat_P[:] = f.res[1]
+
+    def _gated(self, z, R):
+        f = self._fast_update
+        z_in = f.args[2]
+        z_in[0], z_in[1] = z
+        if R is not None:
+            f.args[3][:] = R.ravel(order="F")
+        f()
+        return float(f.res[2][0]), float(f.res[3][0]), None
+
+    def _correct(self, z, innovation):
+        f, kf = self._fast_update, self._kf
+        if not f.res[4][0]:  # cannot happen with R > 0 (Joseph form); never keep such a P
+            raise ValueError("the update would make P indefinite; it was not applied")
+        kf.flat_x[:] = f.res[0]
+        kf.flat_P[:] = f.res[1]

@@ -98,6 +98,53 @@ def innovation_function(measurement="range-bearing"):
 
 
 @functools.cache
+def covariance_predict_function(process="derived"):
+    """filterpy's ``predict()`` with the state propagated through the model:
+    (x, P, v, omega, T, q) -> (x_next, P_next), P_next = F P F' + Q, symmetrised."""
+    x, P = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4)
+    v, omega, T, q = (ca.SX.sym(n) for n in ("v", "omega", "T", "q"))
+    x_prior, F, Q = predict_function(process)(x, v, omega, T, q)
+    P_prior = _symmetric(ca.mtimes([F, P, F.T]) + Q)
+    return _function(f"ekf_covariance_predict_{process}", [x, P, v, omega, T, q], [x_prior, P_prior],
+                     ["x", "P", "v", "omega", "T", "q"], ["x_next", "P_next"])
+
+
+def _leading_minors_positive(M):
+    """Sylvester's criterion: M (symmetric) is positive definite iff its leading principal minors are > 0."""
+    n = M.shape[0]
+    out = M[0, 0] > 0
+    for k in range(2, n + 1):
+        out = ca.logic_and(out, ca.det(M[:k, :k]) > 0)
+    return out
+
+
+@functools.cache
+def update_function(measurement="range-bearing"):
+    """filterpy's ``update()`` (Joseph form), symmetrised, at the prior (x, P):
+    (x, P, z, noise) -> (x_post, P_post, nis, log_det_S, definite), noise as in
+    :func:`measure_function`; ``nis`` the normalised innovation squared y' S^-1 y,
+    ``log_det_S`` the logarithm of det S (the clutter test), ``definite`` 1 when
+    P_post is positive definite (its leading principal minors are > 0)."""
+    x, P, z = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("z", 2)
+    noise_name = "noise" if measurement == "range-bearing" else "R"
+    noise = ca.SX.sym(noise_name, 3) if measurement == "range-bearing" else ca.SX.sym(noise_name, 2, 2)
+    h, H, R = measure_function(measurement)(x, noise)
+    PHT = ca.mtimes(P, H.T)
+    S = ca.mtimes(H, PHT) + R
+    SI = ca.inv(S)
+    K = ca.mtimes(PHT, SI)
+    y = residual_function(measurement)(z, h)
+    x_post = x + ca.mtimes(K, y)
+    I_KH = ca.SX.eye(4) - ca.mtimes(K, H)
+    P_post = _symmetric(ca.mtimes([I_KH, P, I_KH.T]) + ca.mtimes([K, R, K.T]))
+    nis = ca.mtimes([y.T, SI, y])
+    log_det_S = ca.log(S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0])
+    return _function(f"ekf_update_{measurement.replace('-', '_')}", [x, P, z, noise],
+                     [x_post, P_post, nis, log_det_S, _leading_minors_positive(P_post)],
+                     ["x", "P", "z", noise_name], ["x_post", "P_post", "nis", "log_det_S", "definite"])
+
+
+@functools.cache
 def step_function(process="derived", measurement="range-bearing"):
     """One EKF step, predict + gated update, as one casadi Function.
 
@@ -113,32 +160,19 @@ def step_function(process="derived", measurement="range-bearing"):
     is rejected; 0 without a measurement), ``accepted`` (1 or 0).
 
     x and P come first in and out, so that ``mapaccum`` runs whole episodes.
+    The predict is :func:`covariance_predict_function`, the update :func:`update_function`.
     """
     x, P, z = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("z", 2)
     noise_name = "noise" if measurement == "range-bearing" else "R"
     noise = ca.SX.sym(noise_name, 3) if measurement == "range-bearing" else ca.SX.sym(noise_name, 2, 2)
     detected, v, omega, T, q, gate, clutter = (ca.SX.sym(n) for n in ("detected", "v", "omega", "T", "q", "gate",
                                                                       "clutter"))
-
-    # filterpy predict(): x through the model, P = F P F' + Q; then symmetrised.
-    x_prior, F, Q = predict_function(process)(x, v, omega, T, q)
-    P_prior = _symmetric(ca.mtimes([F, P, F.T]) + Q)
-
-    # filterpy update(), Joseph form; then symmetrised.
-    h, H, R = measure_function(measurement)(x_prior, noise)
-    PHT = ca.mtimes(P_prior, H.T)
-    S = ca.mtimes(H, PHT) + R
-    SI = ca.inv(S)
-    K = ca.mtimes(PHT, SI)
-    y = residual_function(measurement)(z, h)
-    x_post = x_prior + ca.mtimes(K, y)
-    I_KH = ca.SX.eye(4) - ca.mtimes(K, H)
-    P_post = _symmetric(ca.mtimes([I_KH, P_prior, I_KH.T]) + ca.mtimes([K, R, K.T]))
+    x_prior, P_prior = covariance_predict_function(process)(x, P, v, omega, T, q)
+    x_post, P_post, nis, log_det_S, _ = update_function(measurement)(x_prior, P_prior, z, noise)
 
     # The chi-square gate on the normalised innovation squared, and the clutter test.
-    nis = ca.mtimes([y.T, SI, y])
     bound = clutter + 2 * ca.log(ca.fmax(ca.norm_2(z), 1e-3)) if measurement == "cartesian" else clutter
-    likely = nis + ca.log(S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]) <= bound
+    likely = nis + log_det_S <= bound
     accepted = ca.logic_and(detected != 0, ca.logic_and(nis <= gate, likely))
     x_next = ca.if_else(accepted, x_post, x_prior)
     P_next = ca.if_else(accepted, P_post, P_prior)

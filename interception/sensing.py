@@ -24,7 +24,7 @@ import numpy as np
 from . import generated as G
 from . import validation as check
 from .camera import Camera, CameraConfig
-from .ekf import STATE, FilterConfig, TargetEKF, matrix
+from .ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
 
 
 @dataclass(frozen=True)
@@ -76,15 +76,18 @@ class CameraEKF:
     [6.1, 2.0, 0.0, 0.0]
     """
 
-    def __init__(self, config=None, seed=None):
+    def __init__(self, config=None, seed=None, fast=False):
         self.config = config or EstimationConfig()
         self.seed = seed
+        #: the filter's steps through the generated functions (:class:`~interception.ekf.FastTargetEKF`)
+        #: instead of filterpy (:class:`~interception.ekf.TargetEKF`, the reference); the same numbers
+        self.fast = bool(fast)
         self.reset(seed)
 
     def reset(self, seed=None):
         """Start a new episode (the camera's Generator seeded with ``seed``, or the constructor's)."""
         seed = self.seed if seed is None else seed
-        self.ekf = TargetEKF(self.config.filter_config())
+        self.ekf = (FastTargetEKF if self.fast else TargetEKF)(self.config.filter_config())
         self.camera = Camera(self.config.camera, seed)
         self._acquired = False
         self._steps = deque()

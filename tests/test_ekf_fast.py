@@ -1,0 +1,138 @@
+"""The filter's fast path (FastTargetEKF: the generated steps on casadi buffers)
+equals the readable one (TargetEKF: filterpy) to 1e-12, over whole closed-loop
+episodes with the camera's misses, outliers and track losses."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from interception import ekf_step, scenarios, simulation
+from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF
+from interception.sensing import CameraEKF
+
+TOLERANCE = 1e-12
+
+
+def run_pair(scenario, config=None):
+    """The scenario's closed loop with the filterpy filter and with the fast one."""
+    out = []
+    for fast in (False, True):
+        sensing = CameraEKF(scenario.estimation, seed=scenario.seed, fast=fast)
+        out.append((simulation.simulate(scenario, config, sensing=sensing), sensing))
+    return out
+
+
+@pytest.mark.parametrize("name, seed, measurement", [
+    ("straight", 0, "range-bearing"), ("sine-high", 3, "range-bearing"), ("circle", 1, "cartesian"),
+    ("stationary", 2, "cartesian")])
+def test_fast_filter_equals_filterpy_over_closed_loop_episodes(name, seed, measurement):
+    s = scenarios.get(name).replace(seed=seed)
+    e = s.estimation
+    s = s.replace(estimation=e.replace(filter=e.filter.replace(measurement=measurement)))
+    (slow, slow_sensing), (fast, fast_sensing) = run_pair(s)
+    assert isinstance(fast_sensing.ekf, FastTargetEKF) and not isinstance(slow_sensing.ekf, FastTargetEKF)
+    assert len(slow.t) == len(fast.t)
+    for field in ("estimate", "command", "pose", "track"):
+        assert np.max(np.abs(getattr(slow, field) - getattr(fast, field))) <= TOLERANCE, field
+    a, b = slow_sensing.history, fast_sensing.history
+    assert np.max(np.abs(a["variance"] - b["variance"])) <= TOLERANCE
+    assert list(a["event"]) == list(b["event"])
+    statuses = [s for s, _, _ in slow_sensing._events]
+    assert statuses == [s for s, _, _ in fast_sensing._events]
+    nis = np.array([n for _, n, _ in slow_sensing._events]), np.array([n for _, n, _ in fast_sensing._events])
+    assert np.allclose(*nis, rtol=TOLERANCE, atol=TOLERANCE, equal_nan=True)  # an outlier's NIS may be 1e3
+    assert "accepted" in statuses
+    assert slow.sensing.keys() == fast.sensing.keys()
+    for key, value in slow.sensing.items():
+        if isinstance(value, float):
+            assert np.isclose(value, fast.sensing[key], rtol=TOLERANCE, atol=TOLERANCE, equal_nan=True), key
+        else:
+            assert value == fast.sensing[key], key
+
+
+def test_fast_filter_with_gaps_rejections_and_reinitialisation():
+    """Step by step, both filters through the same detections: an outlier burst that
+    loses the track, a long gap, the re-initialisation; every status, NIS, x and P."""
+    for measurement in ("range-bearing", "cartesian"):
+        config = FilterConfig(measurement=measurement)
+        slow, fast = TargetEKF(config), FastTargetEKF(config)
+        rng = np.random.default_rng(4)
+        R = np.array([[0.02, 0.004], [0.004, 0.03]])
+        statuses = set()
+        for k in range(400):
+            v, omega = 0.6, 0.5 * np.sin(0.03 * k)
+            for f in (slow, fast):
+                f.predict(v, omega, 0.02)
+            z = np.array([5.0 + 0.5 * np.sin(0.01 * k), 0.3]) + 0.02 * rng.standard_normal(2)
+            if 100 <= k < 110:
+                z = z + [3.0, 0.8]  # outliers: rejected, then the track is lost
+            if k % 3 or 200 <= k < 380:  # detections every third step, and a long gap
+                continue
+            extra = (R,) if measurement == "cartesian" else ()
+            a, b = slow.update(z, *extra), fast.update(z, *extra)
+            statuses.add(a.status)
+            assert a.status == b.status
+            assert np.isclose(a.nis, b.nis, rtol=TOLERANCE, atol=TOLERANCE, equal_nan=True)
+            assert np.max(np.abs(slow.x - fast.x)) <= TOLERANCE
+            assert np.max(np.abs(slow.P - fast.P)) <= TOLERANCE
+            assert slow.track() == pytest.approx(fast.track(), abs=TOLERANCE)
+        assert {"initialised", "accepted", "rejected", "reinitialised"} <= statuses
+
+
+def test_fast_filter_reset_snapshot_and_restore():
+    """After a reset the buffers still read the filter's state; restore goes back exactly."""
+    f = FastTargetEKF()
+    f.update([5.0, 0.2])
+    f.predict(0.5, 0.1, 0.02)
+    first = f.x
+    f.reset()
+    assert f.estimate() is None
+    f.update([5.0, 0.2])
+    f.predict(0.5, 0.1, 0.02)
+    assert np.array_equal(f.x, first)
+    saved = f.snapshot()
+    f.update([5.02, 0.21])
+    moved = f.x
+    f.restore(saved)
+    assert np.array_equal(f.x, first)
+    f.update([5.02, 0.21])
+    assert np.array_equal(f.x, moved)
+    f.set_state([0.1, 0.2, 3.0, 1.0], np.eye(4))
+    slow = TargetEKF()
+    slow.set_state([0.1, 0.2, 3.0, 1.0], np.eye(4))
+    for g in (f, slow):
+        g.predict(0.3, -0.2, 0.05)
+    assert np.max(np.abs(f.P - slow.P)) <= TOLERANCE
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda f: f.update([np.nan, 0.1]), "z must be finite"),
+    (lambda f: f.update([1.0, 2.0, 3.0]), "z must have shape"),
+    (lambda f: f.update([-1.0, 0.1]), "depth z"),
+    (lambda f: f.predict(0.1, 0.0, 0.0), "T must be"),
+    (lambda f: f.predict(float("inf"), 0.0, 0.02), "v must be"),
+])
+def test_fast_filter_refuses_what_the_reference_refuses(call, match):
+    for cls in (TargetEKF, FastTargetEKF):
+        f = cls()
+        f.update([5.0, 0.2])
+        with pytest.raises(ValueError, match=match):
+            call(f)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-2, 2), min_size=16, max_size=16), st.floats(-1.0, 1.0))
+def test_the_positive_definiteness_flag_is_sylvesters(entries, shift):
+    """update_function's ``definite`` flag (leading principal minors > 0) against the
+    eigenvalues of the same symmetric matrix."""
+    import casadi as ca
+
+    A = np.reshape(entries, (4, 4))
+    M = (A + A.T) / 2 + shift * np.eye(4)
+    eigenvalues = np.linalg.eigvalsh(M)
+    if np.min(np.abs(eigenvalues)) < 1e-6:  # too near the boundary for either test to be exact
+        return
+    S = ca.SX.sym("M", 4, 4)
+    flag = ca.Function("flag", [S], [ekf_step._leading_minors_positive(S)])
+    assert bool(flag(M)) == bool(eigenvalues[0] > 0)
