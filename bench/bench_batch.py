@@ -18,7 +18,10 @@ the same seeds (here 20) for every combination of parameters (here values of
 k1), and the engine keeps each seed's random numbers (the camera's draws)
 from one combination to the next.
 Then where the compiled engine's time goes: the episode's inputs prepared in
-numpy (the camera's random numbers above all), and the casadi evaluation.
+numpy (the camera's random numbers above all), the casadi evaluation, and the
+summary (the metrics from the final state); the inputs as they were prepared
+before (two numpy calls per frame for the draws) beside today's (two per block
+of frames, camera.FRAMES_PER_BLOCK), in the same run.
 
 These machines are shared and noisy: each figure is the best of a few repeats.
 """
@@ -74,30 +77,90 @@ def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False):
     return len(tasks) / best(go, repeat)
 
 
+def per_frame_draws(seed, frames):
+    """The camera's draws as they were drawn before (for the before/after
+    breakdown): the lock-on's six normals, then two or three numpy calls per frame."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((frames + 1, 6))
+    out[0] = rng.standard_normal(6)
+    flat = out.reshape(-1)
+    if frames:
+        rng.random(out=flat[6:8])
+    for j in range(1, frames + 1):
+        b = 6 * j
+        rng.standard_normal(out=flat[b + 2:b + 4])
+        rng.random(out=flat[b + 4:b + 8] if j < frames else flat[b + 4:b + 6])
+    return out
+
+
+def per_frame_fill(task, out):
+    """The inputs as they were prepared before: every column written per episode, the draws per frame."""
+    I = batch.INPUTS
+    n = out.shape[0]
+    T, last = task.config.T, batch.steps(task)
+    t = np.arange(n) * T
+    position, velocity = task.scenario.walker.states(t)
+    out[:, I.slice("t")] = t[:, None]
+    out[:, I.slice("person")] = position
+    out[:, I.slice("person_velocity")] = velocity
+    out[:, I.slice("live")] = (np.arange(n) <= last)[:, None]
+    draws = out[:, I.slice("draws")]
+    draws[:] = 0.0
+    frames = batch.frame_steps(T, task.scenario.estimation.camera.rate, n).copy()
+    frames[last + 1:] = False
+    out[:, I.slice("frame")] = frames[:, None]
+    drawn = per_frame_draws(task.scenario.seed, int(frames.sum()))
+    draws[0] = drawn[0]
+    draws[frames] = drawn[1:]
+    out[:, I.slice("occluded")] = 0.0
+
+
 def breakdown(scenario, episodes=batch.BATCH, repeat=5):
-    """Per episode, ms: preparing the inputs (draws, walker, frames, parameters) and evaluating."""
+    """Per episode, ms, compiled, in one process, new seeds: preparing the inputs
+    (before: draws per frame; now: per block), the camera's draws alone, the
+    casadi evaluation, and the summary (the metrics from the final state)."""
     tasks = [batch._task((scenario.replace(seed=seed), None, False)) for seed in range(episodes)]
     key = batch.variant(tasks[0])
     chunks = -(-(batch.steps(tasks[0]) + 1) // batch.CHUNK)
     f = batch.rollout(key, chunks, episodes, False, "compiled")
     n = chunks * batch.CHUNK
     states, inputs, params = (a.reshape(episodes, -1) for a in f.args)
+    counts = [int(batch.frame_steps(t.config.T, t.scenario.estimation.camera.rate, n)[:batch.steps(t) + 1].sum())
+              for t in tasks]
 
-    def draws():
-        for t in tasks:
-            frames = batch.frame_steps(t.config.T, t.scenario.estimation.camera.rate, n)
-            batch.camera.episode_draws(t.scenario.seed, int(frames[:batch.steps(t) + 1].sum()))
+    def draws_before():
+        for t, c in zip(tasks, counts):
+            per_frame_draws(t.scenario.seed, c)
 
-    def prepare():
+    def draws_now():
+        for t, c in zip(tasks, counts):
+            batch.camera.episode_draws(t.scenario.seed, c)
+
+    def prepare_before():
+        for j, t in enumerate(tasks):
+            states[j] = batch.initial_state(t)
+            per_frame_fill(t, inputs[j].reshape(n, batch.INPUTS.size))
+            params[j] = batch.parameters(t)
+
+    def prepare_now():
         batch._DRAWN.clear()  # new seeds
         for j, t in enumerate(tasks):
             states[j] = batch.initial_state(t)
-            batch.fill_inputs(t, inputs[j].reshape(n, batch.INPUTS.size))
+            f.written[j] = batch.fill_inputs(t, inputs[j].reshape(n, batch.INPUTS.size), f.written[j])
             params[j] = batch.parameters(t)
 
-    prepare()
-    per = {"prepare inputs": best(prepare, repeat), "of which the camera's draws": best(draws, repeat),
-           "casadi evaluation": best(f, repeat)}
+    prepare_now()
+    f()
+    final = f.res[0].reshape(episodes, batch.STATE.size).copy()
+
+    def summary():
+        for j, t in enumerate(tasks):
+            batch.summarize(t, final[j])
+
+    per = {"prepare inputs, before": best(prepare_before, repeat), "prepare inputs, now": best(prepare_now, repeat),
+           "  the camera's draws, before": best(draws_before, repeat),
+           "  the camera's draws, now": best(draws_now, repeat),
+           "casadi evaluation": best(f, repeat), "summary (metrics)": best(summary, repeat)}
     return {k: 1e3 * v / episodes for k, v in per.items()}
 
 
@@ -125,10 +188,15 @@ def main(argv=None):
             ratio = rate / rates["python"]
             print(f"  {label:32s} {rate:9.1f} episodes/s   {ratio:7.1f} x python")
         if compiled:
-            print("  compiled, per episode in one process:")
-            for label, ms in breakdown(scenario).items():
-                print(f"    {label:30s} {ms:7.3f} ms")
-    print("\ntargets: >= 500 episodes/s through the batch engine on 2 cores, >= 50 x the Python path")
+            print("  compiled, per episode in one process (ms; ratio to the casadi evaluation):")
+            parts = breakdown(scenario)
+            for label, ms in parts.items():
+                print(f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}")
+            before = parts["prepare inputs, before"] + parts["casadi evaluation"] + parts["summary (metrics)"]
+            now = parts["prepare inputs, now"] + parts["casadi evaluation"] + parts["summary (metrics)"]
+            print(f"    inputs before / now: {parts['prepare inputs, before'] / parts['prepare inputs, now']:.1f}x; "
+                  f"episode before / now: {before / now:.2f}x; casadi's share now {parts['casadi evaluation'] / now:.0%}")
+    print("\ngoal: >= 2000 episodes/s through the batch engine on 2 cores for new seeds")
 
 
 if __name__ == "__main__":

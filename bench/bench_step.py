@@ -3,9 +3,13 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
 
 * the controller: ``InterceptionController.__call__`` as it is (one vector
   argument through casadi's FunctionBuffer), against the policy Function
-  called with its 21 scalar arguments as the call was before (plain call);
+  called with its scalar arguments as the call was before (plain call);
 * the EKF: ``TargetEKF.predict`` + ``update`` (filterpy, the readable path),
-  and its casadi step (``ekf_step.step_function``) through buffers;
+  ``FastTargetEKF.predict`` + ``update`` (the same filter through the generated
+  steps on casadi buffers), and its casadi step (``ekf_step.step_function``)
+  through buffers;
+* a robot loop's step in Python: the controller call and the filter's predict +
+  update, with filterpy and with the fast filter;
 * both in one step: the C library's step from Python
   (``interception.export.c.Step``, casadi's virtual machine through a buffer),
   and in C (``interception export c``, built with the Makefile's flags, timed
@@ -24,7 +28,7 @@ import numpy as np
 from timing import best
 
 from interception import ControllerConfig, InterceptionController, ekf_step
-from interception.ekf import FilterConfig, TargetEKF
+from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF
 from interception.export import c
 
 TIMER = r"""
@@ -92,12 +96,13 @@ def c_step_time(directory):
 def main():
     controller = InterceptionController(ControllerConfig())
     policy = controller._function
-    args = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, *controller.parameters)
+    head = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # estimate, last, stopped, track
+    args = (*head, *controller.parameters)
 
-    def plain_call():  # the call as it was: casadi converts 21 scalar arguments
+    def plain_call():  # the call as it was: casadi converts every scalar argument
         return [float(o) for o in policy(*args)]
 
-    assert plain_call() == controller._fast(*args[:7])  # the same numbers
+    assert plain_call() == controller._fast(*head)  # the same numbers
 
     ekf = TargetEKF(FilterConfig())
     ekf.update([6.0, 0.4])
@@ -109,11 +114,29 @@ def main():
         ekf.predict(0.5, 0.2, 0.02)
         ekf.update([6.05, 0.41])
 
+    fast_ekf = FastTargetEKF(FilterConfig())
+    fast_ekf.restore(start)
+
+    def fast_step():
+        fast_ekf.restore(start)
+        fast_ekf.predict(0.5, 0.2, 0.02)
+        fast_ekf.update([6.05, 0.41])
+
+    filterpy_step()
+    fast_step()
+    assert np.allclose(ekf.x, fast_ekf.x, rtol=0, atol=1e-12)  # the same numbers
+
+    def loop_step(filter_step):
+        def step():
+            filter_step()
+            return controller(6.0, 3.0, 0.0, -1.2)
+        return step
+
     config = FilterConfig()
     step = ekf_step.NumpyFunction(ekf_step.step_function())
     x, P = ekf.x, ekf.P
     z, noise = np.array([6.05, 0.41]), np.array(config.noise)
-    q, gate = config.q, config.gate  # (the gate is a chi-square quantile: computed once, as TargetEKF does)
+    q, gate, clutter = config.q, config.gate, config.clutter  # (computed once, as TargetEKF does)
 
     log = c.episode_log()
     python_step = c.Step()
@@ -128,10 +151,13 @@ def main():
     rows = [
         ("controller: InterceptionController call", best(lambda: controller(6.0, 3.0, 0.0, -1.2), repeat=7,
                                                          number=2000)),
-        ("controller: policy, 21 scalar arguments (before)", best(plain_call, repeat=7, number=2000)),
+        ("controller: policy, scalar arguments (before)", best(plain_call, repeat=7, number=2000)),
         ("EKF: TargetEKF predict + update (filterpy)", best(filterpy_step, repeat=7, number=500)),
-        ("EKF: casadi step through buffers", best(lambda: step(x, P, z, noise, 1.0, 0.5, 0.2, 0.02, q, gate),
+        ("EKF: FastTargetEKF predict + update", best(fast_step, repeat=7, number=2000)),
+        ("EKF: casadi step through buffers", best(lambda: step(x, P, z, noise, 1.0, 0.5, 0.2, 0.02, q, gate, clutter),
                                               repeat=7, number=2000)),
+        ("loop step: controller + TargetEKF (filterpy)", best(loop_step(filterpy_step), repeat=7, number=500)),
+        ("loop step: controller + FastTargetEKF", best(loop_step(fast_step), repeat=7, number=2000)),
     ]
     per_step = best(episode_steps, repeat=7)
     rows.append(("EKF + controller: export.c.Step from Python", (per_step[0] / len(log), per_step[1] / len(log))))
@@ -145,7 +171,11 @@ def main():
     times = {name: b for name, (b, _) in rows}
     print()
     print(f"controller, before / now:                   {rows[1][1][0] / rows[0][1][0]:.1f}x")
-    print(f"EKF, filterpy / casadi buffers:             {rows[2][1][0] / rows[3][1][0]:.1f}x")
+    print(f"EKF, filterpy / casadi buffers:             {rows[2][1][0] / rows[4][1][0]:.1f}x")
+    ekf_ratio = times["EKF: TargetEKF predict + update (filterpy)"] / times["EKF: FastTargetEKF predict + update"]
+    print(f"EKF, TargetEKF / FastTargetEKF:             {ekf_ratio:.1f}x")
+    print(f"loop step, filterpy / fast filter:          "
+          f"{times['loop step: controller + TargetEKF (filterpy)'] / times['loop step: controller + FastTargetEKF']:.1f}x")
     if seconds is not None:
         python_step = times["EKF + controller: export.c.Step from Python"]
         print(f"EKF + controller, Python buffer / C:        {python_step / seconds:.1f}x")

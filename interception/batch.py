@@ -334,14 +334,30 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
             results[b] = run_batch(part, engine)
             bar and bar.update(len(part))
     else:
-        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else None)
-        with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
-            futures = {pool.submit(run_batch, part, engine): b for b, part in enumerate(batches)}
-            for future in concurrent.futures.as_completed(futures):
-                results[futures[future]] = future.result()
-                bar and bar.update(len(batches[futures[future]]))
+        fork = "fork" in multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if fork else None)
+        token = id(batches)
+        _FORKED[token] = batches  # forked workers inherit the batches: only indices are sent
+        try:
+            with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
+                futures = {(pool.submit(_run_forked, token, b, engine) if fork else
+                            pool.submit(run_batch, part, engine)): b for b, part in enumerate(batches)}
+                for future in concurrent.futures.as_completed(futures):
+                    results[futures[future]] = future.result()
+                    bar and bar.update(len(batches[futures[future]]))
+        finally:
+            del _FORKED[token]
     bar and bar.close()
     return [r for part in results for r in part]
+
+
+#: The batches of the runs in progress, by token, which forked workers inherit.
+_FORKED = {}
+
+
+def _run_forked(token, b, engine):
+    """run_batch of batch ``b`` of the run ``token``, in a forked worker."""
+    return run_batch(_FORKED[token][b], engine)
 
 
 def _dask_client(scheduler):

@@ -44,6 +44,7 @@ Robustness, as a detector needs it:
   ValueError naming it, before anything changes.
 """
 
+import math
 from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
 
@@ -507,6 +508,18 @@ class FastTargetEKF(TargetEKF):
             self._moments = _Moments()
         self._kf = self._moments  # the same arrays, which the buffers read
         self._kf.x, self._kf.P = np.zeros((4, 1)), np.eye(4)
+
+    def _checked_z(self, z):
+        """z as a pair of floats when it plainly is one (two finite numbers, a positive
+        depth for range-bearing); anything else goes through TargetEKF's checks."""
+        if (type(z) is np.ndarray and z.shape == (2,)) or (type(z) in (list, tuple) and len(z) == 2):
+            try:
+                z0, z1 = float(z[0]), float(z[1])
+            except (TypeError, ValueError):
+                return super()._checked_z(z)
+            if math.isfinite(z0) and math.isfinite(z1) and (z0 > 0 or self.config.measurement == "cartesian"):
+                return (z0, z1)
+        return super()._checked_z(z)
 
     def _propagate(self, v, omega, T):
         f, kf = self._fast_predict, self._kf
