@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from . import draws as _draws
 from . import generated as G
 from . import validation as check
 
@@ -60,9 +61,11 @@ def frame_draws(rng, out=None):
     return out
 
 
-def episode_draws(seed, frames):
+def episode_draws(seed, frames, native=True):
     """Every draw of an episode, drawn up front: the same numbers, in the same
     order, as a ``Camera(seed=seed)`` that locks on and then takes ``frames`` frames.
+    With ``native`` (and a C compiler), numpy's generator functions are called in
+    C, one call for the episode (:mod:`~interception.draws`): the same numbers.
 
     Returns an array (frames + 1, DRAWS_PER_FRAME): row 0 the lock-on's, row j the
     j-th frame's (columns as in :func:`frame_draws`).
@@ -70,6 +73,8 @@ def episode_draws(seed, frames):
     rng = np.random.default_rng(seed)
     frames = int(frames)
     out = np.empty((frames + 1, DRAWS_PER_FRAME))
+    if native and _draws.episode_draws(rng, frames, out):  # the same calls in C: one call for the episode
+        return out
     out[0] = lock_on_draws(rng)
     # The same calls as frame_draws, frame after frame, except that a frame's last two
     # uniforms and the next frame's first two, adjacent in the row-major array, are
