@@ -20,8 +20,13 @@ camera of less than 360 deg) is held at the limit on the side the pan is
 already on while the image, which covers ``fov / 2`` beyond it, still
 contains the person: a person crossing +-180 deg behind the robot does not
 send the pan the long way round through 0. Otherwise the pan turns to the
-limit nearer to the bearing. Scanning (:meth:`Camera.scan`) starts in the direction in
-which the person was last seen moving relative to the pan.
+limit nearer to the bearing. Scanning (:meth:`Camera.scan`) starts from where the pan
+is, in the direction in which the person was last seen moving relative to the pan
+(updated only while the pan follows a fresh track). Which bearing the pan is
+given is the sensing's choice (:class:`~interception.sensing.CameraEKF`): a
+fresh track's estimate, else the last confirmed bearing, never a coasting
+prediction. :func:`view_limit` is the bearing up to which a controller keeps
+the person in view.
 
 The true depth and bearing come from the generated eq. (3) (``relative_state``)
 and measurement model (``measure_range_bearing``), the noise from the
@@ -175,6 +180,14 @@ def pan_target(bearing, pan, pan_limit, fov):
     return pan_limit if b > 0 else -pan_limit
 
 
+def view_limit(config, omega_max):
+    """The largest bearing (rad, in F_R) at which a controller turning at up to
+    ``omega_max`` keeps the person in the camera's next frame: the pan limit plus
+    half the field of view, less the turn of one frame period at omega_max; pi
+    for a camera that sees all round."""
+    return float(min(np.pi, config.pan_limit + config.fov / 2 - omega_max / config.rate))
+
+
 def scan_direction(bearing, pan, previous):
     """The side (+1 or -1) of the person relative to the pan, or ``previous`` when straight ahead."""
     side = float(np.sign(float(G.wrap_angle(bearing - pan))))
@@ -207,12 +220,15 @@ class Camera:
                        "occluded": 0}
 
     # ------------------------------------------------------------ pointing
-    def point(self, bearing, T):
+    def point(self, bearing, T, follow=True):
         """Turn the pan towards ``bearing`` (F_R, rad) for T seconds at most pan_rate;
         a bearing beyond the pan limits holds the pan at the limit on its own side.
-        Remembers the side the person moves to, for the next :meth:`scan`."""
+        With ``follow`` (the bearing of a fresh track) it remembers the side the
+        person moves to, for the next :meth:`scan`; without (a held bearing, such
+        as the last confirmed one) that side is kept."""
         c = self.config
-        self._scan_direction = scan_direction(bearing, self.pan, self._scan_direction)
+        if follow:
+            self._scan_direction = scan_direction(bearing, self.pan, self._scan_direction)
         target = pan_target(bearing, self.pan, c.pan_limit, c.fov)
         step = c.pan_rate * T
         self.pan += float(np.clip(target - self.pan, -step, step))

@@ -114,8 +114,10 @@ class ControllerConfig:
     #: ... and whose position is known to this standard deviation (worst direction), m: 1 m is
     #: about twice the camera's depth noise at its 15 m range (the speed falls to 0 from 0.5 m)
     max_sigma_pos: float = 1.0
-    #: ... and whose estimated bearing the camera can see: pan limit + half the field
-    #: of view, rad (pi: all round, the default camera's 170 + 30 deg)
+    #: ... and whose estimated bearing is at most this, rad: beyond it the robot stands and
+    #: turns towards the person. The closed loop narrows it to what its camera keeps in
+    #: view (camera.view_limit: pan limit + half the field of view - one frame's turn at
+    #: omega_max; pi for the default camera, which sees all round)
     view_limit: float = np.pi
 
     def __post_init__(self):
@@ -172,6 +174,9 @@ class Command(NamedTuple):
     horizon: float  #: the prediction horizon used, s
 
 
+#: ``confirmed_bearing`` when no track was ever confirmed (beyond +-pi: the re-acquire
+#: turn then aims at the estimate's bearing); ekf.NO_TRACK.
+NO_BEARING = 1e9
 #: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
 #: below where squares of positions overflow.
 MAX_POSITION = 1e4
@@ -221,7 +226,7 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit]
-        self._fast = _Buffered(self._function, tail=self._parameters)
+        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM))
 
     @property
     def parameters(self):
@@ -234,11 +239,13 @@ class InterceptionController:
         self._last = (0.0, 0.0)
         self._stopped = False
 
-    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0):
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
+                 confirmed_bearing=NO_BEARING):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
-        ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``
-        and ``sigma_pos`` (m, >= 0) describe the track, as
+        ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
+        ``sigma_pos`` (m, >= 0) and ``confirmed_bearing`` (rad in F_R, where the
+        re-acquire turn aims; beyond +-pi: none, the estimate's) describe the track, as
         :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
 
         Raises
@@ -253,7 +260,8 @@ class InterceptionController:
             ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
         track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
                  check.number("sigma_pos", sigma_pos, low=0.0))
-        out = self._fast(*state, *self._last, float(self._stopped), *track)  # the parameters are set once
+        aim = check.number("confirmed_bearing", confirmed_bearing)
+        out = self._fast(*state, *self._last, float(self._stopped), *track, aim)  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
@@ -283,19 +291,21 @@ class _Buffered:
     casadi's ``FunctionBuffer``, in place on numpy arrays: casadi converts each
     argument of a plain call (about 3 us apiece), which for the policy's 21
     scalar inputs costs ten times the evaluation. ``tail``: the values of the
-    last inputs (the parameters), set once."""
+    last inputs (the parameters), set once; ``after``: how many inputs follow
+    them (given with each call, after the head)."""
 
-    def __init__(self, function, tail=()):
+    def __init__(self, function, tail=(), after=0):
         vector = _vector(function)
         self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
-        self._head = function.n_in() - len(tail)
-        self._args[self._head:] = tail
+        self._head = function.n_in() - len(tail) - after
+        self._args[self._head:self._head + len(tail)] = tail
+        self._free = np.r_[0:self._head, self._head + len(tail):function.n_in()]
         self._buffer, self._evaluate = vector.buffer()
         self._buffer.set_arg(0, memoryview(self._args))
         self._buffer.set_res(0, memoryview(self._res))
 
-    def __call__(self, *head):
-        """The outputs (a list of floats) for the inputs before the tail, in ``function``'s order."""
-        self._args[:self._head] = head
+    def __call__(self, *free):
+        """The outputs (a list of floats) for the inputs other than the tail, in ``function``'s order."""
+        self._args[self._free] = free
         self._evaluate()
         return self._res.tolist()

@@ -229,6 +229,8 @@ class TargetEKF:
         self.since_accepted = 0.0  #: time since the last accepted detection, s
         self.rejections = 0  #: rejected detections since the last accepted one
         self.hits = 0  #: accepted detections (at most confirm_hits) with no gap over confirm_window
+        #: (xi1, xi2) of the last confirmed detection in F_R, moved with the robot only; None before one
+        self.confirmed_position = None
 
     @property
     def x(self):
@@ -275,16 +277,34 @@ class TargetEKF:
         P = self._kf.P
         return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
 
+    @property
+    def fresh(self):
+        """True when there is a track with an accepted detection at most
+        ``confirm_window`` ago: its estimate is worth pointing the camera at
+        (a confirmed track, or a tentative one that is still alive)."""
+        return self.has_track and self.since_accepted <= self.config.confirm_window
+
+    @property
+    def confirmed_bearing(self):
+        """The bearing in F_R of :attr:`confirmed_position`, rad; ``NO_TRACK`` before
+        any track was confirmed."""
+        if self.confirmed_position is None:
+            return NO_TRACK
+        return float(G.measure_range_bearing(0.0, 0.0, *self.confirmed_position)[1])
+
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as
         a detector's lock-on (which is never false), not for what a camera reports."""
         if not self.has_track:
             raise ValueError("confirm: there is no track to confirm (update with a detection first)")
         self.hits = self.config.confirm_hits
+        self._keep_confirmed()
 
     def track(self):
-        """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos"}``."""
-        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos}
+        """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos",
+        "confirmed_bearing"}`` (the last, where the re-acquire turn aims)."""
+        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
+                "confirmed_bearing": self.confirmed_bearing}
 
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None
@@ -307,10 +327,10 @@ class TargetEKF:
     def snapshot(self):
         """Everything the filter's future depends on (for replaying late detections)."""
         return (self._kf.x.copy(), self._kf.P.copy(), self.initialised, self.since_accepted, self.rejections,
-                self.hits)
+                self.hits, self.confirmed_position)
 
     def restore(self, snapshot):
-        x, P, self.initialised, self.since_accepted, self.rejections, self.hits = snapshot
+        x, P, self.initialised, self.since_accepted, self.rejections, self.hits, self.confirmed_position = snapshot
         self._kf.x, self._kf.P = x.copy(), P.copy()
 
     # ------------------------------------------------------------ filter steps
@@ -326,6 +346,9 @@ class TargetEKF:
         kf.predict()
         kf.P = (kf.P + kf.P.T) / 2
         self.since_accepted += T
+        if self.confirmed_position is not None:  # a point at rest in F_W, seen from the moving robot
+            self.confirmed_position = tuple(float(o) for o in G.relative_step(0.0, 0.0, *self.confirmed_position,
+                                                                              v, omega, T)[2:])
 
     def measurement_model(self, R=None):
         """(h, H, R) at the current state; R as given (cartesian) or from the noise model."""
@@ -365,6 +388,7 @@ class TargetEKF:
         if not self.initialised or self.lost:
             status = "reinitialised" if self.initialised else "initialised"
             self._initialise(z, R_given)
+            self._keep_confirmed()
             return Update(status, float("nan"))
         h, H, R, y, S, nis = self._innovation(z, R_given)
         if nis > self._gate or nis + np.log(np.linalg.det(S)) > self._clutter_bound(z):
@@ -382,9 +406,15 @@ class TargetEKF:
         c = self.config
         self.hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
         self.since_accepted, self.rejections = 0.0, 0
+        self._keep_confirmed()
         return Update("accepted", nis)
 
     # ------------------------------------------------------------ helpers
+    def _keep_confirmed(self):
+        """After an accepted detection: a confirmed track's position is the last confirmed one."""
+        if self.confirmed:
+            self.confirmed_position = (float(self._kf.x[2, 0]), float(self._kf.x[3, 0]))
+
     def _clutter_bound(self, z):
         """The clutter test's bound in the measurement's space: the clutter density
         is per m rad; per m^2 at depth rho it is smaller by rho (cartesian)."""

@@ -80,6 +80,7 @@ STATE = Layout(
     ("arrival_xy", 2), ("arrival_person", 2), ("arrival_velocity", 2),
     ("hits", 1),  # EKF: accepted detections towards confirmation (M of N)
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
+    ("confirmed_xy", 2),  # EKF: the last confirmed position in F_R (TargetEKF.confirmed_position)
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
@@ -181,28 +182,42 @@ def _lost(since, rejections, hits, p):
 
 
 #: The filter's part of the state (CameraEKF's TargetEKF).
-FILTER_STATE = Layout(("x", 4), ("P", 16), ("since", 1), ("rejections", 1), ("acquired", 1), ("hits", 1))
+FILTER_STATE = Layout(("x", 4), ("P", 16), ("since", 1), ("rejections", 1), ("acquired", 1), ("hits", 1),
+                      ("confirmed_xy", 2))
 #: The track's age and position uncertainty without a track (ekf.NO_TRACK).
 NO_TRACK = 1e9
 #: The filter's parameters: the period and ``FILTER``.
 FILTER_PARAMETERS = Layout(("T", 1), *((n, 1) for n in FILTER))
 
 
+def _held(f, applied, p):
+    """The last confirmed position after the predict over the last step: a point
+    at rest in F_W seen from the moving robot (TargetEKF.predict)."""
+    moved = ca.vertcat(*G.relative_step(0, 0, f["confirmed_xy"][0], f["confirmed_xy"][1], applied[0], applied[1],
+                                        p["T"])[2:])
+    return _where(f["acquired"], moved, f["confirmed_xy"])
+
+
 def _predicted(f, applied, p, process):
-    """After the predict over the last step: the estimated bearing (where the
-    camera points) and whether the track is lost (then the camera sweeps)."""
+    """After the predict over the last step: where the camera points (the
+    estimated bearing while the track is fresh, TargetEKF.fresh; else the last
+    confirmed bearing, TargetEKF.confirmed_bearing), whether it points at a
+    fresh track, and whether the track is lost (then the camera sweeps)."""
     since = _where(f["acquired"], f["since"] + p["T"], f["since"])
     x, _, _ = ekf_step.predict_function(process)(f["x"], applied[0], applied[1], p["T"], p["q"])
     bearing = G.measure_range_bearing(*ca.vertsplit(x))[1]
-    return bearing, ca.logic_and(f["acquired"], _lost(since, f["rejections"], f["hits"], p))
+    lost = ca.logic_and(f["acquired"], _lost(since, f["rejections"], f["hits"], p))
+    fresh = ca.logic_and(ca.logic_and(f["acquired"], ca.logic_not(lost)), since <= p["confirm_window"])
+    held = _held(f, applied, p)
+    return _where(fresh, bearing, G.measure_range_bearing(0, 0, held[0], held[1])[1]), fresh, lost
 
 
 def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     """CameraEKF's filter over one step: predict with the command applied over
     the last step (once acquired); then, with a detection, initialise (the
     first one, and after a loss) or gate and update. Returns the filter's next
-    state, the estimate (xi1, xi2, vtx_R, vty_R), whether it tracks, and the
-    track (age, confirmed, sigma_pos) as TargetEKF.track gives it."""
+    state, the estimate (xi1, xi2, vtx_R, vty_R), whether it tracks, the
+    track (age, confirmed, sigma_pos) and the last confirmed bearing as TargetEKF.track gives them."""
     acquired = f["acquired"]
     P = ca.reshape(f["P"], 4, 4)
     since = _where(acquired, f["since"] + p["T"], f["since"])  # the predict's bookkeeping
@@ -230,35 +245,41 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
     sigma_pos = _where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), NO_TRACK)
     track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
+    # the last confirmed position: a confirmed track's at each detection it takes, else moved with the robot
+    confirmed_xy = _where(ca.logic_and(fresh, confirmed), x[2:4], _held(f, applied, p))
+    aim = _where(acquired, G.measure_range_bearing(0, 0, confirmed_xy[0], confirmed_xy[1])[1], NO_TRACK)
     state = {"x": x, "P": ca.reshape(P, 16, 1), "since": since, "rejections": rejections, "acquired": acquired,
-             "hits": hits}
-    return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track
+             "hits": hits, "confirmed_xy": confirmed_xy}
+    return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track, aim
 
 
 @functools.cache
 def filter_function(process="derived", measurement="range-bearing"):
     """The filter's step as a casadi Function: ``(filter_state, z, detected,
-    applied, parameters) -> (filter_state_next, estimate, tracked, track)``, with z =
-    (depth, bearing) and applied = (v, omega) over the last step. Layouts:
-    ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
+    applied, parameters) -> (filter_state_next, estimate, tracked, track,
+    confirmed_bearing)``, with z = (depth, bearing) and applied = (v, omega)
+    over the last step. Layouts: ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
     fs, z, detected, applied = (ca.SX.sym("filter_state", FILTER_STATE.size), ca.SX.sym("z", 2),
                                 ca.SX.sym("detected"), ca.SX.sym("applied", 2))
     parameters = ca.SX.sym("parameters", FILTER_PARAMETERS.size)
-    state, estimate, tracked, track = _filter(FILTER_STATE.split(fs), z[0], z[1], detected, applied,
-                                              FILTER_PARAMETERS.split(parameters), process, measurement)
+    state, estimate, tracked, track, aim = _filter(FILTER_STATE.split(fs), z[0], z[1], detected, applied,
+                                                   FILTER_PARAMETERS.split(parameters), process, measurement)
     return ca.Function(f"filter_{process}_{measurement}".replace("-", "_"),
-                       [fs, z, detected, applied, parameters], [FILTER_STATE.join(state), estimate, tracked, track],
+                       [fs, z, detected, applied, parameters],
+                       [FILTER_STATE.join(state), estimate, tracked, track, aim],
                        ["filter_state", "z", "detected", "applied", "parameters"],
-                       ["filter_state_next", "estimate", "tracked", "track"])
+                       ["filter_state_next", "estimate", "tracked", "track", "confirmed_bearing"])
 
 
 def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement):
     """CameraEKF.estimate: point the camera, take the detection, run the filter."""
     acquired = s["acquired"]
-    # Pointing (before the frame): at the predicted bearing, or sweeping while lost.
-    estimated_bearing, lost = _predicted(s, s["applied"], p, process)
+    # Pointing (before the frame): at the predicted bearing of a fresh track, else
+    # at the last confirmed bearing (keeping the scan's side), or sweeping while lost.
+    aim, fresh, lost = _predicted(s, s["applied"], p, process)
     scan_pan, scan_direction = _scan(s["pan"], s["scan"], p)
-    point_pan, point_direction = _point(s["pan"], estimated_bearing, s["scan"], p)
+    point_pan, point_direction = _point(s["pan"], aim, s["scan"], p)
+    point_direction = _where(fresh, point_direction, s["scan"])
     pan = _where(lost, scan_pan, point_pan)
     direction = _where(lost, scan_direction, point_direction)
 
@@ -276,10 +297,10 @@ def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measure
     pan = _where(acquired, pan, lock_pan)
     direction = _where(acquired, direction, s["scan"])
 
-    state, estimate, tracked, track = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
-                                              measurement)
+    state, estimate, tracked, track, aim = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
+                                                   measurement)
     state.update(pan=pan, scan=direction)
-    return estimate, state, tracked, track, _where(acquired, 0, invalid)
+    return estimate, state, tracked, track, aim, _where(acquired, 0, invalid)
 
 
 def _perfect(s, person, velocity):
@@ -288,12 +309,13 @@ def _perfect(s, person, velocity):
 
 
 # ---------------------------------------------------------------- control
-def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon):
+def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, aim=NO_TRACK):
     """InterceptionController on the estimate and the track (age, confirmed,
-    sigma_pos): the policy's outputs, its stop latched once the episode has arrived."""
+    sigma_pos; the last confirmed bearing ``aim``): the policy's outputs, its stop
+    latched once the episode has arrived."""
     policy = _policy.policy(labels, prediction, goal, horizon)
     out = dict(zip(_policy.OUTPUTS, policy(*ca.vertsplit(estimate), last[0], last[1], arrived,
-                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS))))
+                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS), aim)))
     return out
 
 
@@ -304,19 +326,22 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 @functools.cache
 def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
     """The controller with the latched stop as a casadi Function: ``(estimate,
-    last, arrived, parameters, track) -> (command, mode, last_next)``: the command
-    applied (v, omega), the mode (``policy.MODES``), and the policy's own output
-    (for the paper's prediction at the next step); ``track`` is (track_age,
-    track_confirmed, sigma_pos), ``policy.TRACK``."""
+    last, arrived, parameters, track, confirmed_bearing) -> (command, mode,
+    last_next)``: the command applied (v, omega), the mode (``policy.MODES``),
+    and the policy's own output (for the paper's prediction at the next step);
+    ``track`` is (track_age, track_confirmed, sigma_pos), ``policy.TRACK``;
+    ``confirmed_bearing`` as ``policy.AIM``."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
     parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
+    aim = ca.SX.sym("confirmed_bearing")
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
-                   goal, horizon)
+                   goal, horizon, aim)
     name = f"control_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_")
-    return ca.Function(name, [estimate, last, arrived, parameters, track],
+    return ca.Function(name, [estimate, last, arrived, parameters, track, aim],
                        [ca.vertcat(out["v"], out["omega"]), out["mode"],
                         ca.vertcat(out["v"], out["omega"])],
-                       ["estimate", "last", "arrived", "parameters", "track"], ["command", "mode", "last_next"])
+                       ["estimate", "last", "arrived", "parameters", "track", "confirmed_bearing"],
+                       ["command", "mode", "last_next"])
 
 
 # ---------------------------------------------------------------- the step
@@ -345,15 +370,15 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     # 2. Sensing.
     new = dict(s)
     if sensing == "camera-ekf":
-        estimate, sensed, tracked, track, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
-                                                                u["occluded"], p, process, measurement)
+        estimate, sensed, tracked, track, aim, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
+                                                                     u["occluded"], p, process, measurement)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:
-        estimate, tracked, track = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0)
+        estimate, tracked, track, aim = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0), NO_TRACK
 
     # 3. The policy; after the arrival its stop is latched.
-    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon)
+    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, aim)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 

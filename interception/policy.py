@@ -18,6 +18,10 @@ PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_swit
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
+#: Inputs of the policy after the parameters: the bearing in F_R of the last
+#: confirmed detection, where the re-acquire turn aims (rad; beyond +-pi, e.g.
+#: ``ekf.NO_TRACK``, when there is none: then the estimate's bearing).
+AIM = ("confirmed_bearing",)
 #: Outputs of the policy.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "vt_norm", "distance", "bearing", "lambda",
            "horizon")
@@ -39,8 +43,8 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     command (v_prev, omega_prev; used only by the paper's prediction), the
     latched stop, the track's state (``TRACK``: the time since its last
     accepted detection, s; 1 if it is confirmed, else 0; its position's
-    standard deviation along the worst direction, m), and the parameters
-    named in ``PARAMETERS``. Outputs: ``OUTPUTS``.
+    standard deviation along the worst direction, m), the parameters
+    named in ``PARAMETERS``, and ``AIM``. Outputs: ``OUTPUTS``.
 
     The track gate: the robot drives only while the track is confirmed, its
     age at most ``max_track_age``, its sigma_pos at most ``max_sigma_pos``
@@ -49,9 +53,12 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     linearly to 0 as the age goes from ``max_track_age / 2`` to
     ``max_track_age`` (and likewise sigma_pos), by one common factor on (v,
     omega), so V_dot <= 0 still holds; with the gate shut the robot stands
-    (mode ``reacquire``) and turns towards the person's estimated bearing by
-    the switch law, so that the camera can find them again, and the stop
-    cannot latch on an estimate that is not trusted.
+    (mode ``reacquire``) and turns by the switch law towards the last
+    confirmed bearing (``confirmed_bearing``, not the coasting estimate's), so
+    that the camera can find them again, and the stop cannot latch on an
+    estimate that is not trusted. Where the person's bearing leaves
+    ``view_limit`` the robot therefore stands and turns to keep them in view
+    (it does not merely slow).
 
     ``labels="paper"`` uses the paper's assignment of alpha and theta_e (eqs.
     11-12 as printed); ``prediction="paper"`` the paper's xi + xi_dot n T.
@@ -69,6 +76,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     latched = ca.SX.sym("stopped")
     track_age, confirmed, sigma_pos = (ca.SX.sym(n) for n in TRACK)
     p = {n: ca.SX.sym(n) for n in PARAMETERS}
+    aim = {n: ca.SX.sym(n) for n in AIM}
     xi1, xi2, vtx, vty = state
 
     g = predicted_goal({"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
@@ -84,14 +92,16 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     omega_face = G.switch_law(bearing, sigma, vt, p["k1"])
     mode = ca.if_else(e < p["e_switch"], SETTLE, APPROACH)
     x = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0], "omega_prev": previous[1],
-         "stopped": latched, "track_age": track_age, "track_confirmed": confirmed, "sigma_pos": sigma_pos, **p}
+         "stopped": latched, "track_age": track_age, "track_confirmed": confirmed, "sigma_pos": sigma_pos, **p,
+         **aim}
     v, omega, mode, lam = envelope(x, v, omega, mode, omega_face)
 
     outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
     return ca.Function(
         f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
-        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
-        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
+        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values(), *aim.values()], outputs,
+        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS, *AIM],
+        list(OUTPUTS),
     )
 
 
@@ -183,9 +193,13 @@ def envelope(x, v, omega, mode, omega_face):
     v, omega, lam = G.saturate(v, omega, v_limit, p["omega_max"])
 
     # The track gate: one more common factor; shut, the robot stands and turns
-    # towards the person to re-acquire them (once stopped, the final turn goes on).
+    # towards the last confirmed bearing to re-acquire the person, a point at rest
+    # (the switch law with v_t = 0); without one, the estimate's (once stopped, the
+    # final turn goes on).
     reacquire = ca.logic_and(ca.logic_not(stop), trusted <= 0)
-    omega_turn = ca.fmin(ca.fmax(omega_face, -p["omega_max"]), p["omega_max"])
+    aim = x["confirmed_bearing"]
+    omega_aim = ca.if_else(ca.fabs(aim) <= ca.pi, G.switch_law(aim, 0, 0, p["k1"]), omega_face)
+    omega_turn = ca.fmin(ca.fmax(omega_aim, -p["omega_max"]), p["omega_max"])
     v = ca.if_else(stop, v, ca.if_else(reacquire, 0, trusted * v))
     omega = ca.if_else(stop, omega, ca.if_else(reacquire, omega_turn, trusted * omega))
     mode = ca.if_else(reacquire, REACQUIRE, mode)

@@ -2,12 +2,15 @@
 
 :class:`CameraEKF` has the interface of the simulator's ``PerfectSensing``:
 once per control step it predicts the filter over the step with the command
-the robot applied, points the camera at the estimated bearing (or sweeps it
-while there is no track, first towards where the person was last seen
-going), takes the camera's detections, updates the filter and returns
-(xi1, xi2, vtx_R, vty_R); :meth:`CameraEKF.track` then gives the track's
-state (age, confirmation, position uncertainty), which the controller takes
-with the estimate. The true state it is given is used by
+the robot applied, points the camera at the estimated bearing while the
+track is fresh (an accepted detection within ``confirm_window``), at the last
+confirmed bearing once it is stale (kept in F_R as the robot moves: the
+camera does not chase a coasting prediction), or sweeps it from there while
+there is no track, first towards where the person was last seen going;
+takes the camera's detections, updates the filter and returns (xi1, xi2,
+vtx_R, vty_R); :meth:`CameraEKF.track` then gives the track's state (age,
+confirmation, position uncertainty, the last confirmed bearing), which the
+controller takes with the estimate. The true state it is given is used by
 the camera to take its pictures and, separately, to score the estimate (NEES,
 RMS errors); the estimate itself sees the truth only through detections.
 
@@ -23,7 +26,7 @@ import numpy as np
 
 from . import generated as G
 from . import validation as check
-from .camera import Camera, CameraConfig
+from .camera import Camera, CameraConfig, view_limit
 from .ekf import STATE, FilterConfig, TargetEKF, matrix
 
 
@@ -117,8 +120,10 @@ class CameraEKF:
         else:
             if not ekf.has_track:
                 camera.scan(T)
-            else:
+            elif ekf.fresh or ekf.confirmed_position is None:
                 camera.point(float(G.measure_range_bearing(*ekf.x)[1]), T)
+            else:  # stale: hold the last confirmed bearing, do not chase the coasting prediction
+                camera.point(ekf.confirmed_bearing, T, follow=False)
             detections = camera.capture(t, pose, person_position, person_velocity)
         event = "none"
         for detection in detections:
@@ -130,8 +135,13 @@ class CameraEKF:
 
     def track(self):
         """The track's state for the controller (:meth:`~interception.ekf.TargetEKF.track`):
-        ``{"track_age", "track_confirmed", "sigma_pos"}``."""
+        ``{"track_age", "track_confirmed", "sigma_pos", "confirmed_bearing"}``."""
         return self.ekf.track()
+
+    def view_limit(self, omega_max):
+        """The bearing up to which a controller turning at ``omega_max`` keeps the
+        person in this camera's view (:func:`~interception.camera.view_limit`), rad."""
+        return view_limit(self.config.camera, omega_max)
 
     def _use(self, detection):
         """Apply a detection at the step of its frame, replaying later steps."""

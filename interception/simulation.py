@@ -92,7 +92,9 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     controller : object, optional
         Another controller (e.g. ``interception.interceptors.controller(name, config)``):
         ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
-        ``InterceptionController`` of ``config`` by default.
+        ``InterceptionController`` of ``config`` by default, whose ``view_limit``
+        is narrowed to what the sensing's camera can see (``sensing.view_limit``, if
+        it has one; :func:`interception.camera.view_limit`).
 
     Returns
     -------
@@ -100,6 +102,9 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     """
     config = config or scenario.controller
     sensing = sensing or PerfectSensing()
+    if controller is None and hasattr(sensing, "view_limit"):
+        # the controller knows the camera: it keeps the person where the camera can see them
+        config = config.replace(view_limit=min(config.view_limit, sensing.view_limit(config.omega_max)))
     sensing.reset(scenario.seed)
     if controller is None:
         controller = InterceptionController(config)

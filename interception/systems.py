@@ -49,6 +49,7 @@ COMMAND = ("v", "omega")
 PERSON = ("x_t", "y_t", "v_tx", "v_ty")
 ESTIMATE = ("xi1", "xi2", "vtx_R", "vty_R")
 TRACK = _policy.TRACK
+AIM = _policy.AIM
 ERRORS = ("e", "alpha", "theta_e")
 
 
@@ -115,9 +116,9 @@ def sensing(name="sensing"):
     relative = NumpyFunction(G.load("relative_state"))
 
     def output(t, x, u, params):
-        return np.concatenate([np.ravel(o) for o in relative(*u)] + [[0.0, 1.0, 0.0]])
+        return np.concatenate([np.ravel(o) for o in relative(*u)] + [[0.0, 1.0, 0.0, episode_step.NO_TRACK]])
 
-    return ct.nlsys(None, output, inputs=POSE + PERSON, outputs=ESTIMATE + TRACK, dt=None, name=name)
+    return ct.nlsys(None, output, inputs=POSE + PERSON, outputs=ESTIMATE + TRACK + AIM, dt=None, name=name)
 
 
 def camera(name="camera"):
@@ -141,7 +142,7 @@ def estimator(config=None, dt=0.02, name="estimator"):
     time since the last accepted detection, rejections in a row, initialised)
     and the command applied over the last step, with which the next step's
     prediction runs. Outputs: the estimate, ``tracked`` and the track
-    (``track_age``, ``track_confirmed``, ``sigma_pos``). The first
+    (``track_age``, ``track_confirmed``, ``sigma_pos``) and ``confirmed_bearing``. The first
     detection initialises the filter; before it, the estimate is a placeholder.
     """
     config = config or FilterConfig()
@@ -162,11 +163,11 @@ def estimator(config=None, dt=0.02, name="estimator"):
         return np.concatenate([run(x, u)[0].ravel(), u[3:5]])
 
     def output(t, x, u, params):
-        _, estimate, tracked, track = run(x, u)
-        return np.concatenate([estimate.ravel(), tracked.ravel(), track.ravel()])
+        _, estimate, tracked, track, aim = run(x, u)
+        return np.concatenate([estimate.ravel(), tracked.ravel(), track.ravel(), aim.ravel()])
 
     return ct.nlsys(update, output, inputs=("depth", "bearing", "detected") + COMMAND,
-                    outputs=ESTIMATE + ("tracked",) + TRACK, states=states, dt=float(dt), name=name)
+                    outputs=ESTIMATE + ("tracked",) + TRACK + AIM, states=states, dt=float(dt), name=name)
 
 
 def estimator_initial_state():
@@ -181,7 +182,7 @@ def controller(config=None, name="controller"):
     """The interception controller (:class:`~interception.InterceptionController`), sampled at
     ``config.T``, with the stop latched after the arrival as in the simulator.
 
-    Inputs: the estimate and the track (``TRACK``). States: the policy's
+    Inputs: the estimate, the track (``TRACK``) and ``AIM``. States: the policy's
     previous output (used by the paper's prediction) and ``arrived``. Outputs:
     the command ``v, omega``, ``mode`` (0 approach, 1 settle, 2 stop, 3
     reacquire) and ``stop`` (1 from the arrival on).
@@ -192,15 +193,15 @@ def controller(config=None, name="controller"):
     parameters = np.array(InterceptionController(config).parameters, float)
 
     def output(t, x, u, params):
-        command, mode, _ = f(u[:4], x[:2], x[2], parameters, u[4:])
+        command, mode, _ = f(u[:4], x[:2], x[2], parameters, u[4:7], u[7])
         mode = mode.item()
         return np.array([*command.ravel(), mode, float(mode == _policy.STOP)])
 
     def update(t, x, u, params):
-        _, mode, last = f(u[:4], x[:2], x[2], parameters, u[4:])
+        _, mode, last = f(u[:4], x[:2], x[2], parameters, u[4:7], u[7])
         return np.array([*last.ravel(), float(bool(x[2]) or mode.item() == _policy.STOP)])
 
-    return ct.nlsys(update, output, inputs=ESTIMATE + TRACK, outputs=COMMAND + ("mode", "stop"),
+    return ct.nlsys(update, output, inputs=ESTIMATE + TRACK + AIM, outputs=COMMAND + ("mode", "stop"),
                     states=("v_last", "omega_last", "arrived"), dt=float(config.T), name=name)
 
 

@@ -234,6 +234,84 @@ def test_the_scan_starts_towards_where_the_person_went():
     assert camera.pan > before
 
 
+def walk_behind_an_occlusion(t0, t1, seed, omega=0.0, steps=250, T=0.02):
+    """A walker crossing 5 m ahead of a robot that turns at ``omega`` (or stands),
+    hidden from t0 to t1; per step: t, pan, whether the track is fresh, whether
+    it is stale, its last confirmed bearing, and the bearing (computed here, in
+    F_W) of the estimate at the last detection a confirmed track took."""
+    camera = CameraConfig(occlusions=((t0, t1),), p_outlier=0.0, p_miss=0.0)
+    sensing = CameraEKF(EstimationConfig(camera=camera), seed=seed)
+    pose, held, rows = np.zeros(3), None, []
+    for k in range(steps):
+        t = k * T
+        sensing.estimate(t, tuple(pose), (5.0, 2.0 - 1.2 * t), (0.0, -1.2), (0.0, omega), T)
+        ekf = sensing.ekf
+        if ekf.confirmed and ekf.since_accepted == 0.0:  # a detection of a confirmed track: the world point
+            c, s_ = math.cos(pose[2]), math.sin(pose[2])
+            x1, x2 = ekf.x[2:]
+            held = (pose[0] + c * x1 - s_ * x2, pose[1] + s_ * x1 + c * x2)
+        want = math.atan2(held[1] - pose[1], held[0] - pose[0]) - pose[2]
+        rows.append((t, sensing.camera.pan, ekf.fresh, ekf.has_track and not ekf.fresh, ekf.confirmed_bearing,
+                     math.atan2(math.sin(want), math.cos(want))))
+        pose = pose + np.array([0.0, 0.0, omega * T])
+    return rows
+
+
+@settings(max_examples=10, deadline=None)
+@given(t0=st.floats(0.3, 2.0), length=st.floats(1.0, 2.4), seed=st.integers(0, 1000),
+       omega=st.sampled_from([0.0, 0.5, -0.5]))
+def test_a_stale_track_holds_the_pan_at_the_last_confirmed_bearing(t0, length, seed, omega):
+    """Before: once the detections stopped, the pan followed the coasting
+    prediction (a walker still walking, or a person who stopped and was lost);
+    now it holds the bearing of the last detection a confirmed track took, kept
+    in F_R as the robot turns."""
+    rows = walk_behind_an_occlusion(t0, t0 + length, seed, omega)
+    stale = [r for r in rows if r[3]]
+    assert len(stale) > 10  # the track went stale (0.5 s after the last detection) before it was seen again
+    for t, pan, fresh, _, confirmed_bearing, want in stale:
+        assert confirmed_bearing == pytest.approx(want, abs=1e-6)
+    # within a pan step of being stale, the pan is at that bearing, not the prediction's
+    settled = stale[int(math.ceil(0.2 / 0.02)):]
+    assert settled and all(abs(pan - b) < 1e-9 for _, pan, _, _, b, _ in settled)
+
+
+def test_the_last_confirmed_position_moves_with_the_robot_only():
+    """A stale track's last confirmed position is a point at rest in F_W seen
+    from the moving robot: the same as the exact unicycle step (eq. 9) and eq.
+    (3) give, however the person's estimate coasts."""
+    from interception import generated as G
+
+    ekf = coasted(0.0)
+    start = ekf.confirmed_position
+    pose = (0.0, 0.0, 0.0)
+    for k in range(100):
+        v, omega = 0.8, 1.2 * math.sin(0.1 * k)
+        ekf.predict(v, omega, 0.02)
+        pose = tuple(float(o) for o in G.unicycle_step(*pose, v, omega, 0.02))
+    want = G.relative_state(*pose, *start, 0.0, 0.0)[:2]
+    assert ekf.confirmed_position == pytest.approx([float(w) for w in want], abs=1e-9)
+    assert ekf.confirmed_bearing == pytest.approx(math.atan2(*reversed(ekf.confirmed_position)), abs=1e-12)
+    assert not ekf.fresh and ekf.has_track
+
+
+def test_the_reacquire_turn_aims_at_the_last_confirmed_bearing():
+    """Before: the stale track's coasting estimate set the turn (here to the left,
+    towards +0.46 rad); now the last confirmed bearing does (to the right)."""
+    c = ControllerConfig()
+    cmd = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, confirmed_bearing=-0.4)
+    assert cmd.mode == "reacquire" and cmd.v == 0.0
+    assert cmd.omega == pytest.approx(c.k1 * -0.4, abs=1e-12)
+    far = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, confirmed_bearing=3.0)
+    assert far.omega == pytest.approx(c.omega_max, abs=1e-12)  # the turn saturates
+    # without a confirmed bearing (none yet), towards the estimate's
+    assert InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8).omega > 0
+    # a fresh track is not affected
+    fresh = InterceptionController(c)(6.0, 3.0, 0.0, -1.2)
+    assert InterceptionController(c)(6.0, 3.0, 0.0, -1.2, confirmed_bearing=-0.4) == fresh
+    with pytest.raises(ValueError, match="confirmed_bearing"):
+        InterceptionController(c)(6.0, 3.0, 0.0, -1.2, confirmed_bearing=math.nan)
+
+
 def test_occlusion_windows_hide_everything_and_are_checked():
     camera = Camera(CameraConfig(occlusions=((0.5, 1.0),), p_outlier=1.0), seed=0)
     camera.acquire(0.0, (0.0, 0.0, 0.0), (5.0, 0.0), (0.0, 0.0))
@@ -246,21 +324,41 @@ def test_occlusion_windows_hide_everything_and_are_checked():
             CameraConfig(occlusions=bad)
 
 
+def test_the_view_limit_is_the_cameras():
+    """Pan limit + half the field of view, less one frame period's turn at omega_max:
+    a still person at the limit is in the next frame; pi for a camera that sees all round."""
+    from interception import camera
+
+    fixed = CameraConfig(pan_limit=0.0)
+    assert camera.view_limit(fixed, 1.5) == pytest.approx(math.radians(30.0) - 1.5 / 15.0, abs=1e-15)
+    assert camera.view_limit(CameraConfig(), 1.5) == math.pi  # 170 + 30 deg: all round
+    scenario = scenarios.get("straight")
+    e = scenario.estimation
+    scenario = scenario.replace(robot_start=(0.0, 0.0, 0.7), estimation=e.replace(camera=fixed), duration=1.0)
+    episode = simulation.simulate(scenario, sensing=scenario.sensing())
+    assert episode.config.view_limit == camera.view_limit(fixed, 1.5)  # the closed loop's controller knows it
+    assert simulation.simulate(scenario).config.view_limit == math.pi  # perfect sensing has no camera
+
+
 def test_a_fixed_camera_turns_the_robot_to_keep_the_person_in_view(engine):
-    """With a fixed camera (60 deg image) and view_limit inside its edge, the robot
+    """With a fixed camera (60 deg image) the controller, which knows the camera,
     stands and turns where the person would leave the image: safe, and the
-    person is in view (a confirmed track) much longer than without."""
+    person is in view (a confirmed track) much longer than with a controller
+    that does not know the camera (view_limit pi: it drives the person out of
+    the image, then stands on the stale track)."""
     base = scenarios.get("straight")
     e = base.estimation
     fixed = base.replace(robot_start=(0.0, 0.0, 0.7), estimation=e.replace(camera=e.camera.replace(pan_limit=0.0)))
-    lost = {}
-    for limit in (math.pi, math.radians(25.0)):
-        results = batch.run([(fixed.replace(seed=s), base.controller.replace(view_limit=limit), False)
-                             for s in range(5)], engine)
-        for r in results:
-            assert_safe(r)
-        lost[limit] = metrics.tracking_totals(results)["track_lost_s"]
-    assert lost[math.radians(25.0)] < lost[math.pi] / 3
+    knowing = batch.run([(fixed.replace(seed=s), None, False) for s in range(5)], engine)
+    for r in knowing:
+        assert_safe(r)
+    unknowing = []
+    for seed in range(5):
+        s = fixed.replace(seed=seed)
+        unknowing.append(simulation.simulate(s, sensing=s.sensing(), controller=InterceptionController(s.controller))
+                         .metrics)
+    lost = [metrics.tracking_totals(r)["track_lost_s"] for r in (knowing, unknowing)]
+    assert lost[0] < lost[1] / 3
 
 
 # ---------------------------------------------------------------- 5. a person who stops
@@ -290,7 +388,8 @@ def test_a_fresh_filter_has_no_track():
     ekf = interception.TargetEKF()
     assert ekf.estimate() is None
     assert not ekf.lost and not ekf.has_track and not ekf.confirmed
-    assert ekf.track() == {"track_age": NO_TRACK, "track_confirmed": 0.0, "sigma_pos": NO_TRACK}
+    assert ekf.track() == {"track_age": NO_TRACK, "track_confirmed": 0.0, "sigma_pos": NO_TRACK,
+                           "confirmed_bearing": NO_TRACK}
     assert InterceptionController()(6.0, 3.0, 0.0, -1.2, **ekf.track()).v == 0
     assert interception.FilterConfig is FilterConfig
 
