@@ -174,7 +174,7 @@ class Command(NamedTuple):
     horizon: float  #: the prediction horizon used, s
 
 
-#: ``confirmed_bearing`` when no track was ever confirmed (beyond +-pi: the re-acquire
+#: ``reacquire_bearing`` when no track was ever confirmed (beyond +-pi: the re-acquire
 #: turn then aims at the estimate's bearing); ekf.NO_TRACK.
 NO_BEARING = 1e9
 #: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
@@ -240,12 +240,13 @@ class InterceptionController:
         self._stopped = False
 
     def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 confirmed_bearing=NO_BEARING):
+                 reacquire_bearing=NO_BEARING):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
-        ``sigma_pos`` (m, >= 0) and ``confirmed_bearing`` (rad in F_R, where the
-        re-acquire turn aims; beyond +-pi: none, the estimate's) describe the track, as
+        ``sigma_pos`` (m, >= 0) and ``reacquire_bearing`` (rad in F_R, where the
+        re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
+        beyond +-pi: none, the estimate's) describe the track, as
         :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
 
         Raises
@@ -260,7 +261,7 @@ class InterceptionController:
             ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
         track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
                  check.number("sigma_pos", sigma_pos, low=0.0))
-        aim = check.number("confirmed_bearing", confirmed_bearing)
+        aim = check.number("reacquire_bearing", reacquire_bearing)
         out = self._fast(*state, *self._last, float(self._stopped), *track, aim)  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)

@@ -292,6 +292,15 @@ class TargetEKF:
             return NO_TRACK
         return float(G.measure_range_bearing(0.0, 0.0, *self.confirmed_position)[1])
 
+    @property
+    def reacquire_bearing(self):
+        """Where the camera points and the re-acquire turn aims, rad in F_R: the
+        estimate's bearing while the track is :attr:`fresh`, else (stale, or
+        lost) :attr:`confirmed_bearing`, never a coasting prediction's."""
+        if self.fresh or (self.initialised and self.confirmed_position is None):
+            return float(G.measure_range_bearing(*self._kf.x[:, 0])[1])
+        return self.confirmed_bearing
+
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as
         a detector's lock-on (which is never false), not for what a camera reports."""
@@ -302,9 +311,9 @@ class TargetEKF:
 
     def track(self):
         """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos",
-        "confirmed_bearing"}`` (the last, where the re-acquire turn aims)."""
+        "reacquire_bearing"}`` (the last, where the re-acquire turn aims: :attr:`reacquire_bearing`)."""
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
-                "confirmed_bearing": self.confirmed_bearing}
+                "reacquire_bearing": self.reacquire_bearing}
 
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None

@@ -8,8 +8,8 @@ episode's state so that whole episodes run inside casadi
 1. the person: the walker's state at t, or standing where they were at the
    arrival;
 2. sensing: predict the EKF over the last step with the applied command;
-   point the camera at the estimated bearing (sweep it while there is no
-   track); take the frame if one is due, from its pre-drawn random numbers
+   point the camera at the estimated bearing while the track is fresh, else
+   at the last confirmed bearing (sweep it while there is no track); take the frame if one is due, from its pre-drawn random numbers
    (:func:`~interception.camera.frame_draws`), unless the camera is occluded; gate (and
    test against clutter) and update the filter, or start a tentative track
    (the first detection, and after a loss); the track's age, confirmation
@@ -201,7 +201,7 @@ def _held(f, applied, p):
 def _predicted(f, applied, p, process):
     """After the predict over the last step: where the camera points (the
     estimated bearing while the track is fresh, TargetEKF.fresh; else the last
-    confirmed bearing, TargetEKF.confirmed_bearing), whether it points at a
+    confirmed bearing, TargetEKF.reacquire_bearing), whether it points at a
     fresh track, and whether the track is lost (then the camera sweeps)."""
     since = _where(f["acquired"], f["since"] + p["T"], f["since"])
     x, _, _ = ekf_step.predict_function(process)(f["x"], applied[0], applied[1], p["T"], p["q"])
@@ -217,7 +217,7 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     the last step (once acquired); then, with a detection, initialise (the
     first one, and after a loss) or gate and update. Returns the filter's next
     state, the estimate (xi1, xi2, vtx_R, vty_R), whether it tracks, the
-    track (age, confirmed, sigma_pos) and the last confirmed bearing as TargetEKF.track gives them."""
+    track (age, confirmed, sigma_pos) and the re-acquire bearing as TargetEKF.track gives them."""
     acquired = f["acquired"]
     P = ca.reshape(f["P"], 4, 4)
     since = _where(acquired, f["since"] + p["T"], f["since"])  # the predict's bookkeeping
@@ -247,7 +247,10 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
     # the last confirmed position: a confirmed track's at each detection it takes, else moved with the robot
     confirmed_xy = _where(ca.logic_and(fresh, confirmed), x[2:4], _held(f, applied, p))
-    aim = _where(acquired, G.measure_range_bearing(0, 0, confirmed_xy[0], confirmed_xy[1])[1], NO_TRACK)
+    # where the re-acquire turn aims (TargetEKF.reacquire_bearing): a fresh track's bearing, else that position's
+    held = _where(acquired, G.measure_range_bearing(0, 0, confirmed_xy[0], confirmed_xy[1])[1], NO_TRACK)
+    recent = ca.logic_and(tracked, since <= p["confirm_window"])
+    aim = _where(recent, G.measure_range_bearing(*ca.vertsplit(x))[1], held)
     state = {"x": x, "P": ca.reshape(P, 16, 1), "since": since, "rejections": rejections, "acquired": acquired,
              "hits": hits, "confirmed_xy": confirmed_xy}
     return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track, aim
@@ -257,7 +260,7 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
 def filter_function(process="derived", measurement="range-bearing"):
     """The filter's step as a casadi Function: ``(filter_state, z, detected,
     applied, parameters) -> (filter_state_next, estimate, tracked, track,
-    confirmed_bearing)``, with z = (depth, bearing) and applied = (v, omega)
+    reacquire_bearing)``, with z = (depth, bearing) and applied = (v, omega)
     over the last step. Layouts: ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
     fs, z, detected, applied = (ca.SX.sym("filter_state", FILTER_STATE.size), ca.SX.sym("z", 2),
                                 ca.SX.sym("detected"), ca.SX.sym("applied", 2))
@@ -268,7 +271,7 @@ def filter_function(process="derived", measurement="range-bearing"):
                        [fs, z, detected, applied, parameters],
                        [FILTER_STATE.join(state), estimate, tracked, track, aim],
                        ["filter_state", "z", "detected", "applied", "parameters"],
-                       ["filter_state_next", "estimate", "tracked", "track", "confirmed_bearing"])
+                       ["filter_state_next", "estimate", "tracked", "track", "reacquire_bearing"])
 
 
 def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement):
@@ -326,21 +329,21 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 @functools.cache
 def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
     """The controller with the latched stop as a casadi Function: ``(estimate,
-    last, arrived, parameters, track, confirmed_bearing) -> (command, mode,
+    last, arrived, parameters, track, reacquire_bearing) -> (command, mode,
     last_next)``: the command applied (v, omega), the mode (``policy.MODES``),
     and the policy's own output (for the paper's prediction at the next step);
     ``track`` is (track_age, track_confirmed, sigma_pos), ``policy.TRACK``;
-    ``confirmed_bearing`` as ``policy.AIM``."""
+    ``reacquire_bearing`` as ``policy.AIM``."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
     parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
-    aim = ca.SX.sym("confirmed_bearing")
+    aim = ca.SX.sym("reacquire_bearing")
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
                    goal, horizon, aim)
     name = f"control_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_")
     return ca.Function(name, [estimate, last, arrived, parameters, track, aim],
                        [ca.vertcat(out["v"], out["omega"]), out["mode"],
                         ca.vertcat(out["v"], out["omega"])],
-                       ["estimate", "last", "arrived", "parameters", "track", "confirmed_bearing"],
+                       ["estimate", "last", "arrived", "parameters", "track", "reacquire_bearing"],
                        ["command", "mode", "last_next"])
 
 

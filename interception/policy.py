@@ -18,10 +18,11 @@ PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_swit
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
-#: Inputs of the policy after the parameters: the bearing in F_R of the last
-#: confirmed detection, where the re-acquire turn aims (rad; beyond +-pi, e.g.
-#: ``ekf.NO_TRACK``, when there is none: then the estimate's bearing).
-AIM = ("confirmed_bearing",)
+#: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
+#: in F_R: the estimate's bearing while the track is fresh, else the bearing of
+#: the last confirmed detection (``TargetEKF.reacquire_bearing``), never a coasting
+#: prediction's; beyond +-pi (e.g. ``ekf.NO_TRACK``) when there is none: then the estimate's.
+AIM = ("reacquire_bearing",)
 #: Outputs of the policy.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "vt_norm", "distance", "bearing", "lambda",
            "horizon")
@@ -53,8 +54,9 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     linearly to 0 as the age goes from ``max_track_age / 2`` to
     ``max_track_age`` (and likewise sigma_pos), by one common factor on (v,
     omega), so V_dot <= 0 still holds; with the gate shut the robot stands
-    (mode ``reacquire``) and turns by the switch law towards the last
-    confirmed bearing (``confirmed_bearing``, not the coasting estimate's), so
+    (mode ``reacquire``) and turns by the switch law towards
+    ``reacquire_bearing`` (a fresh track's bearing, else the last confirmed
+    one: never a coasting estimate's), so
     that the camera can find them again, and the stop cannot latch on an
     estimate that is not trusted. Where the person's bearing leaves
     ``view_limit`` the robot therefore stands and turns to keep them in view
@@ -193,11 +195,11 @@ def envelope(x, v, omega, mode, omega_face):
     v, omega, lam = G.saturate(v, omega, v_limit, p["omega_max"])
 
     # The track gate: one more common factor; shut, the robot stands and turns
-    # towards the last confirmed bearing to re-acquire the person, a point at rest
-    # (the switch law with v_t = 0); without one, the estimate's (once stopped, the
-    # final turn goes on).
+    # towards reacquire_bearing (a fresh track's, or the last confirmed one) to
+    # re-acquire the person, a point at rest (the switch law with v_t = 0); without
+    # one, the estimate's (once stopped, the final turn goes on).
     reacquire = ca.logic_and(ca.logic_not(stop), trusted <= 0)
-    aim = x["confirmed_bearing"]
+    aim = x["reacquire_bearing"]
     omega_aim = ca.if_else(ca.fabs(aim) <= ca.pi, G.switch_law(aim, 0, 0, p["k1"]), omega_face)
     omega_turn = ca.fmin(ca.fmax(omega_aim, -p["omega_max"]), p["omega_max"])
     v = ca.if_else(stop, v, ca.if_else(reacquire, 0, trusted * v))

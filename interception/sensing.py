@@ -135,7 +135,7 @@ class CameraEKF:
 
     def track(self):
         """The track's state for the controller (:meth:`~interception.ekf.TargetEKF.track`):
-        ``{"track_age", "track_confirmed", "sigma_pos", "confirmed_bearing"}``."""
+        ``{"track_age", "track_confirmed", "sigma_pos", "reacquire_bearing"}``."""
         return self.ekf.track()
 
     def view_limit(self, omega_max):

@@ -142,7 +142,7 @@ def estimator(config=None, dt=0.02, name="estimator"):
     time since the last accepted detection, rejections in a row, initialised)
     and the command applied over the last step, with which the next step's
     prediction runs. Outputs: the estimate, ``tracked`` and the track
-    (``track_age``, ``track_confirmed``, ``sigma_pos``) and ``confirmed_bearing``. The first
+    (``track_age``, ``track_confirmed``, ``sigma_pos``) and ``reacquire_bearing``. The first
     detection initialises the filter; before it, the estimate is a placeholder.
     """
     config = config or FilterConfig()

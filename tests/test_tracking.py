@@ -135,7 +135,7 @@ def test_three_detections_confirm_a_track():
 
 
 def test_occluded_straight_walker_has_no_phantom_over_twenty_seeds(engine):
-    base = occluded(scenarios.get("straight"), (1.0, 5.0))
+    base = occluded(scenarios.get(scenarios.DEFAULT), (1.0, 5.0))  # simulate --occlude 1,5
     results = batch.run([(base.replace(seed=s), None, False) for s in range(20)], engine)
     for r in results:
         assert_safe(r)
@@ -298,18 +298,18 @@ def test_the_reacquire_turn_aims_at_the_last_confirmed_bearing():
     """Before: the stale track's coasting estimate set the turn (here to the left,
     towards +0.46 rad); now the last confirmed bearing does (to the right)."""
     c = ControllerConfig()
-    cmd = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, confirmed_bearing=-0.4)
+    cmd = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, reacquire_bearing=-0.4)
     assert cmd.mode == "reacquire" and cmd.v == 0.0
     assert cmd.omega == pytest.approx(c.k1 * -0.4, abs=1e-12)
-    far = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, confirmed_bearing=3.0)
+    far = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, reacquire_bearing=3.0)
     assert far.omega == pytest.approx(c.omega_max, abs=1e-12)  # the turn saturates
     # without a confirmed bearing (none yet), towards the estimate's
     assert InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8).omega > 0
     # a fresh track is not affected
     fresh = InterceptionController(c)(6.0, 3.0, 0.0, -1.2)
-    assert InterceptionController(c)(6.0, 3.0, 0.0, -1.2, confirmed_bearing=-0.4) == fresh
-    with pytest.raises(ValueError, match="confirmed_bearing"):
-        InterceptionController(c)(6.0, 3.0, 0.0, -1.2, confirmed_bearing=math.nan)
+    assert InterceptionController(c)(6.0, 3.0, 0.0, -1.2, reacquire_bearing=-0.4) == fresh
+    with pytest.raises(ValueError, match="reacquire_bearing"):
+        InterceptionController(c)(6.0, 3.0, 0.0, -1.2, reacquire_bearing=math.nan)
 
 
 def test_occlusion_windows_hide_everything_and_are_checked():
@@ -364,7 +364,7 @@ def test_a_fixed_camera_turns_the_robot_to_keep_the_person_in_view(engine):
 # ---------------------------------------------------------------- 5. a person who stops
 def test_beta_one_ends_facing_the_person_whenever_it_counts(engine):
     """Before: 9 of 10 runs counted as intercepted, 6 of them 64-153 deg from facing."""
-    base = scenarios.get("straight")
+    base = scenarios.get(scenarios.DEFAULT)  # simulate --beta 1.0 --seed s
     results = batch.run([(base.replace(seed=s), base.controller.replace(beta=1.0), False) for s in range(10)],
                         engine)
     for r in results:
@@ -389,7 +389,7 @@ def test_a_fresh_filter_has_no_track():
     assert ekf.estimate() is None
     assert not ekf.lost and not ekf.has_track and not ekf.confirmed
     assert ekf.track() == {"track_age": NO_TRACK, "track_confirmed": 0.0, "sigma_pos": NO_TRACK,
-                           "confirmed_bearing": NO_TRACK}
+                           "reacquire_bearing": NO_TRACK}
     assert InterceptionController()(6.0, 3.0, 0.0, -1.2, **ekf.track()).v == 0
     assert interception.FilterConfig is FilterConfig
 

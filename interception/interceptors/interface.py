@@ -39,7 +39,7 @@ from ..controller import NO_BEARING, Command, InterceptionController
 #: What every interceptor returns.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "lambda")
 #: The track's state where a caller gives none: fresh and confirmed.
-FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "confirmed_bearing": NO_BEARING}
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "reacquire_bearing": NO_BEARING}
 #: The law's raw outputs the envelope reads.
 LAW_OUTPUTS = ("v", "omega", "mode")
 
