@@ -251,8 +251,9 @@ def walk_behind_an_occlusion(t0, t1, seed, omega=0.0, steps=250, T=0.02):
             x1, x2 = ekf.x[2:]
             held = (pose[0] + c * x1 - s_ * x2, pose[1] + s_ * x1 + c * x2)
         want = math.atan2(held[1] - pose[1], held[0] - pose[0]) - pose[2]
+        assert sensing.track()["reacquire_bearing"] == (ekf.reacquire_bearing)
         rows.append((t, sensing.camera.pan, ekf.fresh, ekf.has_track and not ekf.fresh, ekf.confirmed_bearing,
-                     math.atan2(math.sin(want), math.cos(want))))
+                     math.atan2(math.sin(want), math.cos(want)), ekf.reacquire_bearing))
         pose = pose + np.array([0.0, 0.0, omega * T])
     return rows
 
@@ -268,11 +269,16 @@ def test_a_stale_track_holds_the_pan_at_the_last_confirmed_bearing(t0, length, s
     rows = walk_behind_an_occlusion(t0, t0 + length, seed, omega)
     stale = [r for r in rows if r[3]]
     assert len(stale) > 10  # the track went stale (0.5 s after the last detection) before it was seen again
-    for t, pan, fresh, _, confirmed_bearing, want in stale:
+    for t, pan, fresh, _, confirmed_bearing, want, aim in stale:
         assert confirmed_bearing == pytest.approx(want, abs=1e-6)
+        assert aim == confirmed_bearing  # the re-acquire turn aims there too
     # within a pan step of being stale, the pan is at that bearing, not the prediction's
     settled = stale[int(math.ceil(0.2 / 0.02)):]
-    assert settled and all(abs(pan - b) < 1e-9 for _, pan, _, _, b, _ in settled)
+    assert settled and all(abs(pan - b) < 1e-9 for _, pan, _, _, b, _, _ in settled)
+    # while the track is fresh, the turn aims at its estimate
+    for t, pan, fresh, _, _, _, aim in rows:
+        if fresh:
+            assert abs(aim) <= math.pi
 
 
 def test_the_last_confirmed_position_moves_with_the_robot_only():
@@ -296,7 +302,15 @@ def test_the_last_confirmed_position_moves_with_the_robot_only():
 
 def test_the_reacquire_turn_aims_at_the_last_confirmed_bearing():
     """Before: the stale track's coasting estimate set the turn (here to the left,
-    towards +0.46 rad); now the last confirmed bearing does (to the right)."""
+    towards +0.46 rad); now ``reacquire_bearing`` does (to the right): the
+    estimate's while the track is fresh, else the last confirmed one."""
+    ekf = coasted(1.0)  # stale: the estimate coasted 1.2 m since the last detection
+    assert not ekf.fresh
+    assert ekf.reacquire_bearing == ekf.confirmed_bearing
+    coasting = math.atan2(ekf.x[3], ekf.x[2])
+    assert abs(ekf.reacquire_bearing - coasting) > 0.05
+    fresh = coasted(0.2)
+    assert fresh.fresh and fresh.reacquire_bearing == pytest.approx(math.atan2(fresh.x[3], fresh.x[2]), abs=1e-12)
     c = ControllerConfig()
     cmd = InterceptionController(c)(6.0, 3.0, 0.0, -1.2, track_age=0.8, reacquire_bearing=-0.4)
     assert cmd.mode == "reacquire" and cmd.v == 0.0
