@@ -230,6 +230,8 @@ class TargetEKF:
         self.since_accepted = 0.0  #: time since the last accepted detection, s
         self.rejections = 0  #: rejected detections since the last accepted one
         self.hits = 0  #: accepted detections (at most confirm_hits) with no gap over confirm_window
+        #: (xi1, xi2) of the last confirmed detection in F_R, moved with the robot only; None before one
+        self.confirmed_position = None
 
     @property
     def x(self):
@@ -276,16 +278,43 @@ class TargetEKF:
         P = self._kf.P
         return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
 
+    @property
+    def fresh(self):
+        """True when there is a track with an accepted detection at most
+        ``confirm_window`` ago: its estimate is worth pointing the camera at
+        (a confirmed track, or a tentative one that is still alive)."""
+        return self.has_track and self.since_accepted <= self.config.confirm_window
+
+    @property
+    def confirmed_bearing(self):
+        """The bearing in F_R of :attr:`confirmed_position`, rad; ``NO_TRACK`` before
+        any track was confirmed."""
+        if self.confirmed_position is None:
+            return NO_TRACK
+        return float(G.measure_range_bearing(0.0, 0.0, *self.confirmed_position)[1])
+
+    @property
+    def reacquire_bearing(self):
+        """Where the camera points and the re-acquire turn aims, rad in F_R: the
+        estimate's bearing while the track is :attr:`fresh`, else (stale, or
+        lost) :attr:`confirmed_bearing`, never a coasting prediction's."""
+        if self.fresh or (self.initialised and self.confirmed_position is None):
+            return float(G.measure_range_bearing(*self._kf.x[:, 0])[1])
+        return self.confirmed_bearing
+
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as
         a detector's lock-on (which is never false), not for what a camera reports."""
         if not self.has_track:
             raise ValueError("confirm: there is no track to confirm (update with a detection first)")
         self.hits = self.config.confirm_hits
+        self._keep_confirmed()
 
     def track(self):
-        """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos"}``."""
-        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos}
+        """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos",
+        "reacquire_bearing"}`` (the last, where the re-acquire turn aims: :attr:`reacquire_bearing`)."""
+        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
+                "reacquire_bearing": self.reacquire_bearing}
 
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None
@@ -308,10 +337,10 @@ class TargetEKF:
     def snapshot(self):
         """Everything the filter's future depends on (for replaying late detections)."""
         return (self._kf.x.copy(), self._kf.P.copy(), self.initialised, self.since_accepted, self.rejections,
-                self.hits)
+                self.hits, self.confirmed_position)
 
     def restore(self, snapshot):
-        x, P, self.initialised, self.since_accepted, self.rejections, self.hits = snapshot
+        x, P, self.initialised, self.since_accepted, self.rejections, self.hits, self.confirmed_position = snapshot
         self._kf.x, self._kf.P = x.copy(), P.copy()
 
     # ------------------------------------------------------------ filter steps
@@ -323,6 +352,9 @@ class TargetEKF:
             return
         self._propagate(v, omega, T)
         self.since_accepted += T
+        if self.confirmed_position is not None:  # a point at rest in F_W, seen from the moving robot
+            self.confirmed_position = tuple(float(o) for o in G.relative_step(0.0, 0.0, *self.confirmed_position,
+                                                                              v, omega, T)[2:])
 
     def _propagate(self, v, omega, T):
         """x and P over T: filterpy's predict with the generated step, F and Q."""
@@ -370,6 +402,7 @@ class TargetEKF:
         if not self.initialised or self.lost:
             status = "reinitialised" if self.initialised else "initialised"
             self._initialise(z, R_given)
+            self._keep_confirmed()
             return Update(status, float("nan"))
         nis, log_det_S, innovation = self._gated(z, R_given)
         if nis > self._gate or nis + log_det_S > self._clutter_bound(z):
@@ -379,6 +412,7 @@ class TargetEKF:
         c = self.config
         self.hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
         self.since_accepted, self.rejections = 0.0, 0
+        self._keep_confirmed()
         return Update("accepted", nis)
 
     def _gated(self, z, R):
@@ -400,6 +434,11 @@ class TargetEKF:
             raise ValueError("the update would make P indefinite; it was not applied") from None
 
     # ------------------------------------------------------------ helpers
+    def _keep_confirmed(self):
+        """After an accepted detection: a confirmed track's position is the last confirmed one."""
+        if self.confirmed:
+            self.confirmed_position = (float(self._kf.x[2, 0]), float(self._kf.x[3, 0]))
+
     def _clutter_bound(self, z):
         """The clutter test's bound in the measurement's space: the clutter density
         is per m rad; per m^2 at depth rho it is smaller by rho (cartesian)."""
