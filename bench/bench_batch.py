@@ -20,8 +20,10 @@ from one combination to the next.
 Then where the compiled engine's time goes: the episode's inputs prepared in
 numpy (the camera's random numbers above all), the casadi evaluation, and the
 summary (the metrics from the final state); the inputs as they were prepared
-before (two numpy calls per frame for the draws) beside today's (two per block
-of frames, camera.FRAMES_PER_BLOCK), in the same run.
+before (two numpy calls per frame for the draws, every column written per
+episode) beside today's (numpy's generator functions called in C, one call per
+episode: interception.draws; the schedule's columns written once per buffer),
+in the same run.
 
 These machines are shared and noisy: each figure is the best of a few repeats.
 """
@@ -78,19 +80,8 @@ def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False):
 
 
 def per_frame_draws(seed, frames):
-    """The camera's draws as they were drawn before (for the before/after
-    breakdown): the lock-on's six normals, then two or three numpy calls per frame."""
-    rng = np.random.default_rng(seed)
-    out = np.empty((frames + 1, 6))
-    out[0] = rng.standard_normal(6)
-    flat = out.reshape(-1)
-    if frames:
-        rng.random(out=flat[6:8])
-    for j in range(1, frames + 1):
-        b = 6 * j
-        rng.standard_normal(out=flat[b + 2:b + 4])
-        rng.random(out=flat[b + 4:b + 8] if j < frames else flat[b + 4:b + 6])
-    return out
+    """The camera's draws as they were drawn before: numpy calls per frame."""
+    return batch.camera.episode_draws(seed, frames, native=False)
 
 
 def per_frame_fill(task, out):
@@ -117,7 +108,7 @@ def per_frame_fill(task, out):
 
 def breakdown(scenario, episodes=batch.BATCH, repeat=5):
     """Per episode, ms, compiled, in one process, new seeds: preparing the inputs
-    (before: draws per frame; now: per block), the camera's draws alone, the
+    (before: numpy calls per frame; now: one C call), the camera's draws alone, the
     casadi evaluation, and the summary (the metrics from the final state)."""
     tasks = [batch._task((scenario.replace(seed=seed), None, False)) for seed in range(episodes)]
     key = batch.variant(tasks[0])

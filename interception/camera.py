@@ -26,9 +26,7 @@ which the person was last seen moving relative to the pan.
 The true depth and bearing come from the generated eq. (3) (``relative_state``)
 and measurement model (``measure_range_bearing``), the noise from the
 generated ``range_bearing_variance``. Every random draw comes from one seeded
-numpy Generator, a fixed number per frame, drawn ``FRAMES_PER_BLOCK`` frames at
-a time (:func:`frame_block`): the same seed gives the same run, and the batch
-engine draws a whole episode's numbers in a few calls (:func:`episode_draws`).
+numpy Generator, a fixed number per frame: the same seed gives the same run.
 """
 
 from collections import deque
@@ -36,6 +34,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from . import draws as _draws
 from . import generated as G
 from . import validation as check
 
@@ -49,62 +48,44 @@ def lock_on_draws(rng):
     return rng.standard_normal(DRAWS_PER_FRAME)
 
 
-#: Frames whose random numbers are drawn by one call of each kind (:func:`frame_block`).
-FRAMES_PER_BLOCK = 128
-
-
-def frame_block(rng, frames=FRAMES_PER_BLOCK):
-    """The draws of ``frames`` consecutive frames: an array (frames, DRAWS_PER_FRAME)
-    whose columns are, in order, u_miss, u_outlier (uniform), n_depth, n_bearing
-    (standard normal), u_depth, u_bearing (uniform, for a false detection).
-
-    Drawn as ``rng.random((frames, 4))`` (the four uniforms of each frame, frame
-    after frame), then ``rng.standard_normal((frames, 2))``: two calls for the
-    whole block. Every number is drawn whatever the frames turn out to be, so
-    that the stream does not depend on what the camera sees.
-    """
-    uniform = rng.random((frames, 4))
-    normal = rng.standard_normal((frames, 2))
-    out = np.empty((frames, DRAWS_PER_FRAME))
-    out[:, 0:2] = uniform[:, 0:2]
-    out[:, 2:4] = normal
-    out[:, 4:6] = uniform[:, 2:4]
+def frame_draws(rng, out=None):
+    """The draws of one frame, in the order taken: u_miss, u_outlier (uniform),
+    n_depth, n_bearing (standard normal), u_depth, u_bearing (uniform, for a false
+    detection). All six are drawn whatever the frame turns out to be, so that the
+    stream does not depend on what the camera sees. ``out``: a contiguous array of
+    DRAWS_PER_FRAME to fill (returned)."""
+    out = np.empty(DRAWS_PER_FRAME) if out is None else out
+    rng.random(out=out[0:2])
+    rng.standard_normal(out=out[2:4])
+    rng.random(out=out[4:6])
     return out
 
 
-class FrameDraws:
-    """A camera's frame draws, one frame at a time, from blocks of
-    ``FRAMES_PER_BLOCK`` frames (:func:`frame_block`) drawn from ``rng`` as needed."""
-
-    def __init__(self, rng):
-        self.rng = rng
-        self._block, self._next = None, FRAMES_PER_BLOCK
-
-    def next(self):
-        """The next frame's draws (a row of :func:`frame_block`)."""
-        if self._next == FRAMES_PER_BLOCK:
-            self._block, self._next = frame_block(self.rng), 0
-        row = self._block[self._next]
-        self._next += 1
-        return row
-
-
-def episode_draws(seed, frames):
+def episode_draws(seed, frames, native=True):
     """Every draw of an episode, drawn up front: the same numbers, in the same
     order, as a ``Camera(seed=seed)`` that locks on and then takes ``frames`` frames.
+    With ``native`` (and a C compiler), numpy's generator functions are called in
+    C, one call for the episode (:mod:`~interception.draws`): the same numbers.
 
     Returns an array (frames + 1, DRAWS_PER_FRAME): row 0 the lock-on's, row j the
-    j-th frame's (columns as in :func:`frame_block`). The draws of fewer frames are
-    the first rows of those of more.
+    j-th frame's (columns as in :func:`frame_draws`).
     """
     rng = np.random.default_rng(seed)
     frames = int(frames)
     out = np.empty((frames + 1, DRAWS_PER_FRAME))
+    if native and _draws.episode_draws(rng, frames, out):  # the same calls in C: one call for the episode
+        return out
     out[0] = lock_on_draws(rng)
-    for first in range(0, frames, FRAMES_PER_BLOCK):
-        block = frame_block(rng)
-        n = min(FRAMES_PER_BLOCK, frames - first)
-        out[1 + first:1 + first + n] = block[:n]
+    # The same calls as frame_draws, frame after frame, except that a frame's last two
+    # uniforms and the next frame's first two, adjacent in the row-major array, are
+    # drawn by one call (numpy draws doubles one after the other): a third fewer calls.
+    flat = out.reshape(-1)
+    if frames:
+        rng.random(out=flat[DRAWS_PER_FRAME:DRAWS_PER_FRAME + 2])
+    for j in range(1, frames + 1):
+        b = DRAWS_PER_FRAME * j
+        rng.standard_normal(out=flat[b + 2:b + 4])
+        rng.random(out=flat[b + 4:b + 8] if j < frames else flat[b + 4:b + 6])
     return out
 
 
@@ -223,7 +204,6 @@ class Camera:
     def reset(self, seed=None):
         """Start again: pan 0, no frames, the Generator seeded with ``seed``."""
         self.rng = np.random.default_rng(seed)
-        self._draws = FrameDraws(self.rng)
         self.pan = 0.0
         self._scan_direction = 1.0
         self._next_frame = None
@@ -302,7 +282,7 @@ class Camera:
 
     def _frame(self, t, pose, person_position, person_velocity):
         c = self.config
-        u_miss, u_outlier, n_depth, n_bearing, u_depth, u_bearing = self._draws.next()
+        u_miss, u_outlier, n_depth, n_bearing, u_depth, u_bearing = frame_draws(self.rng)
         self.counts["frames"] += 1
         if c.occluded(t):
             self.counts["occluded"] += 1

@@ -10,7 +10,7 @@ episode's state so that whole episodes run inside casadi
 2. sensing: predict the EKF over the last step with the applied command;
    point the camera at the estimated bearing (sweep it while there is no
    track); take the frame if one is due, from its pre-drawn random numbers
-   (:func:`~interception.camera.frame_block`), unless the camera is occluded; gate (and
+   (:func:`~interception.camera.frame_draws`), unless the camera is occluded; gate (and
    test against clutter) and update the filter, or start a tentative track
    (the first detection, and after a loss); the track's age, confirmation
    (M of N) and position uncertainty;
@@ -82,7 +82,7 @@ STATE = Layout(
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
-#: due, its random numbers (:func:`~interception.camera.frame_block`), and whether the step is
+#: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
 #: within the episode's time limit.
 INPUTS = Layout(("t", 1), ("person", 2), ("person_velocity", 2), ("frame", 1), ("draws", 6), ("live", 1),
                 ("occluded", 1))

@@ -126,59 +126,35 @@ def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):
     """Record every draw the camera takes in a closed-loop episode: they are the
     rows of ``episode_draws`` for the same seed, in order."""
     taken = []
-    original_lock, original_next = camera.lock_on_draws, camera.FrameDraws.next
+    for name in ("lock_on_draws", "frame_draws"):
+        original = getattr(camera, name)
 
-    def lock(rng):
-        u = original_lock(rng)
-        taken.append(np.array(u))
-        return u
-
-    def next_frame(self):
-        u = original_next(self)
-        taken.append(np.array(u))
-        return u
-    monkeypatch.setattr(camera, "lock_on_draws", lock)
-    monkeypatch.setattr(camera.FrameDraws, "next", next_frame)
+        def record(rng, original=original):
+            u = original(rng)
+            taken.append(np.array(u))
+            return u
+        monkeypatch.setattr(camera, name, record)
     scenario = scenarios.get("sine-high").replace(seed=21)
     simulation.simulate(scenario, sensing=CameraEKF(scenario.estimation))
     monkeypatch.undo()
     drawn = camera.episode_draws(21, len(taken) - 1)
-    assert len(taken) > camera.FRAMES_PER_BLOCK + 1  # more than one block
+    assert len(taken) > 100
     assert np.array_equal(np.array(taken), drawn)
 
 
 def test_episode_draws_are_numpys_stream_in_the_cameras_order():
     """Independently of the camera's functions: the lock-on's six normals, then
-    per block of FRAMES_PER_BLOCK frames the four uniforms of each frame (miss,
-    outlier, clutter depth and bearing) and then the two normals of each frame
-    (depth, bearing noise), from one Generator."""
+    per frame two uniforms, two normals, two uniforms, from one Generator."""
     rng = np.random.default_rng(33)
-    K = camera.FRAMES_PER_BLOCK
-    want = [rng.standard_normal(6)]
-    for _ in range(3):
-        uniform, normal = rng.random((K, 4)), rng.standard_normal((K, 2))
-        want += [np.concatenate([u[:2], n, u[2:]]) for u, n in zip(uniform, normal)]
-    frames = 2 * K + 17
-    assert np.array_equal(camera.episode_draws(33, frames), np.array(want[:frames + 1]))
-
-
-def test_a_block_of_draws_has_its_distributions():
-    """Uniforms in [0, 1) and standard normals, in their columns (a bound on the
-    sample moments at 5 sigma)."""
-    drawn = camera.episode_draws(5, 20_000)[1:]
-    uniform, normal = drawn[:, [0, 1, 4, 5]], drawn[:, 2:4]
-    n = len(drawn)
-    assert uniform.min() >= 0.0 and uniform.max() < 1.0
-    assert np.all(np.abs(uniform.mean(axis=0) - 0.5) < 5 * np.sqrt(1 / 12 / n))
-    assert np.all(np.abs(normal.mean(axis=0)) < 5 / np.sqrt(n))
-    assert np.all(np.abs(normal.var(axis=0) - 1) < 5 * np.sqrt(2 / n))
-    assert abs(np.corrcoef(drawn.T)[0, 1]) < 5 / np.sqrt(n)  # the columns are not the same numbers
+    want = [rng.standard_normal(6)] + [np.concatenate([rng.random(2), rng.standard_normal(2), rng.random(2)])
+                                       for _ in range(50)]
+    assert np.array_equal(camera.episode_draws(33, 50), np.array(want))
 
 
 def test_draws_of_fewer_frames_are_the_first_rows_of_more():
     """What lets the engine keep one array of draws per seed for a whole sweep."""
     long = camera.episode_draws(8, 400)
-    for frames in (0, 1, 57, camera.FRAMES_PER_BLOCK, camera.FRAMES_PER_BLOCK + 1, 400):
+    for frames in (0, 1, 57, 400):
         assert np.array_equal(camera.episode_draws(8, frames), long[:frames + 1])
         assert np.array_equal(batch._draws(8, frames), long[:frames + 1])
 
@@ -241,3 +217,28 @@ def test_without_a_compiler_the_virtual_machine_runs(monkeypatch):
         build.compiled(f, "compiled")
     with pytest.raises(ValueError, match="engine must be one of"):
         build.compiled(f, "gpu")
+
+
+# ---------------------------------------------------------------- the draws in C
+def test_draws_in_c_are_numpys_bit_for_bit():
+    """camera.episode_draws through the C library (numpy's own generator functions on
+    the episode's Generator) equals the numpy calls, for many seeds and lengths."""
+    from interception import draws
+
+    if draws.native() is None:
+        pytest.skip("no C compiler or no numpy random library here")
+    for seed in (*range(60), 2**40 + 7):
+        for frames in (0, 1, 2, 57, 301):
+            got = camera.episode_draws(seed, frames)
+            assert np.array_equal(got, camera.episode_draws(seed, frames, native=False)), (seed, frames)
+
+
+def test_draws_without_the_c_library_are_the_numpy_calls(monkeypatch):
+    from interception import draws
+
+    monkeypatch.setattr(draws, "native", lambda: None)
+    assert not draws.episode_draws(np.random.default_rng(1), 3, np.empty((4, 6)))
+    rng = np.random.default_rng(9)
+    want = [rng.standard_normal(6)] + [np.concatenate([rng.random(2), rng.standard_normal(2), rng.random(2)])
+                                       for _ in range(20)]
+    assert np.array_equal(camera.episode_draws(9, 20), np.array(want))
