@@ -242,3 +242,19 @@ def test_draws_without_the_c_library_are_the_numpy_calls(monkeypatch):
     want = [rng.standard_normal(6)] + [np.concatenate([rng.random(2), rng.standard_normal(2), rng.random(2)])
                                        for _ in range(20)]
     assert np.array_equal(camera.episode_draws(9, 20), np.array(want))
+
+
+def test_inputs_written_over_an_earlier_batch_are_the_episodes_own(engine):
+    """The buffers keep the schedule's columns from one batch to the next: a batch
+    after another with the same schedule (other seeds, another walker, occlusions,
+    perfect sensing in a slot that had the camera) equals its own Python runs."""
+    base = scenarios.get("straight").replace(duration=8.0)
+    cam = base.estimation.camera
+    occluded = base.estimation.replace(camera=cam.replace(occlusions=((1.0, 1.5),)))
+    first = [(base.replace(seed=s), None, False) for s in (40, 41, 42)]
+    then = [(base.replace(seed=43).with_speed(1.3), None, False), (base.replace(seed=44), None, True),
+            (base.replace(seed=45, estimation=occluded), None, False)]
+    batch.run_batch(first, engine)
+    for (scenario, _, perfect), got in zip(then, batch.run_batch(then, engine)):
+        want, failure = reference(scenario, perfect=perfect)
+        assert_same_metrics(got, want.metrics, failure, None if perfect else want.sensing["tracked_fraction"])
