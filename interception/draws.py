@@ -10,7 +10,8 @@ episode's Generator itself: the same numbers, bit for bit, in the same order
 (the tests compare them with the numpy calls). The library is compiled once
 with the system compiler and cached like the batch engine's
 (:mod:`~interception.build`); without a compiler or without numpy's library,
-:func:`native` is None and the numpy calls are used.
+or with ``INTERCEPTION_NATIVE_DRAWS=0`` in the environment, :func:`native` is
+None and the numpy calls are used.
 """
 
 import ctypes
