@@ -8,8 +8,9 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
   ``FastTargetEKF.predict`` + ``update`` (the same filter through the generated
   steps on casadi buffers), and its casadi step (``ekf_step.step_function``)
   through buffers;
-* a robot loop's step in Python: the controller call and the filter's predict +
-  update, with filterpy and with the fast filter;
+* a robot loop's step in Python on a running filter: the filter's predict +
+  update and the controller call, with filterpy and with the fast filter (the
+  EKF rows above restore the filter's state before each step);
 * both in one step: the C library's step from Python
   (``interception.export.c.Step``, casadi's virtual machine through a buffer),
   and in C (``interception export c``, built with the Makefile's flags, timed
@@ -126,9 +127,13 @@ def main():
     fast_step()
     assert np.allclose(ekf.x, fast_ekf.x, rtol=0, atol=1e-12)  # the same numbers
 
-    def loop_step(filter_step):
+    def loop_step(f):
+        """A robot loop's step on a running filter (no restore): predict, update, control."""
+        f.restore(start)
+
         def step():
-            filter_step()
+            f.predict(0.5, 0.2, 0.02)
+            f.update([6.05, 0.41])
             return controller(6.0, 3.0, 0.0, -1.2)
         return step
 
@@ -156,8 +161,10 @@ def main():
         ("EKF: FastTargetEKF predict + update", best(fast_step, repeat=7, number=2000)),
         ("EKF: casadi step through buffers", best(lambda: step(x, P, z, noise, 1.0, 0.5, 0.2, 0.02, q, gate, clutter),
                                               repeat=7, number=2000)),
-        ("loop step: controller + TargetEKF (filterpy)", best(loop_step(filterpy_step), repeat=7, number=500)),
-        ("loop step: controller + FastTargetEKF", best(loop_step(fast_step), repeat=7, number=2000)),
+        ("loop step: controller + TargetEKF (filterpy)", best(loop_step(TargetEKF(FilterConfig())), repeat=7,
+                                                              number=500)),
+        ("loop step: controller + FastTargetEKF", best(loop_step(FastTargetEKF(FilterConfig())), repeat=7,
+                                                       number=2000)),
     ]
     per_step = best(episode_steps, repeat=7)
     rows.append(("EKF + controller: export.c.Step from Python", (per_step[0] / len(log), per_step[1] / len(log))))
