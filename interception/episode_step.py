@@ -9,7 +9,8 @@ episode's state so that whole episodes run inside casadi
    arrival;
 2. sensing: predict the EKF over the last step with the applied command;
    point the camera at the estimated bearing while the track is fresh, else
-   at the last confirmed bearing (sweep it while there is no track); take the frame if one is due, from its pre-drawn random numbers
+   at the last confirmed bearing (sweep it while there is no track); take the
+   frame if one is due, from its pre-drawn random numbers
    (:func:`~interception.camera.frame_draws`), unless the camera is occluded; gate (and
    test against clutter) and update the filter, or start a tentative track
    (the first detection, and after a loss); the track's age, confirmation
