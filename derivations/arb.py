@@ -3,7 +3,9 @@
 ``lambdify_arb(args, exprs)`` prints the expressions (common subexpressions
 shared) as Python source calling only ``arb`` operations, so that evaluating
 it on balls returns balls that contain every value the expressions take on
-them: outward rounding on every operation, rational constants as exact
+them: outward rounding on every operation, products and reciprocals from the
+balls' endpoints (arb's midpoint-radius product of wide balls loses their
+signs: [76, 225] [0.5, 0.85] [2.9, 4.5] reaches below 0), rational constants as exact
 quotients, decimal constants as enclosing balls, ``Max``/``Min``/``Abs`` and
 ``sinc`` as arb's own (``sinc`` is finite across 0). What arb cannot bound
 comes back as a non-finite ball (division by a ball containing 0, ``sqrt`` of
@@ -66,9 +68,18 @@ class ArbPrinter(StrPrinter):
     def _print_Pi(self, expr):
         return "_PI"
 
+    def _print_Mul(self, expr):
+        factors = expr.as_ordered_factors()
+        out = self._print(factors[0])
+        for f in factors[1:]:
+            out = f"_mul({out}, {self._print(f)})"
+        return out
+
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args
         b = self._print(base)
+        if exp == -1:
+            return f"_inv({b})"
         if exp == sp.S.Half:
             return f"_sqrt({b})"
         if exp == -sp.S.Half:
@@ -77,7 +88,7 @@ class ArbPrinter(StrPrinter):
             k = int(exp)
             if k >= 0:
                 return f"_pow({b}, {k})"
-            return f"(1 / _pow({b}, {-k}))"
+            return f"_inv(_pow({b}, {-k}))"
         if exp.is_Rational and exp.q == 2:
             k = int(exp.p)
             return f"_pow(_sqrt({b}), {k})" if k > 0 else f"(1 / _pow(_sqrt({b}), {-k}))"
@@ -180,6 +191,57 @@ def _pow(a, k):
     return _hull(lo.lower(), hi.upper())
 
 
+def _endpoints_product(a, b):
+    """The product of two finite balls from their endpoints (the hull of the corner products)."""
+    al, ah, bl, bh = a.lower(), a.upper(), b.lower(), b.upper()
+    if al >= 0 and bl >= 0:
+        return _hull((al * bl).lower(), (ah * bh).upper())
+    if ah <= 0 and bh <= 0:
+        return _hull((ah * bh).lower(), (al * bl).upper())
+    if al >= 0 and bh <= 0:
+        return _hull((ah * bl).lower(), (al * bh).upper())
+    if ah <= 0 and bl >= 0:
+        return _hull((al * bh).lower(), (ah * bl).upper())
+    ps = (al * bl, al * bh, ah * bl, ah * bh)
+    lo, hi = ps[0].lower(), ps[0].upper()
+    for p in ps[1:]:
+        pl, ph = p.lower(), p.upper()
+        if pl < lo:
+            lo = pl
+        if ph > hi:
+            hi = ph
+    return _hull(lo, hi)
+
+
+def _imul(a, b):
+    """a * b for arb balls: arb's own when one is a point (exact then), else from the endpoints."""
+    if a.rad() == 0 or b.rad() == 0 or not (a.is_finite() and b.is_finite()):
+        return a * b
+    return _endpoints_product(a, b)
+
+
+def _mul(a, b):
+    if isinstance(a, Dual) or isinstance(b, Dual):
+        return Dual.lift(a) * b
+    if not isinstance(a, flint.arb) or not isinstance(b, flint.arb):
+        return _A(a) * b if not isinstance(b, flint.arb) else a * b
+    return _imul(a, b)
+
+
+def _iinv(a):
+    """1 / a for an arb ball: [1 / hi, 1 / lo] when it excludes 0, else arb's (not finite)."""
+    if a.rad() == 0 or not a.is_finite() or a.contains(0):
+        return 1 / a
+    lo, hi = (1 / a.upper()).lower(), (1 / a.lower()).upper()
+    return _hull(lo, hi)
+
+
+def _inv(a):
+    if isinstance(a, Dual):
+        return a._inverse()
+    return _iinv(_A(a))
+
+
 def _max(a, b):
     if isinstance(a, Dual) or isinstance(b, Dual):
         return Dual.lift(a).max(b)
@@ -244,7 +306,7 @@ class Dual:
 
     def _chain(self, v, k):
         """The result v with derivative k * self.d."""
-        return Dual(v, None if self.d is None else [k * di for di in self.d])
+        return Dual(v, None if self.d is None else [_imul(_A(k), di) for di in self.d])
 
     def __add__(self, other):
         o, a, b = self._pair(other)
@@ -263,7 +325,7 @@ class Dual:
 
     def __mul__(self, other):
         o, a, b = self._pair(other)
-        return Dual(self.v * o.v, [x * o.v + self.v * y for x, y in zip(a, b)] if a else None)
+        return Dual(_imul(self.v, o.v), [_imul(x, o.v) + _imul(self.v, y) for x, y in zip(a, b)] if a else None)
 
     __rmul__ = __mul__
 
@@ -275,8 +337,8 @@ class Dual:
         return Dual.lift(other) * self._inverse()
 
     def _inverse(self):
-        r = 1 / self.v
-        return self._chain(r, -r * r)
+        r = _iinv(self.v)
+        return self._chain(r, -_imul(r, r))
 
     def __pow__(self, k):
         if not isinstance(k, int):
@@ -345,11 +407,21 @@ class Dual:
         return Dual(v, [(x.v * a - y.v * b) / r2 for a, b in zip(dy, dx)])
 
 
-def lambdify_arb(args, exprs, name="f"):
+def lambdify_arb(args, exprs, name="f", key=None):
     """A function of ``len(args)`` arb balls (or numbers) returning a tuple of arb balls,
-    each containing the value of the matching expression at every point of the balls."""
-    src = arb_source(args, exprs, name)
-    namespace = {"_arb": flint.arb, "_A": _A, "_atan2": _atan2, "_max": _max, "_min": _min, "_abs": _abs, "_pow": _pow, "_sqrt": _sqrt, "_PI": flint.arb.pi()}
+    each containing the value of the matching expression at every point of the balls.
+
+    With ``key``, the printed source is kept in the derivations' cache under that key
+    (invalidated with the derivation sources, like every cached step).
+    """
+    if key is None:
+        src = arb_source(args, exprs, name)
+    else:
+        from .cache import cached
+
+        src = cached(f"arb.{key}.{name}", lambda: arb_source(args, exprs, name))
+    namespace = {"_arb": flint.arb, "_A": _A, "_atan2": _atan2, "_max": _max, "_min": _min, "_abs": _abs, "_pow": _pow, "_sqrt": _sqrt, "_PI": flint.arb.pi(),
+                 "_mul": _mul, "_inv": _inv}
     exec(compile(src, f"<arb {name}>", "exec"), namespace)
     fn = namespace[name]
     fn.source = src

@@ -88,3 +88,40 @@ moving_goal_args = (e, alpha, theta_e, vt_norm, delta, w, k1, k2, v_max, omega_m
 #: closed-loop identity, both proven in ``lyapunov``; written in this form the
 #: ball arithmetic sees the cancellations that the composed form hides.
 hold_rate_at_sample = saturation * lyap.V_dot_claimed.subs(sigma, alpha - theta_e)
+
+# ------------------------------------------------------------------ Taylor form in the period
+# Under held (v, omega) the errors follow the fixed-goal rates of eqs. (10)-(12),
+# f = (e_dot, alpha_dot, theta_e_dot), and along that flow d/ds W(errors) = L W with
+# L W = grad W . f (the commands are constant). With h(s) = hold_rate,
+#     V(k+1) - V(k) = int_0^T h = T h(0) + T^2/2 h'(0) + T^3/6 h''(xi),  xi in [0, T]
+# (Taylor with the Lagrange remainder; h is smooth while e > 0), and
+# h(0) = hold_rate_at_sample, h'(0) = rate_d1 at the sample, h''(xi) = rate_d2 at the
+# errors after xi (``moved`` at s = xi) with the same held commands.
+_state = (e, alpha, theta_e)
+_flow = tuple(es.fixed_goal_rates[str(k)] for k in _state)
+
+
+def lie(expr):
+    """The derivative of ``expr(e, alpha, theta_e, v, omega)`` along the flow under held (v, omega)."""
+    return sum(sp.diff(expr, k) * f for k, f in zip(_state, _flow))
+
+
+#: d/ds of V_dot (eq. 18, first line) along the held flow, a function of the errors and (v, omega).
+rate_d1 = cached("sampled.rate_d1", lambda: sp.expand(lie(lyap.V_dot_open_loop)))
+#: d^2/ds^2 of V_dot along the held flow, of the errors and (v, omega).
+rate_d2 = cached("sampled.rate_d2", lambda: sp.expand(lie(rate_d1)))
+#: The arguments of ``rate_d1`` and ``rate_d2``.
+rate_args = (e, alpha, theta_e, v, omega)
+#: h'(0): ``rate_d1`` at the sample under the held commands.
+hold_rate_d1_at_sample = rate_d1.subs({v: held["v"], omega: held["omega"]}, simultaneous=True)
+#: The errors after s and the held commands, of ``hold_rate_args``: where ``rate_d2`` is evaluated.
+moved_and_held = tuple(moved[k].subs({v: held["v"], omega: held["omega"]}, simultaneous=True)
+                       for k in ("e", "alpha", "theta_e")) + (held["v"], held["omega"])
+#: How far the errors can move within s under the held commands: |e_dot| <= |v| and, while
+#: e >= e(0) - |v| s > 0, |theta_e_dot| <= |v| / e and |alpha_dot| <= |omega| + |v| / e (the
+#: fixed-goal rates of eqs. 10-12). The errors after xi in [0, s] lie within these of the
+#: errors at the sample: the enclosure where ``rate_d2`` is bounded.
+_e_low = e - sp.Abs(v) * s
+reach = (sp.Abs(v) * s, (sp.Abs(omega) + sp.Abs(v) / _e_low) * s, sp.Abs(v) / _e_low * s)
+#: The arguments of ``reach``: the errors and the commands at the sample, and s.
+reach_args = (e, v, omega, s)

@@ -220,3 +220,51 @@ def test_cache_off_and_unreadable_entries(tmp_path, monkeypatch):
     (cache.folder()).mkdir(parents=True, exist_ok=True)
     (cache.folder() / "test.bad.pickle").write_bytes(b"not a pickle")
     assert cache.cached("test.bad", lambda: 3) == 3
+
+
+# ------------------------------------------------------------------ the Taylor form of the period certificate
+def test_the_derivatives_along_the_held_flow_are_those_of_the_rate():
+    """rate_d1 and rate_d2 at the errors after s (held commands) are d/ds and d^2/ds^2 of hold_rate
+    (central differences of the exact flow, mpmath at 40 digits)."""
+    h = sp.lambdify(_ARGS, S.hold_rate, "mpmath")
+    moved = sp.lambdify(_ARGS, list(S.moved_and_held), "mpmath")
+    d1 = sp.lambdify(S.rate_args, S.rate_d1, "mpmath")
+    d2 = sp.lambdify(S.rate_args, S.rate_d2, "mpmath")
+    params = (1.5, 6.0, 1.0, 1.5)
+    rng = np.random.default_rng(4)
+    with mpmath.workdps(40):
+        for _ in range(20):
+            p = [mpmath.mpf(rng.uniform(0.3, 5)), mpmath.mpf(rng.uniform(-3, 3)), mpmath.mpf(rng.uniform(-3, 3)),
+                 mpmath.mpf(rng.uniform(0, 2))]
+            s0, ds = mpmath.mpf(rng.uniform(0, 0.05)), mpmath.mpf("1e-10")
+            at = lambda s: h(*p, s, *params)
+            x = moved(*p, s0, *params)
+            fd1 = (at(s0 + ds) - at(s0 - ds)) / (2 * ds)
+            fd2 = (at(s0 + ds) - 2 * at(s0) + at(s0 - ds)) / ds ** 2
+            assert abs(d1(*x) - fd1) <= 1e-8 * (1 + abs(fd1))
+            assert abs(d2(*x) - fd2) <= 1e-6 * (1 + abs(fd2))
+
+
+@settings(max_examples=examples(40))
+@given(e=st.floats(0.05, 10), al=st.floats(-3.1, 3.1), th=st.floats(-3.1, 3.1), vt=st.floats(0, 2),
+       t=st.floats(1e-4, 0.15), frac=st.floats(0, 1))
+def test_the_errors_after_a_sample_lie_within_the_reach(e, al, th, vt, t, frac):
+    """The a priori enclosure of the errors within t of the sample contains the exact flow's errors."""
+    params = (1.5, 6.0, 1.0, 1.5)
+    held = sp.lambdify(_ARGS, [S.held["v"], S.held["omega"]], "math")(e, al, th, vt, 0.0, *params)
+    reach = lambdify_arb(S.reach_args, list(S.reach))(e, *held, t)
+    assume(all(r.is_finite() for r in reach))
+    with mpmath.workdps(30):
+        after = sp.lambdify(_ARGS, list(S.moved_and_held), "mpmath")(e, al, th, vt, frac * t, *params)[:3]
+    for x0, x1, r in zip((e, al, th), after, reach):
+        assert abs(float(x1) - x0) <= float(r.upper()) + 1e-12
+
+
+def test_products_and_reciprocals_of_wide_balls_keep_their_signs():
+    """The endpoint product of positive balls stays positive (arb's midpoint-radius one does not)."""
+    a, b, c = B.ball(76.0, 225.0), B.ball(0.5, 0.85), B.ball(2.9, 4.5)
+    f = lambdify_arb([x, y, sp.Symbol("z")], [x * y * sp.Symbol("z"), 1 / x, -x * y])
+    prod, inv, neg = f(a, b, c)
+    assert prod.lower() > 0 and float(prod.lower()) <= 76 * 0.5 * 2.9 and float(prod.upper()) >= 225 * 0.85 * 4.5
+    assert float(inv.lower()) <= 1 / 225 and float(inv.upper()) >= 1 / 76 and inv.lower() > 0
+    assert neg.upper() < 0

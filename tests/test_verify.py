@@ -28,8 +28,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 METHODS = {"proof", "certificate", "test"}
 STATUSES = {"proven", "certified", "passed", "undecided", "failed"}
 
-TINY = {"period_boxes": 50, "level_boxes": 50, "gains": ((1.5, 6.0),), "samples": 200, "policy_samples": 100,
-        "deltas": (0.0,)}
+TINY = {"period_boxes": 50, "period_depth": 4, "period_targets": (0.02,), "period_gains": (),
+        "period_gain_targets": (), "level_boxes": 50, "gains": ((1.5, 6.0),), "samples": 200, "policy_samples": 100,
+        "deltas": (0.0,), "level_e_lo": (0.0,)}
 
 
 @pytest.fixture(scope="module")
@@ -108,13 +109,27 @@ def test_V_grows_for_some_period_well_above_the_shipped_one():
     assert np.any(grew)
 
 
+def _certified_period():
+    """The T_max of the committed thorough run (the shipped T if none is committed)."""
+    path = ROOT / "derivations" / "certify" / "thorough.json"
+    if path.exists():
+        for c in json.loads(path.read_text())["claims"]:
+            if c["id"] == "sampled-loop-certificate" and c["status"] == "certified":
+                return c["figures"]["T_max"]
+    return C.defaults()["T"]
+
+
 @settings(max_examples=examples(60))
-@given(e=st.floats(0.2, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
+@given(e=st.floats(0.05, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
        vt=st.floats(0, 2), frac=st.floats(0.01, 1))
-def test_V_never_grows_over_the_shipped_sample_outside_the_neighbourhood(e, al, th, vt, frac):
-    """Hypothesis-drawn states (e >= 0.2 m: outside N) over a sample of up to the shipped T, fixed goal."""
+def test_V_never_grows_over_a_certified_sample_outside_the_neighbourhood(e, al, th, vt, frac):
+    """Hypothesis-drawn states of the certificate's region (outside N) over a sample of up to the
+    certified T_max, fixed goal: V does not grow (the exact flow in floating point)."""
     d = C.defaults()
-    T = frac * d["T"]
+    e0, a0 = C.PERIOD_REGION["excluded"]
+    if e < e0 and abs(al) < a0:
+        al = math.copysign(a0, al if al else 1.0)
+    T = frac * _certified_period()
     V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
     assert _V1(e, al, th, vt, T, d["k1"], d["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)
 

@@ -230,11 +230,13 @@ def max_where_not_proven(fn, value, box, max_depth=40, rtol=1e-3, max_boxes=2_00
             out.proven += 1
             out.proven_volume += volume(b)
             continue
-        p = centre(b)
-        y = _value(fn, p)
-        if y.is_finite() and y >= 0:
-            c_seen = max(c_seen, float(value(*[flint.arb(x) for x in p]).lower()))
-            out.failed += 1
+        # the centre, and the corner farthest from the origin (where a value such as V peaks)
+        for p in (centre(b), tuple(hi if abs(hi) >= abs(lo) else lo for lo, hi in b)):
+            y = _value(fn, p)
+            if y.is_finite() and y >= 0:
+                c_seen = max(c_seen, float(value(*[flint.arb(x) for x in p]).lower()))
+                out.failed += 1
+                break
         if depth >= max_depth or examined >= max_boxes:
             out.undecided += 1
             c = u  # the largest bound left

@@ -18,16 +18,22 @@ import numpy as np
 
 from . import boxes as B
 from . import sampled as SC
+from .enclose import tight
 
 #: Quick (CI) and thorough budgets.
 BUDGETS = {
-    "quick": {"period_boxes": 4_000, "level_boxes": 10_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
+    "quick": {"period_boxes": 12_000, "period_depth": 40, "period_targets": (0.02,), "period_gains": (),
+              "period_gain_targets": (), "level_boxes": 10_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
                                                                      (1.5, 3.0), (1.5, 12.0)),
-              "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05, 0.2)},
-    "thorough": {"period_boxes": 200_000, "level_boxes": 200_000,
+              "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05, 0.2),
+              "level_e_lo": (0.0,)},
+    "thorough": {"period_boxes": 200_000, "period_depth": 48, "period_targets": (0.02, 0.04, 0.06, 0.08, 0.1, 0.12),
+                 "period_gains": ((0.75, 6.0), (3.0, 6.0), (1.5, 3.0), (1.5, 12.0)),
+                 "period_gain_targets": (0.01, 0.02, 0.04, 0.06, 0.08, 0.1), "level_boxes": 200_000,
                  "gains": tuple((k1, k2) for k1 in (0.5, 1.0, 1.5, 2.0, 3.0) for k2 in (2.0, 4.0, 6.0, 9.0, 12.0)),
                  "samples": 400_000, "policy_samples": 50_000,
-                 "deltas": (0.0, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)},
+                 "deltas": (0.0, 0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5),
+                 "level_e_lo": (0.0, 0.5, 1.0)},
 }
 
 
@@ -146,29 +152,58 @@ def _run_tests(node_ids):
 
 
 # ------------------------------------------------------------------ claim 1: the sampled loop
+#: The region of the sampled-loop certificate: the excluded neighbourhood N = {e < e0, |alpha| < a0},
+#: the largest distance to the goal (m) and target speed (m/s).
+PERIOD_REGION = {"excluded": (0.2, 0.1), "e_max": 15.0, "vt_max": 2.0}
+
+
+def certified_period(fns, params, targets, boxes, depth, region):
+    """The largest of the (ascending) ``targets`` certified over ``region``, trying each in turn
+    until one is not; returns (T_max, the figures of each attempt)."""
+    t_max, tried = 0.0, []
+    for t in targets:
+        start = time.process_time()
+        cert = SC.prove_period(fns, params, region, t, max_boxes=boxes, max_depth=depth)
+        ok = cert["T_max"] >= t
+        tried.append({"T": t, "certified": ok, "boxes_proven": cert["boxes_proven"],
+                      "boxes_undecided": cert["boxes_undecided"], "splits": cert["splits"],
+                      "proven_volume_fraction": cert["proven_volume_fraction"],
+                      "worst_undecided": cert["worst_undecided"][:3], "cpu_seconds": round(time.process_time() - start, 1)})
+        if not ok:
+            break
+        t_max = t
+    return t_max, tried
+
+
 def sampled_loop(budget):
     import sympy as sp
     from derivations import sampled as S
 
     d = defaults()
     params = (d["k1"], d["k2"], d["v_max"], d["omega_max"])
-    excluded = (0.2, 0.1)
-    e_min, e_max, vt_max = d["e_switch"], 15.0, 2.0
-    t_hi = 0.9 * e_min / d["v_max"]  # within one sample the robot cannot reach the goal
+    excluded, e_max, vt_max = PERIOD_REGION["excluded"], PERIOD_REGION["e_max"], PERIOD_REGION["vt_max"]
+    e_min = d["e_switch"]
+    region = SC.region(e_min, e_max, vt_max, excluded)
     fns = SC.functions()
-    start = time.perf_counter()
-    cert = SC.certify_period(fns, params, SC.region(e_min, e_max, vt_max, excluded), t_hi=t_hi,
-                             max_boxes=budget["period_boxes"])
-    seconds = time.perf_counter() - start
+    start = time.process_time()
+    t_max, tried = certified_period(fns, params, budget["period_targets"], budget["period_boxes"],
+                                    budget["period_depth"], region)
+    gains_table = []
+    for k1, k2 in budget["period_gains"]:
+        t, runs = certified_period(fns, (k1, k2, d["v_max"], d["omega_max"]), budget["period_gain_targets"],
+                                   budget["period_boxes"], budget["period_depth"], region)
+        gains_table.append({"k1": k1, "k2": k2, "T_max": t, "boxes": sum(r["boxes_proven"] + r["splits"] for r in runs)})
+    seconds = time.process_time() - start
     where = (f"e in [{e_min}, {e_max}] m (e >= e_switch: eq. 14 runs), alpha, theta_e in [-pi, pi], "
              f"|v_t| <= {vt_max} m/s, outside N = {{e < {excluded[0]} m and |alpha| < {excluded[1]} rad}}")
     first = claim(
         "sampled-loop-certificate",
-        f"Fixed goal, eq. (14) saturated by a common factor and held for T (exact unicycle flow): "
-        f"V(k+1) < V(k) for every state with {where}, for every T <= T_max.",
-        "certificate", "certified" if cert["T_max"] > 0 else "undecided", T_max=cert["T_max"], shipped_T=d["T"], covers_shipped_T=cert["T_max"] >= d["T"],
-        limited_by=cert["limited_by"], boxes_examined=cert["boxes_examined"], limiting_box=cert["limiting_box"],
-        excluded=list(excluded), seconds=round(seconds, 2), gains=params)
+        f"Fixed goal, eq. (14) saturated by a common factor (or any smaller factor: the brake) and held for T "
+        f"(exact unicycle flow): V(k+1) < V(k) for every state with {where}, for every T in (0, T_max].",
+        "certificate", "certified" if t_max > 0 else "undecided", T_max=t_max, shipped_T=d["T"],
+        covers_shipped_T=t_max >= d["T"], method=("Taylor in T with the Lagrange remainder (h0 + T/2 h1 + T^2/6 h2, "
+                                                  "h2 bounded over an a priori enclosure of the flow), ball arithmetic"),
+        attempts=tried, table=gains_table, excluded=list(excluded), cpu_seconds=round(seconds, 2), gains=params)
     # falsification: the smallest T at which a sampled state's V grows over the sample, per gain pair
     V1 = sp.lambdify(S.hold_rate_args, S.V_moved, "numpy")
     rng = np.random.default_rng(12)
@@ -217,28 +252,36 @@ def moving_goal(budget):
     d = defaults()
     worst = lambdify_arb(S.moving_goal_args, [S.moving_goal_worst], "worst")
     V = lambdify_arb((e, alpha, theta_e), [lyap.V], "V")
-    e_min, e_max, vt_max = d["e_switch"], LEVEL_E_MAX, 2.0
-    box = [(e_min, e_max), (-SC.PI, SC.PI), (-SC.PI, SC.PI), (0.0, vt_max)]
+    e_max, vt_max = LEVEL_E_MAX, 2.0
     rows, status = [], "certified"
     start = time.perf_counter()
-    for delta in budget["deltas"]:
-        fn = lambda e_, a_, t_, vt_, delta=delta: worst(e_, a_, t_, vt_, delta, 0.0, d["k1"], d["k2"], d["v_max"],
-                                                       d["omega_max"])[0]
-        value = lambda e_, a_, t_, vt_: V(e_, a_, t_)[0]
-        c, c_seen, out = B.max_where_not_proven(fn, value, box, max_depth=60, max_boxes=budget["level_boxes"],
-                                                log=(0,))
-        c = max(c, 0.0)  # -inf: V_dot < 0 on the whole box
-        r = math.sqrt(2 * c)
-        rows.append({"delta": delta, "c": c, "inside_box": c < e_max ** 2 / 2, "c_lower": c_seen if math.isfinite(c_seen) else None,
-                     "e_bound": r, "alpha_bound": min(math.pi, r), "theta_e_bound": min(math.pi, r),
-                     "boxes": out.proven + out.failed + out.undecided + out.splits,
-                     "exhausted_budget": bool(out.undecided)})
+    params = (d["k1"], d["k2"], d["v_max"], d["omega_max"])
+    value = lambda e_, a_, t_, vt_: V(e_, a_, t_)[0]
+    for e_lo in budget["level_e_lo"]:
+        e_min = max(d["e_switch"], e_lo)
+        box = [(e_min, e_max), (-SC.PI, SC.PI), (-SC.PI, SC.PI), (0.0, vt_max)]
+        seen = -math.inf  # a point violating V_dot < 0 for delta violates it for every larger delta
+        for delta in sorted(budget["deltas"]):
+            # the natural enclosure, and the mean value form where it does not decide
+            fn = tight(worst, 4, (delta, 0.0, *params))
+            c, c_seen, out = B.max_where_not_proven(fn, value, box, max_depth=60, max_boxes=budget["level_boxes"],
+                                                    log=(0,))
+            seen = max(seen, c_seen)
+            c = max(c, seen, 0.0)  # -inf: V_dot < 0 on the whole box
+            r = math.sqrt(2 * c)
+            rows.append({"delta": delta, "e_min": e_min, "c": c, "inside_box": c < e_max ** 2 / 2,
+                         "c_lower": seen if math.isfinite(seen) else None,
+                         "e_bound": r, "alpha_bound": min(math.pi, r), "theta_e_bound": min(math.pi, r),
+                         "boxes": out.proven + out.failed + out.undecided + out.splits,
+                         "exhausted_budget": bool(out.undecided)})
     seconds = time.perf_counter() - start
     return [claim(
         "moving-goal-level",
-        f"Goal moving at speed <= delta (heading fixed): V_dot < 0 at every point of the working box "
-        f"(e in [{e_min}, {e_max}] m, alpha, theta_e in [-pi, pi], |v_t| <= {vt_max} m/s) with V > c(delta); "
-        "so the errors enter and stay in {V <= c(delta)} while they stay in the box.",
+        f"Goal moving at speed <= delta (heading fixed): V_dot < 0 at every point of the box "
+        f"(e in [e_min, {e_max}] m, alpha, theta_e in [-pi, pi], |v_t| <= {vt_max} m/s) with V > c(delta); "
+        "so the errors enter and stay in {V <= c(delta)} while they stay in the box (e_min = e_switch: "
+        "the whole region of eq. 14; a larger e_min: they leave {V <= c} only through e < e_min). "
+        "c_lower: V at a point where V_dot >= 0, so no smaller level holds.",
         "certificate", status, table=rows, seconds=round(seconds, 2))]
 
 

@@ -1,7 +1,8 @@
 """``interception verify``: run the claims, print them, compare with the committed record.
 
 The record (``record.json`` beside this module) holds each claim's status as
-last committed. A claim that the record has as "proven" or "certified" and
+last committed; ``thorough.json`` the certificates' figures of the last
+thorough run. A claim that the record has as "proven" or "certified" and
 that is now anything else is a regression: the exit status is then 1.
 """
 
@@ -9,6 +10,8 @@ import json
 import pathlib
 
 RECORD = pathlib.Path(__file__).with_name("record.json")
+#: The certificates' figures of the last thorough run (``verify --thorough --write-record``), for the book.
+THOROUGH = pathlib.Path(__file__).with_name("thorough.json")
 ESTABLISHED = ("proven", "certified")
 
 
@@ -76,4 +79,7 @@ def main(as_json=False, thorough=False, write_record=False, out=None):
         out(text(claims, regressed))
     if write_record:
         RECORD.write_text(json.dumps(record_of(claims), indent=2, sort_keys=True) + "\n")
+        if thorough:
+            kept = [c for c in claims if c["method"] == "certificate"]
+            THOROUGH.write_text(json.dumps({"claims": kept}, indent=1, default=float) + "\n")
     return 1 if regressed else 0

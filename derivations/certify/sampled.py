@@ -2,18 +2,22 @@
 
 Over the working box of errors (e, alpha, theta_e) and target speeds, with the
 goal fixed, the commands of eq. (14) saturated by the common factor and held
-for T, V of eq. (17) decreases over the sample if its rate along the held
-flow, ``derivations.sampled.hold_rate``, is negative for every s in [0, T]
-(the mean value theorem). For a box X of states and s in [0, T_hi]:
+for T, V of eq. (17) changes over the sample by (``derivations.sampled``,
+Taylor in T with the Lagrange remainder)
 
-    hold_rate(X, s) in hold_rate_at_sample(X) + s * d/ds hold_rate(X, [0, T_hi])
+    V(k+1) - V(k) = T (h0 + T/2 h1 + T^2/6 h2(xi)),   xi in [0, T],
 
-(the mean value theorem in s; the first term is lambda times the closed-loop
-V_dot of eq. 18, by the proven identities). So V decreases over every sample
-of length T <= T_box = -max hold_rate_at_sample(X) / max d/ds hold_rate(X, .)
-from every state of X. A best-first branch and bound splits the box with the
-smallest T_box until the depth limit: the certified T_max is the smallest
-T_box left, a bound that holds on the whole region.
+h0 = lambda V_dot of eq. (18) at the sample (< 0 outside {e = 0, alpha = 0}),
+h1 = d/ds of V_dot along the held flow at the sample, h2 = its second
+derivative at the errors after xi. For a box X of states and T <= t_hi let
+R >= h2 over the errors reachable within t_hi from X (the exact flow on balls,
+s in [0, t_hi]) and c = max(R, 0) / 6. For each state of X,
+g(T) = h0 + T/2 h1 + c T^2 is convex in T and bounds the bracket above; so if
+h0 < 0 on X and g(T_X) < 0 on X (one ball evaluation, mean value form in the
+state, h0 and h1 kept together), then V(k+1) < V(k) from every state of X for
+every T in (0, T_X]. A best-first branch and bound splits the box with the
+smallest T_X: the certified T_max is the smallest T_X left, a bound that holds
+on the whole region.
 
 A smaller speed limit (the brake near the person) lowers the common factor,
 and a common factor mu scales the held flow's time (the unicycle under
@@ -28,18 +32,49 @@ import math
 import flint
 
 from . import boxes as B
+from .enclose import tight
 
 PI = math.nextafter(math.pi, 4.0)  # above pi: the box covers (-pi, pi]
 
 
 def functions():
-    """The arb functions of the derivations: (rate at the sample, rate along the flow)."""
+    """The arb functions of the derivations, for :func:`certify_period`.
+
+    ``bracket(e, alpha, theta_e, v_t, T, k1, k2, v_max, omega_max)`` = h0 + T/2 h1;
+    ``moved`` = the errors after s and the held commands; ``d2`` = h2 of those;
+    ``along`` = the rate along the exact flow (for the falsification at the limiting box).
+    """
     from derivations import sampled as S
     from derivations.arb import lambdify_arb
 
-    at_sample = lambdify_arb(S.hold_rate_args, [S.hold_rate_at_sample], "at_sample")
-    along = lambdify_arb(S.hold_rate_args, [S.hold_rate], "along")
-    return at_sample, along
+    h0 = lambdify_arb(S.hold_rate_args, [S.hold_rate_at_sample], "h0", key="sampled")
+    h1 = lambdify_arb(S.hold_rate_args, [S.hold_rate_d1_at_sample], "h1", key="sampled")
+
+    def bracket(e, alpha, theta_e, vt, t, *params):
+        return (h0(e, alpha, theta_e, vt, t, *params)[0] + t / 2 * h1(e, alpha, theta_e, vt, t, *params)[0],)
+
+    held = lambdify_arb(S.hold_rate_args, [S.held["v"], S.held["omega"]], "held", key="sampled")
+    reach = lambdify_arb(S.reach_args, list(S.reach), "reach", key="sampled")
+    d2 = lambdify_arb(S.rate_args, [S.rate_d2], "d2", key="sampled")
+    return {"bracket": bracket, "held": held, "reach": reach, "d2": d2, "along": None}
+
+
+def _along():
+    from derivations import sampled as S
+    from derivations.arb import lambdify_arb
+
+    return lambdify_arb(S.hold_rate_args, [S.hold_rate], "along", key="sampled")
+
+
+def remainder(fns, xs, t, params):
+    """An upper bound of h2 over the errors reachable within t from the box ``xs``, or a non-finite ball."""
+    # the saturation keeps |lambda v| <= v_max and |lambda omega| <= omega_max (its cases, proven)
+    held = [h.intersection(flint.arb(0, m)) for h, m in zip(fns["held"](*xs, 0.0, *params), params[2:4])]
+    widths = fns["reach"](xs[0], *held, flint.arb(t))
+    moved = [x + flint.arb(0, w.upper()) if w.is_finite() else w for x, w in zip(xs[:3], widths)]
+    if not moved[0].lower() > 0:
+        return flint.arb("nan")
+    return fns["d2"](*moved, *held)[0]
 
 
 def region(e_min, e_max, vt_max, excluded=None):
@@ -57,34 +92,102 @@ def region(e_min, e_max, vt_max, excluded=None):
     ]
 
 
-def certify_period(fns, params, boxes, t_hi=0.1, max_depth=60, max_boxes=50_000):
+def box_period(fns, params, b, t_hi, target=None, refine=7):
+    """The largest T <= t_hi (by bisection on a log scale) for which V(k+1) < V(k) is certified on
+    box ``b`` for every period in (0, T]; 0 if none. With ``target``: target if it is certified, else 0."""
+    xs = B.balls(b)
+    params = tuple(params)
+
+    def bracket(t):
+        y = fns["bracket"](*xs, t, *params)[0]
+        if y < 0 or not y.is_finite() or y.upper() > -y.lower():
+            return y  # decided, or too wide for the mean value form to decide
+        return tight(fns["bracket"], 4, (t, *params))(*xs)
+
+    # h0 = lambda V_dot of eq. (18) <= 0 everywhere (the closed-loop identity and the saturation
+    # lemma, proven): the convex bound is then <= 0 on (0, T] once it is < 0 at T.
+    def holds(t):
+        y = bracket(t)
+        if not y < 0:
+            return False
+        r = remainder(fns, xs, t, params)
+        if not r.is_finite():
+            return False
+        c = flint.arb(r.upper()).max(flint.arb(0)) / 6
+        return y + c * flint.arb(t) ** 2 < 0
+
+    if target is not None:
+        return target if holds(target) else 0.0
+    if holds(t_hi):
+        return t_hi
+    lo, hi = t_hi * 1e-4, t_hi
+    if not holds(lo):
+        return 0.0
+    for _ in range(refine):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
+    return lo
+
+
+def prove_period(fns, params, boxes, target, floor=None, max_depth=40, max_boxes=50_000, keep=5):
+    """Depth first: every box of the union ``boxes`` certified for every period in (0, T_box],
+    T_box >= ``floor``, split otherwise, or left undecided at the depth limit or the box budget.
+
+    Each box is checked at ``floor`` (default ``target``); a box that holds there is then
+    bisected up to ``target`` for its own period, and the certified T_max is the smallest of
+    them (``target`` when ``floor == target``). Returns a dict of figures; "T_max" is 0 unless
+    every box is proven.
+    """
+    floor = target if floor is None else floor
+    boxes = B._region(boxes)
+    total = sum(B.volume(b) for b in boxes)
+    stack = [(b, 0, B._scale(b, (0,))) for b in reversed(boxes)]
+    proven = splits = undecided = 0
+    proven_volume, t_min, worst, limiting = 0.0, target, [], None
+    while stack:
+        if proven + splits + undecided >= max_boxes:
+            undecided += len(stack)
+            worst += [b for b, _, _ in stack[-keep:]]
+            break
+        b, depth, scale = stack.pop()
+        if box_period(fns, params, b, floor, target=floor) >= floor:
+            t = floor if floor == target else max(floor, box_period(fns, params, b, target))
+            proven += 1
+            proven_volume += B.volume(b)
+            if t < t_min:
+                t_min, limiting = t, b
+            continue
+        if depth >= max_depth:
+            undecided += 1
+            if len(worst) < keep:
+                worst.append(b)
+            continue
+        splits += 1
+        stack.extend((c, depth + 1, scale) for c in B.split(b, scale, (0,)))
+    done = undecided == 0
+    return {
+        "T_max": t_min if done else 0.0, "floor": floor, "target": target, "boxes_proven": proven,
+        "boxes_undecided": undecided, "splits": splits, "proven_volume_fraction": proven_volume / total,
+        "limiting_box": [list(x) for x in limiting] if limiting else None,
+        "worst_undecided": [[list(x) for x in b] for b in worst[:keep]],
+        "k1": params[0], "k2": params[1], "v_max": params[2], "omega_max": params[3],
+    }
+
+
+def certify_period(fns, params, boxes, t_hi=0.15, max_depth=60, max_boxes=50_000, target=None):
     """The certified T_max over the union of ``boxes`` for gains and limits ``params``
-    = (k1, k2, v_max, omega_max). Returns a dict of figures."""
-    from derivations.arb import Dual
+    = (k1, k2, v_max, omega_max). Returns a dict of figures.
 
-    at_sample, along = fns
+    Without ``target``: the largest T_max the budget reaches (each box bisects its own period).
+    With ``target``: whether T_max >= target (each box is checked at the target only, so
+    ``t_hi`` is the target); the figures say which.
+    """
+    if target is not None:
+        t_hi = target
     k1, k2, v_max, omega_max = params
-    s_ball = Dual(B.ball(0.0, t_hi), [flint.arb(1)])
-
-    def period(b):
-        xs = B.balls(b)
-        h0 = at_sample(*xs, 0.0, *params)[0]
-        if not h0 < 0:
-            return 0.0
-        slope = along(*xs, s_ball, *params)[0]
-        d = slope.d[0] if slope.d is not None else flint.arb(0)
-        if not d.is_finite():
-            return 0.0
-        if d < 0 or d.upper() <= 0:
-            return t_hi
-        t = -flint.arb(h0.upper()) / flint.arb(d.upper())
-        return min(t_hi, float(t.lower()))
-
     boxes = B._region(boxes)
     counter = itertools.count()
-    heap = []
-    for b in boxes:
-        heap.append((period(b), next(counter), b, 0, B._scale(b, (0,))))
+    heap = [(box_period(fns, params, b, t_hi, target), next(counter), b, 0, B._scale(b, (0,))) for b in boxes]
     heapq.heapify(heap)
     examined = splits = 0
     t_cert, leaf, reason = t_hi, None, "every box holds up to t_hi"
@@ -99,21 +202,28 @@ def certify_period(fns, params, boxes, t_hi=0.1, max_depth=60, max_boxes=50_000)
             reason = "depth limit" if depth >= max_depth else "box budget"
             break
         splits += 1
-        for c in B.split(b, scale, (0,)):
-            heapq.heappush(heap, (period(c), next(counter), c, depth + 1, scale))
+        for ch in B.split(b, scale, (0,)):
+            heapq.heappush(heap, (box_period(fns, params, ch, t_hi, target), next(counter), ch, depth + 1, scale))
     # falsification at the limiting box: the first s with hold_rate >= 0 at its centre
     t_seen = math.inf
     if leaf is not None:
+        along = fns["along"] or _along()
         p = B.centre(leaf)
         for i in range(1, 201):
-            s = t_cert * (1 + 0.05 * i)
+            s = max(t_cert, 1e-4) * (1 + 0.05 * i)
             y = along(*[flint.arb(x) for x in p], flint.arb(s), *params)[0]
             if y >= 0:
                 t_seen = s
                 break
+    total = sum(B.volume(b) for b in boxes)
+    below = [h for h in heap if h[0] < t_hi]
     return {
         "T_max": t_cert, "limited_by": reason, "boxes_examined": examined, "splits": splits,
+        "boxes_left_below_t_hi": len(below),
+        "volume_fraction_below_t_hi": sum(B.volume(h[2]) for h in below) / total if total else 0.0,
+        "worst_left": sorted(([list(x) for x in h[2]], h[0]) for h in below)[:0] or
+        [{"box": [list(x) for x in h[2]], "T": h[0]} for h in heapq.nsmallest(5, below)],
         "limiting_box": [list(x) for x in leaf] if leaf else None,
         "rate_turns_positive_at": t_seen if math.isfinite(t_seen) else None,
-        "k1": k1, "k2": k2, "v_max": v_max, "omega_max": omega_max,
+        "t_hi": t_hi, "k1": k1, "k2": k2, "v_max": v_max, "omega_max": omega_max,
     }
