@@ -125,3 +125,24 @@ _e_low = e - sp.Abs(v) * s
 reach = (sp.Abs(v) * s, (sp.Abs(omega) + sp.Abs(v) / _e_low) * s, sp.Abs(v) / _e_low * s)
 #: The arguments of ``reach``: the errors and the commands at the sample, and s.
 reach_args = (e, v, omega, s)
+
+# h1 as the quadratic form it is: rate_d1 is homogeneous of degree 2 in (v, omega) (the rates
+# are linear in the commands), rate_d1 = a_vv v^2 + a_vw v omega + a_ww omega^2, so under
+# lambda * eq. (14) it is lambda^2 (omega (a_ww omega + a_vw v) + a_vv v^2). Written so, the
+# cancellation at alpha = 0 (where a_ww omega + a_vw v vanishes for eq. 14) is in one factor,
+# which ball arithmetic then sees.
+_a_vv = sp.diff(rate_d1, v, 2) / 2
+_a_vw = sp.diff(rate_d1, v, omega)
+_a_ww = sp.diff(rate_d1, omega, 2) / 2
+#: Zero: rate_d1 is that quadratic form.
+rate_d1_quadratic_residual = sp.expand(rate_d1 - (_a_vv * v ** 2 + _a_vw * v * omega + _a_ww * omega ** 2))
+_on_law = {v: _law["v"], omega: _law["omega"]}
+_gain = ctl.gain.subs(sigma, alpha - theta_e)
+#: a_ww omega + a_vw v under eq. (14), grouped: theta_e (sinc alpha - cos alpha) vanishes with alpha.
+inner_form = k2 * alpha + _gain * sp.cos(alpha) * (theta_e * (sp.sinc(alpha) - sp.cos(alpha)) - alpha * sp.cos(alpha)
+                                                  - sp.sin(alpha) - e ** 2 * sp.sin(alpha))
+#: Zero: ``inner_form`` is a_ww omega + a_vw v under eq. (14) (a_ww = 1).
+inner_form_residual = sp.expand((_a_ww * omega + _a_vw * v).subs(_on_law, simultaneous=True) - inner_form)
+#: h'(0) in the factored form (equal to ``hold_rate_d1_at_sample``): v = gain e cos(alpha) under eq. (14).
+hold_rate_d1_factored = saturation ** 2 * (_law["omega"] * inner_form
+                                           + _gain ** 2 * sp.cos(alpha) ** 2 * sp.expand(_a_vv * e ** 2))

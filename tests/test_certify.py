@@ -170,8 +170,12 @@ def test_the_period_certificate_is_sound_on_a_small_region():
     sample of T_max (the exact flow, evaluated in floating point)."""
     fns = SC.functions()
     region = [[(1.0, 2.0), (0.3, 0.6), (-0.5, 0.5), (0.0, 1.0)]]
-    cert = SC.certify_period(fns, (1.5, 6.0, 1.0, 1.5), region, t_hi=0.04, max_boxes=3000)
-    assert 0 < cert["T_max"] <= 0.04
+    cert = SC.prove_period(fns, (1.5, 6.0, 1.0, 1.5), region, 0.04, max_boxes=3000)
+    assert cert["T_max"] == 0.04 and cert["boxes_undecided"] == 0
+    assert cert["proven_volume_fraction"] == pytest.approx(1.0)
+    best = SC.certify_period(fns, (1.5, 6.0, 1.0, 1.5), [[(1.0, 1.2), (0.3, 0.4), (-0.5, -0.4), (0.5, 0.6)]],
+                             t_hi=0.15, max_boxes=20)
+    assert best["T_max"] > 0
     V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
     rng = np.random.default_rng(1)
     n = 20000

@@ -134,7 +134,7 @@ def test_V_never_grows_over_a_certified_sample_outside_the_neighbourhood(e, al, 
     assert _V1(e, al, th, vt, T, d["k1"], d["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)
 
 
-def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
+def _moving_goal_episode(delta, rng, steps=3000, dt=0.002, e_min=None):
     """The error system (13) with a goal moving at speed <= delta (heading fixed), closed by the
     saturated eq. (14); returns the trajectory of (e, alpha, theta_e, V)."""
     from derivations import control as ctl
@@ -157,7 +157,7 @@ def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
         vc, wc = law(*x, vt, dd["k1"], dd["k2"], dd["v_max"], dd["omega_max"])
         x = x + dt * np.array(f(*x, vc, wc, u[0], u[1], 0.0), dtype=float)
         out.append((*x, 0.5 * float(x @ x)))
-        if x[0] < dd["e_switch"] or x[0] > C.LEVEL_E_MAX:
+        if x[0] < (dd["e_switch"] if e_min is None else e_min) or x[0] > C.LEVEL_E_MAX:
             break
     return np.array(out)
 
@@ -165,8 +165,27 @@ def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
 @pytest.fixture(scope="module")
 def level():
     """c(delta) for delta = 0.05 m/s, certified with a small budget (an upper bound, so sound)."""
-    budget = dict(C.BUDGETS["quick"], deltas=(0.05,), level_boxes=3000)
+    budget = dict(C.BUDGETS["quick"], deltas=(0.05,), level_boxes=3000, level_e_lo=(0.0,))
     return C.moving_goal(budget)[0]["figures"]["table"][0]
+
+
+@pytest.fixture(scope="module")
+def level_away():
+    """c(delta) for delta = 0.02 m/s on the part of the box with e >= 1 m (small budget: an upper bound)."""
+    budget = dict(C.BUDGETS["quick"], deltas=(0.02,), level_boxes=3000, level_e_lo=(1.0,))
+    return C.moving_goal(budget)[0]["figures"]["table"][0]
+
+
+@settings(max_examples=examples(8))
+@given(seed=st.integers(0, 10_000))
+def test_away_from_the_goal_no_episode_leaves_the_certified_level_once_inside(level_away, seed):
+    """With e >= e_min the errors leave {V <= c} only through e < e_min: episodes stop there."""
+    c = level_away["c"]
+    traj = _moving_goal_episode(level_away["delta"], np.random.default_rng(seed), e_min=level_away["e_min"])
+    inside = np.nonzero(traj[:, 3] <= c)[0]
+    if inside.size:
+        after = traj[inside[0]:]
+        assert np.all(after[:, 3] <= c * (1 + 1e-9))
 
 
 @settings(max_examples=examples(8))

@@ -10,14 +10,17 @@ Taylor in T with the Lagrange remainder)
 h0 = lambda V_dot of eq. (18) at the sample (< 0 outside {e = 0, alpha = 0}),
 h1 = d/ds of V_dot along the held flow at the sample, h2 = its second
 derivative at the errors after xi. For a box X of states and T <= t_hi let
-R >= h2 over the errors reachable within t_hi from X (the exact flow on balls,
-s in [0, t_hi]) and c = max(R, 0) / 6. For each state of X,
-g(T) = h0 + T/2 h1 + c T^2 is convex in T and bounds the bracket above; so if
-h0 < 0 on X and g(T_X) < 0 on X (one ball evaluation, mean value form in the
-state, h0 and h1 kept together), then V(k+1) < V(k) from every state of X for
-every T in (0, T_X]. A best-first branch and bound splits the box with the
-smallest T_X: the certified T_max is the smallest T_X left, a bound that holds
-on the whole region.
+R >= h2 over the errors reachable within T from X (an a priori enclosure of
+the flow, ``derivations.sampled.reach``) and c = max(R, 0) / 6. For each state
+of X, g(T') = h0 + T'/2 h1 + c T'^2 is convex in T' and bounds the bracket
+above for T' <= T; h0 < 0 (proven: eq. 18 and the saturation lemma), so if
+g(T) < 0 on X (one ball evaluation, h0 and h1 kept together, the mean value
+form in the state where the natural enclosure does not decide), then
+V(k+1) < V(k) from every state of X for every period in (0, T].
+:func:`prove_period` splits the region depth first until every box holds at
+the target period (certified) or some box is left at the depth limit or the
+budget (undecided); :func:`certify_period` instead bisects each box's own
+period, best first, for the largest T_max the budget reaches.
 
 A smaller speed limit (the brake near the person) lowers the common factor,
 and a common factor mu scales the held flow's time (the unicycle under
@@ -48,7 +51,7 @@ def functions():
     from derivations.arb import lambdify_arb
 
     h0 = lambdify_arb(S.hold_rate_args, [S.hold_rate_at_sample], "h0", key="sampled")
-    h1 = lambdify_arb(S.hold_rate_args, [S.hold_rate_d1_at_sample], "h1", key="sampled")
+    h1 = lambdify_arb(S.hold_rate_args, [S.hold_rate_d1_factored], "h1f", key="sampled")
 
     def bracket(e, alpha, theta_e, vt, t, *params):
         return (h0(e, alpha, theta_e, vt, t, *params)[0] + t / 2 * h1(e, alpha, theta_e, vt, t, *params)[0],)
