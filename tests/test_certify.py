@@ -272,3 +272,16 @@ def test_products_and_reciprocals_of_wide_balls_keep_their_signs():
     assert prod.lower() > 0 and float(prod.lower()) <= 76 * 0.5 * 2.9 and float(prod.upper()) >= 225 * 0.85 * 4.5
     assert float(inv.lower()) <= 1 / 225 and float(inv.upper()) >= 1 / 76 and inv.lower() > 0
     assert neg.upper() < 0
+
+
+def test_the_factored_first_derivative_is_the_composed_one():
+    """h'(0) as a quadratic form in the commands equals rate_d1 under the held commands (both
+    residuals simplify to zero, and the two agree at random states)."""
+    assert S.rate_d1_quadratic_residual == 0
+    assert S.inner_form_residual == 0
+    f = sp.lambdify(_ARGS, S.hold_rate_d1_factored, "numpy")
+    g = sp.lambdify(_ARGS, S.hold_rate_d1_at_sample, "numpy")
+    rng = np.random.default_rng(6)
+    pts = [rng.uniform(0.05, 10, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(0, 2, 500)]
+    np.testing.assert_allclose(f(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), g(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), rtol=1e-10,
+                               atol=1e-10)

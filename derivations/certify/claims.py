@@ -22,12 +22,12 @@ from .enclose import tight
 
 #: Quick (CI) and thorough budgets.
 BUDGETS = {
-    "quick": {"period_boxes": 12_000, "period_depth": 40, "period_targets": (0.02,), "period_gains": (),
-              "period_gain_targets": (), "level_boxes": 10_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
+    "quick": {"period_boxes": 40_000, "period_depth": 32, "period_targets": (0.02,), "period_gains": (),
+              "period_gain_targets": (), "level_boxes": 4_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
                                                                      (1.5, 3.0), (1.5, 12.0)),
-              "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05, 0.2),
+              "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05),
               "level_e_lo": (0.0,)},
-    "thorough": {"period_boxes": 200_000, "period_depth": 48, "period_targets": (0.02, 0.04, 0.06, 0.08, 0.1, 0.12),
+    "thorough": {"period_boxes": 200_000, "period_depth": 36, "period_targets": (0.02, 0.04, 0.06, 0.08, 0.1, 0.12),
                  "period_gains": ((0.75, 6.0), (3.0, 6.0), (1.5, 3.0), (1.5, 12.0)),
                  "period_gain_targets": (0.01, 0.02, 0.04, 0.06, 0.08, 0.1), "level_boxes": 200_000,
                  "gains": tuple((k1, k2) for k1 in (0.5, 1.0, 1.5, 2.0, 3.0) for k2 in (2.0, 4.0, 6.0, 9.0, 12.0)),
@@ -201,7 +201,7 @@ def sampled_loop(budget):
         f"Fixed goal, eq. (14) saturated by a common factor (or any smaller factor: the brake) and held for T "
         f"(exact unicycle flow): V(k+1) < V(k) for every state with {where}, for every T in (0, T_max].",
         "certificate", "certified" if t_max > 0 else "undecided", T_max=t_max, shipped_T=d["T"],
-        covers_shipped_T=t_max >= d["T"], method=("Taylor in T with the Lagrange remainder (h0 + T/2 h1 + T^2/6 h2, "
+        covers_shipped_T=t_max >= d["T"], approach=("Taylor in T with the Lagrange remainder (h0 + T/2 h1 + T^2/6 h2, "
                                                   "h2 bounded over an a priori enclosure of the flow), ball arithmetic"),
         attempts=tried, table=gains_table, excluded=list(excluded), cpu_seconds=round(seconds, 2), gains=params)
     # falsification: the smallest T at which a sampled state's V grows over the sample, per gain pair

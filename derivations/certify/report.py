@@ -64,6 +64,15 @@ def _fmt(v):
     return str(v)
 
 
+def write_thorough(claims, budget=None, path=None):
+    """Store the certificates' figures (and the budget they had) as the committed thorough figures."""
+    from . import claims as C
+
+    kept = [c for c in claims if c["method"] == "certificate"]
+    doc = {"budget": budget or C.BUDGETS["thorough"], "claims": kept}
+    pathlib.Path(path or THOROUGH).write_text(json.dumps(doc, indent=1, default=float) + "\n")
+
+
 def main(as_json=False, thorough=False, write_record=False, out=None):
     """Run, print, and return the exit status (0, or 1 on a regression)."""
     from . import claims as C
@@ -80,6 +89,5 @@ def main(as_json=False, thorough=False, write_record=False, out=None):
     if write_record:
         RECORD.write_text(json.dumps(record_of(claims), indent=2, sort_keys=True) + "\n")
         if thorough:
-            kept = [c for c in claims if c["method"] == "certificate"]
-            THOROUGH.write_text(json.dumps({"claims": kept}, indent=1, default=float) + "\n")
+            write_thorough(claims)
     return 1 if regressed else 0
