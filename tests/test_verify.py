@@ -28,8 +28,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 METHODS = {"proof", "certificate", "test"}
 STATUSES = {"proven", "certified", "passed", "undecided", "failed"}
 
-TINY = {"period_boxes": 50, "level_boxes": 50, "gains": ((1.5, 6.0),), "samples": 200, "policy_samples": 100,
-        "deltas": (0.0,)}
+TINY = {"period_boxes": 50, "period_depth": 4, "period_targets": (0.02,), "period_gains": (),
+        "period_gain_targets": (), "level_boxes": 50, "gains": ((1.5, 6.0),), "samples": 200, "policy_samples": 100,
+        "deltas": (0.0,), "level_e_lo": (0.0,)}
 
 
 @pytest.fixture(scope="module")
@@ -108,18 +109,32 @@ def test_V_grows_for_some_period_well_above_the_shipped_one():
     assert np.any(grew)
 
 
+def _certified_period():
+    """The T_max of the committed thorough run (the shipped T if none is committed)."""
+    path = ROOT / "derivations" / "certify" / "thorough.json"
+    if path.exists():
+        for c in json.loads(path.read_text())["claims"]:
+            if c["id"] == "sampled-loop-certificate" and c["status"] == "certified":
+                return c["figures"]["T_max"]
+    return C.defaults()["T"]
+
+
 @settings(max_examples=examples(60))
-@given(e=st.floats(0.2, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
+@given(e=st.floats(0.05, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
        vt=st.floats(0, 2), frac=st.floats(0.01, 1))
-def test_V_never_grows_over_the_shipped_sample_outside_the_neighbourhood(e, al, th, vt, frac):
-    """Hypothesis-drawn states (e >= 0.2 m: outside N) over a sample of up to the shipped T, fixed goal."""
+def test_V_never_grows_over_a_certified_sample_outside_the_neighbourhood(e, al, th, vt, frac):
+    """Hypothesis-drawn states of the certificate's region (outside N) over a sample of up to the
+    certified T_max, fixed goal: V does not grow (the exact flow in floating point)."""
     d = C.defaults()
-    T = frac * d["T"]
+    e0, a0 = C.PERIOD_REGION["excluded"]
+    if e < e0 and abs(al) < a0:
+        al = math.copysign(a0, al if al else 1.0)
+    T = frac * _certified_period()
     V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
     assert _V1(e, al, th, vt, T, d["k1"], d["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)
 
 
-def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
+def _moving_goal_episode(delta, rng, steps=3000, dt=0.002, e_min=None):
     """The error system (13) with a goal moving at speed <= delta (heading fixed), closed by the
     saturated eq. (14); returns the trajectory of (e, alpha, theta_e, V)."""
     from derivations import control as ctl
@@ -142,7 +157,7 @@ def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
         vc, wc = law(*x, vt, dd["k1"], dd["k2"], dd["v_max"], dd["omega_max"])
         x = x + dt * np.array(f(*x, vc, wc, u[0], u[1], 0.0), dtype=float)
         out.append((*x, 0.5 * float(x @ x)))
-        if x[0] < dd["e_switch"] or x[0] > C.LEVEL_E_MAX:
+        if x[0] < (dd["e_switch"] if e_min is None else e_min) or x[0] > C.LEVEL_E_MAX:
             break
     return np.array(out)
 
@@ -150,8 +165,27 @@ def _moving_goal_episode(delta, rng, steps=3000, dt=0.002):
 @pytest.fixture(scope="module")
 def level():
     """c(delta) for delta = 0.05 m/s, certified with a small budget (an upper bound, so sound)."""
-    budget = dict(C.BUDGETS["quick"], deltas=(0.05,), level_boxes=3000)
+    budget = dict(C.BUDGETS["quick"], deltas=(0.05,), level_boxes=3000, level_e_lo=(0.0,))
     return C.moving_goal(budget)[0]["figures"]["table"][0]
+
+
+@pytest.fixture(scope="module")
+def level_away():
+    """c(delta) for delta = 0.02 m/s on the part of the box with e >= 1 m (small budget: an upper bound)."""
+    budget = dict(C.BUDGETS["quick"], deltas=(0.02,), level_boxes=3000, level_e_lo=(1.0,))
+    return C.moving_goal(budget)[0]["figures"]["table"][0]
+
+
+@settings(max_examples=examples(8))
+@given(seed=st.integers(0, 10_000))
+def test_away_from_the_goal_no_episode_leaves_the_certified_level_once_inside(level_away, seed):
+    """With e >= e_min the errors leave {V <= c} only through e < e_min: episodes stop there."""
+    c = level_away["c"]
+    traj = _moving_goal_episode(level_away["delta"], np.random.default_rng(seed), e_min=level_away["e_min"])
+    inside = np.nonzero(traj[:, 3] <= c)[0]
+    if inside.size:
+        after = traj[inside[0]:]
+        assert np.all(after[:, 3] <= c * (1 + 1e-9))
 
 
 @settings(max_examples=examples(8))

@@ -1,7 +1,8 @@
 """``interception verify``: run the claims, print them, compare with the committed record.
 
 The record (``record.json`` beside this module) holds each claim's status as
-last committed. A claim that the record has as "proven" or "certified" and
+last committed; ``thorough.json`` the certificates' figures of the last
+thorough run. A claim that the record has as "proven" or "certified" and
 that is now anything else is a regression: the exit status is then 1.
 """
 
@@ -9,6 +10,8 @@ import json
 import pathlib
 
 RECORD = pathlib.Path(__file__).with_name("record.json")
+#: The certificates' figures of the last thorough run (``verify --thorough --write-record``), for the book.
+THOROUGH = pathlib.Path(__file__).with_name("thorough.json")
 ESTABLISHED = ("proven", "certified")
 
 
@@ -61,6 +64,15 @@ def _fmt(v):
     return str(v)
 
 
+def write_thorough(claims, budget=None, path=None):
+    """Store the certificates' figures (and the budget they had) as the committed thorough figures."""
+    from . import claims as C
+
+    kept = [c for c in claims if c["method"] == "certificate"]
+    doc = {"budget": budget or C.BUDGETS["thorough"], "claims": kept}
+    pathlib.Path(path or THOROUGH).write_text(json.dumps(doc, indent=1, default=float) + "\n")
+
+
 def main(as_json=False, thorough=False, write_record=False, out=None):
     """Run, print, and return the exit status (0, or 1 on a regression)."""
     from . import claims as C
@@ -76,4 +88,6 @@ def main(as_json=False, thorough=False, write_record=False, out=None):
         out(text(claims, regressed))
     if write_record:
         RECORD.write_text(json.dumps(record_of(claims), indent=2, sort_keys=True) + "\n")
+        if thorough:
+            write_thorough(claims)
     return 1 if regressed else 0
