@@ -322,3 +322,32 @@ SPECS = SPECS + (
 )
 
 BY_NAME = {s.name: s for s in SPECS}
+
+# ---------------------------------------------------------------- arrival and motion limits
+from . import arrival  # noqa: E402  (appended)
+
+SPECS = SPECS + (
+    Spec("arrival_widening", "arrival behind a receding person, eq. (14) lag and brake limit",
+         "How far the stop band is widened for a robot trailing a receding person: "
+         "max(u / (k1 (1 + u)) - u tau - e_switch, u / brake - stop_margin - e_switch, 0) for the trailing speed u (the person's "
+         "speed away from the stand-off point's side, weighted by the cosine of the line of sight to it) and "
+         "the horizon tau.",
+         RELATIVE + (_p("s1", arrival.s1, "m"), _p("s2", arrival.s2, "m"), _p("tau", tau, "s"), GAINS[0],
+                     _p("brake", arrival.brake, "1/s"), _p("stop_margin", arrival.stop_margin, "m"),
+                     _p("e_switch", arrival.e_switch, "m")),
+         (_p("widening", arrival.band_widening, "m"), _p("trailing_speed", arrival.trailing_speed, "m/s"))),
+    Spec("catchable", "reachability at v_max",
+         "1 if a robot at v_max from the origin of F_R can come within d_stop of the person at xi moving "
+         "at v_t^R at some time t >= 0, else 0.",
+         RELATIVE + (_p("v_max", v_max, "m/s"), _p("d_stop", arrival.d_stop, "m")),
+         (_p("catchable", arrival.catchable, "1"),)),
+    Spec("stopping_speed", "deceleration limit",
+         "The largest speed from which braking at a_max, one sample after the decision, stands before the "
+         "clearance x is used up, against a person walking towards the robot at c: the positive root of "
+         "v^2 / (2 a_max) + v (T + c / a_max) + c T = x (0 for x <= c T); x / T - c as a_max -> oo.",
+         (_p("x", arrival.clearance, "m"), _p("c", arrival.closing, "m/s"), _p("T", T_sym, "s"),
+          _p("a_max", arrival.a_max, "m/s^2")),
+         (_p("v_stop", arrival.stopping_speed, "m/s"),)),
+)
+
+BY_NAME = {s.name: s for s in SPECS}

@@ -146,6 +146,14 @@ def build_parser():
                      help="seconds per frame of --track, > 0 (default: inferred from the file)")
     sim.add_argument("--occlude", type=_window, action="append", default=[], metavar="T0,T1",
                      help="the camera sees nothing from T0 to T1 s (repeatable)")
+    sim.add_argument("--a-max", type=pos, metavar="A",
+                     help="the base's linear acceleration limit, m/s^2, > 0 (default: none; "
+                          "a TurtleBot 2 base: 1.0)")
+    sim.add_argument("--alpha-max", type=pos, metavar="A",
+                     help="the base's angular acceleration limit, rad/s^2, > 0 (default: none; "
+                          "a TurtleBot 2 base: 2.0)")
+    sim.add_argument("--allow-reverse", action=argparse.BooleanOptionalAction, default=None,
+                     help="whether the robot may drive backwards (default: it may)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
     sim.add_argument("--bag", metavar="OUT", help="also write the episode as a ROS 2 bag (a new folder, MCAP): "
@@ -350,7 +358,8 @@ def _simulate(args):
         scenario = scenario.with_speed(args.speed)
     changes = {k: getattr(args, a) for k, a in (
         ("beta", "beta"), ("k1", "k1"), ("k2", "k2"), ("v_max", "v_max"), ("omega_max", "omega_max"),
-        ("d_stop", "d_stop"), ("goal", "goal"), ("labels", "labels")) if getattr(args, a) is not None}
+        ("d_stop", "d_stop"), ("goal", "goal"), ("labels", "labels"), ("a_max", "a_max"),
+        ("alpha_max", "alpha_max"), ("allow_reverse", "allow_reverse")) if getattr(args, a) is not None}
     if args.horizon is not None:
         if args.horizon == "time-to-go":
             changes["horizon_mode"] = "time-to-go"
@@ -383,6 +392,8 @@ def _simulate(args):
                          f"(d_stop {config.d_stop:g} m and its margins): nothing to intercept; "
                          "choose a smaller --d-stop or another --robot-start")
     report = dict(episode.metrics)
+    from . import metrics
+    report["failure_reason"] = metrics.failure(episode)
     if args.track is not None:
         from . import pedestrians
         report["frame_period_s"] = pedestrians.clock(args.track, args.frame_period).frame_period_s
@@ -418,7 +429,8 @@ def _finite(value):
 
 
 def _summary(r):
-    lines = [f"scenario {r['scenario']}: " + ("intercepted" if r["intercepted"] else "NOT intercepted")]
+    lines = [f"scenario {r['scenario']}: " + ("intercepted" if r["intercepted"] else
+                                              f"NOT intercepted ({r.get('failure_reason') or 'unknown'})")]
     if r["arrived"]:
         angle = r["approach_angle_error_deg"]
         lines.append(f"  arrived after {r['arrival_time_s']:.2f} s; approach-angle error "

@@ -117,6 +117,12 @@ class ControllerConfig:
     #: ... and whose estimated bearing the camera can see: pan limit + half the field
     #: of view, rad (pi: all round, the default camera's 170 + 30 deg)
     view_limit: float = np.pi
+    #: the base's linear acceleration limit, m/s^2, both ways (inf: none); see ``scenarios.ROBOT_LIMITS``
+    a_max: float = np.inf
+    #: the base's angular acceleration limit, rad/s^2, both ways (inf: none)
+    alpha_max: float = np.inf
+    #: whether the robot may drive backwards (v < 0)
+    allow_reverse: bool = True
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -142,6 +148,12 @@ class ControllerConfig:
         check.positive("max_track_age", self.max_track_age)
         check.positive("max_sigma_pos", self.max_sigma_pos)
         check.number("view_limit", self.view_limit, low=0.0, high=np.pi, low_open=True)
+        for name in ("a_max", "alpha_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
+                    and value > 0):  # inf allowed: no limit
+                raise ValueError(f"{name} must be a number > 0 (inf for no limit), got {value!r}")
+        check.choice("allow_reverse", self.allow_reverse, (True, False))
 
     @property
     def tau(self):
@@ -220,7 +232,8 @@ class InterceptionController:
         self._function = _policy.policy(c.labels, c.prediction, c.goal, c.horizon_mode)
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
-                            c.max_track_age, c.max_sigma_pos, c.view_limit]
+                            c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
+                            float(bool(c.allow_reverse))]
         self._fast = _Buffered(self._function, tail=self._parameters)
 
     @property
@@ -258,6 +271,15 @@ class InterceptionController:
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
         return cmd
+
+
+#: An acceleration limit of inf (none) as the policy's finite input, m/s^2 or rad/s^2: it changes
+#: a command by 2e7 m/s per 20 ms sample, never a constraint.
+NO_LIMIT = 1e9
+
+
+def _limit(value):
+    return NO_LIMIT if value > NO_LIMIT else float(value)
 
 
 def _bounded(name, value, bound, unit):

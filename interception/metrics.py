@@ -158,8 +158,9 @@ def approach_angle_errors(episode):
 # ---------------------------------------------------------------- outcomes
 #: A track counts as lost when the filter had no track of the person for this long in total, s.
 LOST_TRACK_TIME = 1.0
-#: Why an episode is not an interception, in the order they are tested.
-FAILURES = ("out of reach", "lost track", "timeout", "approach angle", "not facing")
+#: Why an episode is not an interception; tested in the order out of reach, unreachable,
+#: lost track, timeout, approach angle, not facing.
+FAILURES = ("out of reach", "lost track", "timeout", "approach angle", "not facing", "unreachable")
 
 
 def reachable(episode):
@@ -171,11 +172,24 @@ def reachable(episode):
     return bool(np.any(gap <= episode.config.v_max * episode.t))
 
 
+def catchable(pose, person, velocity, v_max, d_stop):
+    """Whether a robot at ``pose`` (x, y, theta) driving at ``v_max`` could ever come
+    within ``d_stop`` of a person at ``person`` who walks on at ``velocity`` (F_W):
+    |xi + v_t t| <= d_stop + v_max t for some t >= 0 (generated ``catchable``)."""
+    xi = evaluate("relative_state", *pose, *person, *velocity)
+    return bool(evaluate("catchable", *(float(o) for o in xi), v_max, d_stop)[0] > 0.5)
+
+
 def failure(episode):
     """Why the episode is not an interception (one of ``FAILURES``), or None.
 
     * out of reach: not even a robot driving straight at v_max could have
       reached the stand-off in time (:func:`reachable`);
+    * unreachable: the robot did not arrive, and at the end of the episode the
+      person, walking on at their velocity then, could not be caught at all:
+      no robot at v_max from the robot's final position ever comes within
+      d_stop of them (:func:`catchable`; a person faster than the robot who
+      walks away from it);
     * lost track: the camera + EKF had no track of the person for at least
       ``LOST_TRACK_TIME`` s;
     * timeout: the person was reachable and tracked but the robot did not
@@ -189,18 +203,25 @@ def failure(episode):
     lost = None if tracked is None else (1.0 - tracked) * len(episode.t) * episode.config.T
     angle = m["approach_angle_error_deg"]
     angle_ok = angle is None or abs(angle) <= np.rad2deg(ANGLE_TOLERANCE)
-    return failure_reason(m["intercepted"], m["arrived"], m["arrived"] or reachable(episode), lost, angle_ok)
+    c = episode.config
+    final = m["arrived"] or catchable(episode.pose[-1], episode.person[-1], episode.person_velocity[-1],
+                                      c.v_max, c.d_stop)
+    return failure_reason(m["intercepted"], m["arrived"], m["arrived"] or reachable(episode), lost, angle_ok,
+                          final)
 
 
-def failure_reason(intercepted, arrived, could_reach, lost_time, angle_ok=False):
+def failure_reason(intercepted, arrived, could_reach, lost_time, angle_ok=False, catchable_at_end=True):
     """The reason of :func:`failure` from the figures: whether the episode
     intercepted, arrived, whether the person was reachable (:func:`reachable`),
     for how long the track was lost in total (s; None with perfect sensing),
-    and whether the approach angle was within the tolerance."""
+    whether the approach angle was within the tolerance, and whether the person
+    could still be caught at the end (:func:`catchable`)."""
     if intercepted:
         return None
     if not arrived and not could_reach:
         return "out of reach"
+    if not arrived and not catchable_at_end:
+        return "unreachable"
     if lost_time is not None and lost_time >= LOST_TRACK_TIME:
         return "lost track"
     if not arrived:

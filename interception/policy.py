@@ -15,7 +15,8 @@ from . import generated as G
 
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
-              "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit")
+              "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit",
+              "a_max", "alpha_max", "allow_reverse")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Outputs of the policy.
@@ -85,7 +86,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     mode = ca.if_else(e < p["e_switch"], SETTLE, APPROACH)
     x = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0], "omega_prev": previous[1],
          "stopped": latched, "track_age": track_age, "track_confirmed": confirmed, "sigma_pos": sigma_pos, **p}
-    v, omega, mode, lam = envelope(x, v, omega, mode, omega_face)
+    v, omega, mode, lam = envelope(x, v, omega, mode, omega_face, tau)
 
     outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
     return ca.Function(
@@ -142,18 +143,31 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
 
 
-def envelope(x, v, omega, mode, omega_face):
+def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     """The safety envelope of every interceptor, on casadi symbols.
 
     ``x``: the policy's inputs by name (a dict); ``v, omega``: the law's raw
     command; ``mode``: ``APPROACH`` or ``SETTLE`` (at its goal: stand and
-    turn); ``omega_face``: the turn that faces the person. In this order: the
+    turn); ``omega_face``: the turn that faces the person; ``horizon``: the
+    prediction horizon of the law's goal, s (0 for a law without one). In this order: the
     safety stop (latched), the speed limit near the person, the common-factor
-    saturation and the track gate. Returns ``v, omega, mode, lambda``.
+    saturation, the track gate, and last the motion limits: no reversing
+    unless ``allow_reverse`` (> 0.5), and the change of v and omega from the
+    previous command (``v_prev``, ``omega_prev``) within ``a_max T`` and
+    ``alpha_max T``. Returns ``v, omega, mode, lambda``.
+
+    The stop band reaches farther behind a receding person, by the generated
+    ``arrival_widening`` (the lag of eq. 14 and the brake limit's, see
+    ``derivations/arrival.py``), so that a robot trailing them arrives; and the
+    speed limit near the person includes the generated ``stopping_speed``, from
+    which braking at ``a_max`` still stops outside d_stop.
     """
     p = x  # the parameters among them, by name
     latched, track_age, confirmed, sigma_pos = x["stopped"], x["track_age"], x["track_confirmed"], x["sigma_pos"]
-    distance, bearing, _, _, _ = G.error_coordinates(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], p["beta"])
+    distance, bearing, _, sigma_now, vt_now = G.error_coordinates(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"],
+                                                                  p["beta"])
+    if_reverse = p["allow_reverse"] > 0.5
+    v = ca.if_else(if_reverse, v, ca.fmax(v, 0))
     # The safety stop: v = 0 and the switch law turns the robot to face the person.
     # The stop band is e_switch deep, so that a robot converging on the
     # stand-off point enters it, widened by stop_margin, an allowance for the
@@ -164,7 +178,14 @@ def envelope(x, v, omega, mode, omega_face):
     ramp_sigma = _ramp(sigma_pos, p["max_sigma_pos"])
     in_view = ca.fabs(bearing) <= p["view_limit"]
     trusted = ca.if_else(ca.logic_and(confirmed > 0.5, in_view), ca.fmin(ramp_age, ramp_sigma), 0)
-    near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"]
+    # Behind a person who walks away the robot settles up to the lag of eq. (14)
+    # or the brake limit's beyond the stand-off: the band reaches past it there
+    # (only there: the arrival direction is the stand-off point's, see sigma_now).
+    arrival_sigma = ca.if_else(vt_now < p["v_walk_min"], bearing, sigma_now)
+    widening, _ = G.arrival_widening(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], x["xi1"] - ca.cos(arrival_sigma),
+                                     x["xi2"] - ca.sin(arrival_sigma), horizon, p["k1"], p["brake"],
+                                     p["stop_margin"], p["e_switch"])
+    near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only
     # on a trusted track: an estimate that is not trusted must not end the approach.
@@ -177,7 +198,12 @@ def envelope(x, v, omega, mode, omega_face):
     # Near the person the speed limit falls with the clearance, brake (d - d_stop):
     # the robot arrives slowly enough for its estimate of the distance to keep up,
     # and (brake T < 1) never covers the remaining clearance within one sample.
-    v_limit = ca.fmin(p["v_max"], ca.fmax(p["brake"] * (distance - p["d_stop"]), 1e-9))
+    # With a deceleration limit, also no faster than braking at a_max can stand from
+    # before the person, walking on towards the robot, uses up the clearance.
+    clearance = distance - p["d_stop"]
+    approach = ca.fmax(-(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9), 0)
+    v_stop = G.stopping_speed(ca.fmax(clearance, 0), approach, p["T"], p["a_max"])
+    v_limit = ca.fmin(p["v_max"], ca.fmax(ca.fmin(p["brake"] * clearance, v_stop), 1e-9))
     # One common factor keeps V_dot <= 0 (eq. 18 is linear in v and omega); it
     # changes the speed along the path, not the path.
     v, omega, lam = G.saturate(v, omega, v_limit, p["omega_max"])
@@ -189,6 +215,12 @@ def envelope(x, v, omega, mode, omega_face):
     v = ca.if_else(stop, v, ca.if_else(reacquire, 0, trusted * v))
     omega = ca.if_else(stop, omega, ca.if_else(reacquire, omega_turn, trusted * omega))
     mode = ca.if_else(reacquire, REACQUIRE, mode)
+
+    # The motion limits of the base: the change from the previous command
+    # within one sample's acceleration (not a common factor: the path changes).
+    dv, dw = p["a_max"] * p["T"], p["alpha_max"] * p["T"]
+    v = ca.fmin(ca.fmax(v, x["v_prev"] - dv), x["v_prev"] + dv)
+    omega = ca.fmin(ca.fmax(omega, x["omega_prev"] - dw), x["omega_prev"] + dw)
 
     return v, omega, mode, lam
 

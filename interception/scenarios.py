@@ -25,6 +25,14 @@ bearing noise, 5 % misses and 2 % false detections, and the EKF with the
 derived process model. People walk at 1.0-1.4 m/s (``walkers.WALKING_SPEEDS``);
 a person faster than the robot can be intercepted head-on only by getting
 in front of them in time.
+
+Motion limits of the robot class (``ROBOT_LIMITS``; off in the scenarios, see
+:class:`~interception.ControllerConfig`): a TurtleBot 2 (Kobuki) base's
+velocity smoother defaults, 1.0 m/s^2 linear (its hardware allows 2.0) and
+2.0 rad/s^2 angular acceleration (``turtlebot_bringup``,
+``param/defaults/smoother.yaml``: ``accel_lim_v: 1.0``, ``accel_lim_w: 2.0``).
+Pass them with ``scenario.controller.replace(**ROBOT_LIMITS)`` or
+``interception simulate --a-max 1 --alpha-max 2``.
 """
 
 from dataclasses import dataclass, field, replace
@@ -70,6 +78,10 @@ class Scenario:
             duration = walker.duration
         return replace(self, walker=walker, duration=duration)
 
+
+#: The acceleration limits of the robot class (a TurtleBot 2 base's velocity smoother defaults):
+#: linear a_max, m/s^2, and angular alpha_max, rad/s^2.
+ROBOT_LIMITS = {"a_max": 1.0, "alpha_max": 2.0}
 
 #: The mean heading of the Table I walkers, rad (that of ``straight``).
 _TABLE_HEADING = np.deg2rad(-125.0)

@@ -1,0 +1,139 @@
+"""Arrival behind a receding person, whether a person can be caught at all,
+and the speed from which a robot with a deceleration limit can still stop.
+
+**The lag of eq. (14).** A robot that trails a person walking straight away
+from it at speed u, on the line behind them (alpha = theta_e = sigma = 0),
+settles where eq. (14) commands v = u: v = k1 (1 + u) e = u, so
+
+    e_lag = u / (k1 (1 + u))                                (``lag``)
+
+behind its goal. The goal is the stand-off point s predicted tau ahead (eq.
+8), u tau beyond s, so the robot settles r = e_lag - u tau behind s: with the
+time-to-go horizon, a robot r behind s closing at v_plan meets it after
+tau = r / (v_plan - u), so r = e (v_plan - u) / v_plan (``trailing_gap``), and
+r <= e_lag for every horizon tau >= 0. So the robot settles
+``stop_margin + e_lag - u tau`` beyond the stand-off distance d_stop.
+
+**The brake limit.** Near the person the speed is capped at
+brake (d - d_stop); matching v = u needs d >= d_stop + u / brake
+(``brake_distance``).
+
+A trailing robot settles at the larger of the two, and the stop band of the
+policy (d_stop + stop_margin + e_switch + v_max T: the depth e_switch, where
+the approach counts as converged, and one sample of travel) must reach beyond
+it for the arrival to happen. Widening it by
+
+    w = max(e_lag(u) - u tau - e_switch, u / brake - stop_margin - e_switch, 0)   (``widening``)
+
+treats the settling point as the converged approach: the band's edge lies
+v_max T beyond it, so the exponential approach of eq. (14) (or the brake
+limit's) enters it in finite time, and the band is no wider than that; the policy gives its own horizon tau (0, the bound e_lag, for a law
+without one). The widening is applied only where the robot trails: u is the person's
+velocity along the direction from the stand-off point to the person (the
+direction the robot arrives from), positive when they walk away from a robot
+arriving there, and it is weighted by the cosine between that direction and
+the robot's line of sight, so that it vanishes while the robot is still going
+round to the side it must arrive from (``trailing_speed``). A person walking
+towards the robot, or across its arrival line, widens nothing.
+
+**Unreachable.** A robot at speed v_max from the origin can come within d_stop
+of a person at xi moving at v_t iff |xi + v_t t| <= d_stop + v_max t for some
+t >= 0: with both sides positive, iff the quadratic q(t) = a t^2 + b t + c <= 0
+for some t >= 0, a = |v_t|^2 - v_max^2, b = 2 (xi . v_t - d_stop v_max),
+c = |xi|^2 - d_stop^2: iff c <= 0, or a < 0, or b < 0 and (a = 0 or
+b^2 >= 4 a c) (``catchable``). A person who is not is out of reach for ever
+if they walk on: no controller can catch them.
+
+**Deceleration limit.** A robot at speed v that decelerates at a_max, one
+sample after the decision, covers v T + v^2 / (2 a_max) before it stands,
+while a person who walks towards it at c (m/s, >= 0) covers c (T + v / a_max).
+The largest speed from which it still stands before the clearance
+x = d - d_stop is used up is the positive root of
+v^2 / (2 a_max) + v (T + c / a_max) + c T = x,
+
+    v_stop(x, c) = 2 (x - c T) / (b + sqrt(b^2 + 2 (x - c T) / a_max)),  b = T + c / a_max
+                                                              (``stopping_speed``)
+
+(0 for x <= c T), in the form that has the limit x / T - c as a_max -> oo (then
+brake T < 1 makes the brake limit the tighter one except within c / (1/T -
+brake) of d_stop, inside the stop band).
+"""
+
+import sympy as sp
+
+from . import control
+from .symbols import T, alpha, e, k1, sigma, tau, theta_e, v, v_max, vt_norm
+from .symbols import vR1 as qx, vR2 as qy, xi1 as px, xi2 as py
+
+u = sp.Symbol("u", nonnegative=True)  # the person's speed away from the robot
+v_plan, r, brake, d_stop, stop_margin = sp.symbols("v_plan r brake d_stop stop_margin", positive=True)
+a_max, clearance = sp.symbols("a_max x", positive=True)
+closing = sp.Symbol("c", nonnegative=True)  # the person's speed towards the robot
+s1, s2 = sp.symbols("s_1 s_2", real=True)  # the stand-off point in F_R
+
+# ---------------------------------------------------------------- the lag of eq. (14)
+_on_line = {alpha: 0, theta_e: 0, sigma: 0, vt_norm: u}
+_v_on_line = sp.simplify(control.law["v"].subs(_on_line))
+#: e at which eq. (14) on the line behind the goal commands the person's speed u.
+lag = sp.solve(sp.Eq(_v_on_line, u), e)[0]
+
+_tau = r / (v_plan - u)  # the meeting time at v_plan with a point receding at u
+#: The robot's distance r behind the stand-off point when its goal is e ahead (time-to-go horizon).
+trailing_gap = sp.solve(sp.Eq(r + u * _tau, e), r)[0]
+
+#: The distance at which the brake limit brake (d - d_stop) allows the speed u.
+brake_distance = d_stop + u / brake
+
+e_switch = sp.Symbol("e_switch", nonnegative=True)
+#: How far the stop band must reach beyond its edge for a robot trailing at u with the horizon tau to enter it.
+widening = sp.Max(lag - u * tau - e_switch, u / brake - stop_margin - e_switch, 0)
+
+# ---------------------------------------------------------------- who trails
+_n = sp.Matrix([px - s1, py - s2])  # from the stand-off point to the person: the arrival direction
+_n_norm = sp.sqrt(_n.dot(_n))
+_los_norm = sp.sqrt(px ** 2 + py ** 2)
+_receding = sp.Matrix([qx, qy]).dot(_n) / sp.Max(_n_norm, 1e-9)
+_aligned = sp.Matrix([px, py]).dot(_n) / sp.Max(_n_norm * _los_norm, 1e-9)
+#: The receding speed the stop band is widened for: the person's speed away from
+#: a robot arriving from the stand-off point's side, weighted by the cosine of
+#: the robot's line of sight to that side (0 when either is negative).
+trailing_speed = sp.Max(_receding, 0) * sp.Max(_aligned, 0)
+#: The widening of the stop band for the person at xi moving at v_t^R, stand-off point s (F_R).
+band_widening = widening.subs(u, trailing_speed)
+
+# ---------------------------------------------------------------- unreachable
+_qa = qx ** 2 + qy ** 2 - v_max ** 2
+_qb = 2 * (px * qx + py * qy - d_stop * v_max)
+_qc = px ** 2 + py ** 2 - d_stop ** 2
+#: 1 if a robot at v_max from the origin can come within d_stop of the person (xi, v_t^R) at some t >= 0, else 0.
+catchable = sp.Piecewise(
+    (1, _qc <= 0), (1, _qa < 0),
+    (1, sp.And(_qb < 0, sp.Or(sp.Eq(_qa, 0), _qb ** 2 - 4 * _qa * _qc >= 0))),
+    (0, True))
+#: The meeting quadratic q(t) (``catchable`` asks whether it is <= 0 somewhere on t >= 0).
+meeting_quadratic = (_qa, _qb, _qc)
+
+# ---------------------------------------------------------------- deceleration limit
+_stop_distance = v * T + v ** 2 / (2 * a_max) + closing * (T + v / a_max)
+_root = [s for s in sp.solve(sp.Eq(_stop_distance, clearance), v)
+         if s.subs({T: 1, a_max: 1, clearance: 3, closing: 1}) > 0][0]
+_b = T + closing / a_max
+_slack = sp.Max(clearance - closing * T, 0)
+#: The largest speed from which braking at a_max (after one sample) stands within the clearance x
+#: against a person closing at c (rationalized; 0 when x <= c T).
+stopping_speed = 2 * _slack / (_b + sp.sqrt(_b ** 2 + 2 * _slack / a_max))
+
+
+def stopping_speed_identity():
+    """The rationalized form minus the root of the stopping distance = x, where x > c T: 0."""
+    return sp.simplify((stopping_speed.subs(_slack, clearance - closing * T)) - _root)
+
+
+def lag_identity():
+    """Eq. (14) on the line at e = lag, minus u: 0."""
+    return sp.simplify(_v_on_line.subs(e, lag) - u)
+
+
+def gap_bound():
+    """lag - trailing_gap at e = lag: u^2 / (k1 (1 + u) v_plan) >= 0, so the gap never exceeds the lag."""
+    return sp.factor(sp.simplify(lag - trailing_gap.subs(e, lag)))

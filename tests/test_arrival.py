@@ -1,0 +1,171 @@
+"""Arrival behind a receding person (derivations/arrival.py) and the failure reasons.
+
+* The lag of eq. (14) behind a receding goal, u / (k1 (1 + u)), and the
+  trailing gap it leaves with the time-to-go horizon, are identities of the
+  derivation; the widened stop band reaches past where a trailing robot settles.
+* A person who walks away from the robot more slowly than it can drive is
+  reached: beta = 0 at 0.15 m/s (line of sight), beta = pi at 0.4 and 0.6 m/s
+  (before, the robot settled at 1.171, 1.195 and 1.200 m, outside the band's
+  edge at 1.170 m, for ever); over speeds, start poses and sensing by hypothesis.
+* ``unreachable``: a person faster than the robot who walks away from it.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from conftest import examples
+
+from derivations import arrival
+from interception import batch, generated as G, metrics
+from interception.cli import main
+from interception.controller import ControllerConfig
+from interception.scenarios import Scenario
+from interception.simulation import simulate
+from interception.walkers import StraightWalker
+
+V_MAX = ControllerConfig().v_max
+
+
+def _walking_away(beta, speed, start=(5.0, 0.0), heading=0.0, duration=60.0, robot=(0.0, 0.0, 0.0)):
+    return Scenario("away", "", robot, StraightWalker(start=start, heading=heading, speed=speed),
+                    ControllerConfig(beta=beta), duration=duration)
+
+
+def test_lag_of_eq14_and_the_trailing_gap():
+    assert arrival.lag_identity() == 0
+    u, k1 = arrival.u, arrival.k1
+    assert arrival.lag.equals(u / (k1 * (1 + u)))
+    # the gap behind the stand-off point never exceeds the lag (the goal is ahead of it)
+    bound = arrival.gap_bound()
+    for values in ({u: 0.3, k1: 1.5, arrival.v_plan: 0.8}, {u: 0.79, k1: 0.2, arrival.v_plan: 0.8}):
+        assert float(bound.subs(values)) >= 0
+    assert arrival.stopping_speed_identity() == 0
+
+
+@pytest.mark.parametrize("u", [0.05, 0.15, 0.4, 0.6, 0.75, 0.9])
+def test_band_reaches_past_the_trailing_robot(u):
+    """The widened band's edge lies beyond where the trailing robot settles (the
+    larger of the lag's and the brake limit's distance), by one sample of travel."""
+    c = ControllerConfig()
+    tau = 0.3
+    settle = c.d_stop + max(c.stop_margin + u / (c.k1 * (1 + u)) - u * tau, u / c.brake)
+    # a robot 2 m straight behind the person, its stand-off point on the line between
+    xi = (2.0, 0.0)
+    w, trailing = (float(o) for o in G.arrival_widening(*xi, u, 0.0, xi[0] - 1.0, 0.0, tau, c.k1, c.brake,
+                                                          c.stop_margin, c.e_switch))
+    assert trailing == pytest.approx(u)
+    edge = c.d_stop + c.stop_margin + c.e_switch + c.v_max * c.T + w
+    assert edge >= settle + c.v_max * c.T - 1e-12
+
+
+def test_no_widening_for_a_person_walking_towards_the_robot():
+    c = ControllerConfig()
+    w, _ = G.arrival_widening(4.0, 0.0, -1.2, 0.0, 3.0, 0.0, 0.5, c.k1, c.brake, c.stop_margin, c.e_switch)
+    assert float(w) == 0.0
+
+
+@pytest.mark.parametrize("beta, speed", [(0.0, 0.15), (np.pi, 0.4), (np.pi, 0.6)])
+def test_receding_person_is_reached(beta, speed):
+    ep = simulate(_walking_away(beta, speed))
+    assert ep.metrics["arrived"], (ep.distance[-1], ep.mode[-1])
+    assert ep.metrics["intercepted"]
+    assert ep.metrics["min_distance_robot_moving_m"] >= ep.config.d_stop - 0.05
+
+
+@pytest.mark.parametrize("speed", ["0.4", "0.6"])
+def test_cli_from_behind_arrives(capsys, speed):
+    assert main(["simulate", "--perfect-sensing", "--beta", "3.14159", "--speed", speed, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["arrived"] is True
+    assert "failure_reason" in report
+    assert (report["failure_reason"] is None) == report["intercepted"]
+
+
+def test_cli_summary_names_the_failure(capsys):
+    assert main(["simulate", "--perfect-sensing", "--target", "straight", "--speed", "1.2", "--robot-start=-20,-20,0",
+                 "--duration", "5"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "NOT intercepted (" in first
+
+
+def test_unreachable_person():
+    """Faster than the robot, passing it and walking on away from it: within reach
+    once (not "out of reach"), but at the end "unreachable" (readable and batch)."""
+    scenario = _walking_away(np.pi, 1.3, start=(6.0, 2.0), heading=np.pi, robot=(0.0, -6.0, 0.0), duration=25.0)
+    ep = simulate(scenario)
+    assert metrics.reachable(ep)
+    assert not ep.metrics["arrived"]
+    assert metrics.failure(ep) == "unreachable"
+    [result] = batch.run([(scenario, scenario.controller, True)])
+    assert result["failure"] == "unreachable"
+    # the same person walking towards the robot can be caught
+    assert metrics.catchable((0.0, 0.0, 0.0), (5.0, 0.0), (-1.2, 0.0), V_MAX, 1.0)
+
+
+def test_catchable_against_sampling():
+    """catchable equals a dense search of |xi + v t| - d_stop - v_max t <= 0 over t in [0, 200] s."""
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.0, 200.0, 200001)
+    for _ in range(200):
+        xi, v = rng.uniform(-8, 8, 2), rng.uniform(-1.6, 1.6, 2)
+        if abs(np.hypot(*v) - V_MAX) < 0.1:  # so slow to close that 200 s cannot show it
+            continue
+        sampled = np.any(np.hypot(xi[0] + v[0] * t, xi[1] + v[1] * t) - 1.0 - V_MAX * t <= 1e-9)
+        exact = float(G.catchable(*xi, *v, V_MAX, 1.0)) > 0.5
+        if exact != sampled:  # only at the boundary, where the closest approach is within sampling
+            gap = np.min(np.hypot(xi[0] + v[0] * t, xi[1] + v[1] * t) - 1.0 - V_MAX * t)
+            assert abs(gap) < 1e-3, (xi, v, exact, gap)
+
+
+# ---------------------------------------------------------------- every receding person is reached
+#: The people the derivation covers: walking away from a robot arriving from behind them
+#: (beta = pi, the arrival direction along their walk) or slower than v_walk_min (line of
+#: sight), at up to 0.9 v_max, from start poses 3-8 m behind them within 30 deg of their path.
+RECEDING = dict(
+    speed=st.floats(0.0, 0.9 * V_MAX),
+    beta=st.one_of(st.floats(np.pi - 0.05, np.pi), st.floats(-np.pi, -np.pi + 0.05)),
+    distance=st.floats(3.0, 8.0),
+    offset=st.floats(-np.pi / 6, np.pi / 6),
+    heading=st.floats(-np.pi, np.pi),
+    facing=st.floats(-np.pi, np.pi),
+)
+
+
+def _receding(speed, beta, distance, offset, heading, facing):
+    start = distance * np.array([np.cos(heading + offset), np.sin(heading + offset)])
+    duration = 30.0 + 3.0 * distance / max(V_MAX - speed, 0.1)
+    return Scenario("away", "", (0.0, 0.0, facing), StraightWalker(start=tuple(start), heading=heading,
+                                                                    speed=max(speed, 1e-6)),
+                    ControllerConfig(beta=beta), duration=duration)
+
+
+@settings(max_examples=examples(20))
+@given(**RECEDING)
+def test_every_receding_person_is_reached_perfect(speed, beta, distance, offset, heading, facing):
+    scenario = _receding(speed, beta, distance, offset, heading, facing)
+    [r] = batch.run([(scenario, scenario.controller, True)])
+    assert r["arrived"], r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
+
+
+@settings(max_examples=examples(10))
+@given(**RECEDING, seed=st.integers(0, 1000))
+def test_every_receding_person_is_reached_camera(speed, beta, distance, offset, heading, facing, seed):
+    scenario = _receding(speed, beta, distance, offset, heading, facing).replace(seed=seed)
+    [r] = batch.run([(scenario, scenario.controller, False)])
+    assert r["arrived"] or r["failure"] == "lost track", r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
+
+
+@pytest.mark.xfail(reason="a robot arriving from the side (|beta| near pi/2, 3 pi/4) of a person walking at "
+                          "0.4-0.6 m/s settles alongside them about 6 mm outside the band (eq. 14's lateral lag "
+                          "e sin(alpha)); the widening covers the lag along the arrival direction only",
+                   strict=True)
+def test_person_walking_across_the_arrival_line_is_reached():
+    ep = simulate(Scenario("across", "", (0.0, 0.0, 0.0), StraightWalker(start=(5.0, 2.0), heading=0.0,
+                                                                          speed=0.4),
+                           ControllerConfig(beta=np.pi / 2), duration=60.0))
+    assert ep.metrics["arrived"]
