@@ -202,7 +202,9 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # before the person, walking on towards the robot, uses up the clearance.
     clearance = distance - p["d_stop"]
     approach = ca.fmax(-(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9), 0)
-    v_stop = G.stopping_speed(ca.fmax(clearance, 0), approach, p["T"], p["a_max"])
+    # (the clearance less stop_margin, the allowance for the estimate's error: braking is
+    # planned on the estimated distance, which may be that much too long)
+    v_stop = G.stopping_speed(ca.fmax(clearance - p["stop_margin"], 0), approach, p["T"], p["a_max"])
     v_limit = ca.fmin(p["v_max"], ca.fmax(ca.fmin(p["brake"] * clearance, v_stop), 1e-9))
     # One common factor keeps V_dot <= 0 (eq. 18 is linear in v and omega); it
     # changes the speed along the path, not the path.

@@ -78,7 +78,7 @@ def test_braking_within_a_max_stands_outside_d_stop(d0, c, a_max, bearing):
     drives towards them, the true distance stays above d_stop."""
     config = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False, stop_margin=0.0)
     x = d0 - config.d_stop
-    v0 = min(config.v_max, config.brake * x, float(G.stopping_speed(x, c, config.T, a_max)))
+    v0 = min(config.v_max, config.brake * x, float(G.stopping_speed(x - config.stop_margin, c, config.T, a_max)))
     ctrl = InterceptionController(config)
     ctrl._last = (v0, 0.0)
     pose = np.array([0.0, 0.0, 0.0])

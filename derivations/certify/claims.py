@@ -327,6 +327,71 @@ def motion_limits():
                 else "the policy has rate limits; their certificate is not written yet"))]
 
 
+def motion_limits_tested(n=200, seed=5):
+    """Falsify safety under the deceleration limit, and measure what the rate limits do to V.
+
+    Safety: ``n`` robots at the largest speed the policy allows at a distance d0
+    (min(v_max, brake (d0 - d_stop), stopping_speed)), facing a person who walks
+    towards them at c, with exact sensing and a_max, alpha_max drawn at random:
+    while the robot drives towards the person, the true distance must stay at
+    least d_stop. V: on the Table I walkers with the robot class's limits
+    (perfect sensing), the largest one-step increase of V (eq. 17) on the steps
+    where a limit changed the command and on those where none did."""
+    from interception import generated as G
+    from interception import scenarios
+    from interception.controller import ControllerConfig, InterceptionController
+    from interception.simulation import simulate
+
+    rng = np.random.default_rng(seed)
+    violations, closest = 0, math.inf
+    for _ in range(n):
+        d0, c, a_max, bearing = rng.uniform(1.2, 6.0), rng.uniform(0, 1.4), rng.uniform(0.3, 3.0), rng.uniform(-0.3, 0.3)
+        cfg = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False, stop_margin=0.0)
+        x = d0 - cfg.d_stop
+        ctrl = InterceptionController(cfg)
+        ctrl._last = (min(cfg.v_max, cfg.brake * x, float(G.stopping_speed(x - cfg.stop_margin, c, cfg.T, a_max))),
+                      0.0)
+        pose, person = np.zeros(3), d0 * np.array([np.cos(bearing), np.sin(bearing)])
+        velocity = -c * person / d0
+        for _ in range(500):
+            cmd = ctrl(*(float(o) for o in G.relative_state(*pose, *person, *velocity)))
+            distance = float(np.hypot(*(person - pose[:2])))
+            if cmd.v * np.cos(cmd.bearing) > 0:
+                closest = min(closest, distance)
+                violations += distance < cfg.d_stop - 1e-9
+            if (cmd.v == 0 and cmd.mode == "stop") or distance < 0.2:
+                break
+            pose = np.array([float(o) for o in G.unicycle_step(*pose, cmd.v, cmd.omega, cfg.T)])
+            person = person + velocity * cfg.T
+    growth = {"limited": -math.inf, "unlimited": -math.inf}
+    limited_steps = steps = 0
+    for name in scenarios.TABLE_I:
+        sc = scenarios.get(name)
+        cfg = sc.controller.replace(**scenarios.ROBOT_LIMITS, allow_reverse=False)
+        ep = simulate(sc, cfg)
+        free = InterceptionController(sc.controller)
+        end = ep.arrival_index if ep.arrival_index is not None else len(ep.t) - 1
+        for k in range(end):
+            want = free(*ep.estimate[k])
+            free.reset()
+            limited = abs(want.v - ep.command[k, 0]) + abs(want.omega - ep.command[k, 1]) > 1e-12
+            key = "limited" if limited else "unlimited"
+            growth[key] = max(growth[key], float(ep.V[k + 1] - ep.V[k]))
+            limited_steps += limited
+            steps += 1
+    return [claim(
+        "motion-limits-safety",
+        "With a deceleration limit a_max the robot never closes below d_stop by its own motion, against a "
+        "person walking towards it at up to 1.4 m/s: the speed limit includes the root v_stop of "
+        "v^2 / (2 a_max) + v (T + c / a_max) + c T = d - d_stop (derivations/arrival.py). The rate limits are not "
+        "a common factor of (v, omega), so Theorem 1's V_dot <= 0 holds only on the steps where no limit changes "
+        "the command; the growth of V on the others is measured, not bounded.",
+        "test", "passed" if violations == 0 else "failed",
+        rollouts=n, violations=int(violations), closest_while_closing_m=closest,
+        table_i_steps=steps, limited_steps=int(limited_steps),
+        max_V_increase_per_step_limited=growth["limited"], max_V_increase_per_step_unlimited=growth["unlimited"])]
+
+
 def run(thorough=False, run_tests=True):
     """Every claim, in the order of the report."""
     budget = BUDGETS["thorough" if thorough else "quick"]
@@ -335,6 +400,7 @@ def run(thorough=False, run_tests=True):
     out += moving_goal(budget)
     out += safety(budget)
     out += motion_limits()
+    out += motion_limits_tested()
     out += proofs()
     out += errata(run_tests=run_tests)
     return out
