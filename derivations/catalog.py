@@ -336,11 +336,13 @@ SPECS = SPECS + (
                      _p("brake", arrival.brake, "1/s"), _p("stop_margin", arrival.stop_margin, "m"),
                      _p("e_switch", arrival.e_switch, "m")),
          (_p("widening", arrival.band_widening, "m"), _p("trailing_speed", arrival.trailing_speed, "m/s"))),
-    Spec("catchable", "reachability at v_max",
-         "1 if a robot at v_max from the origin of F_R can come within d_stop of the person at xi moving "
-         "at v_t^R at some time t >= 0, else 0.",
+    Spec("meeting_quadratic", "reachability at v_max",
+         "The coefficients of q(t) = a t^2 + b t + c: a robot at v_max from the origin of F_R can come within "
+         "d_stop of the person at xi moving at v_t^R at time t >= 0 iff q(t) <= 0; the person can be caught at "
+         "all iff c <= 0, or a < 0, or b < 0 and (a = 0 or b^2 >= 4 a c).",
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("d_stop", arrival.d_stop, "m")),
-         (_p("catchable", arrival.catchable, "1"),)),
+         (_p("a", arrival.meeting_quadratic[0], "m^2/s^2"), _p("b", arrival.meeting_quadratic[1], "m^2/s"),
+          _p("c", arrival.meeting_quadratic[2], "m^2"))),
     Spec("stopping_speed", "deceleration limit",
          "The largest speed from which braking at a_max, one sample after the decision, stands before the "
          "clearance x is used up, against a person walking towards the robot at c: the positive root of "

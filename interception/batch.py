@@ -355,7 +355,7 @@ def summarize(task, final):
     angle = result["approach_angle_error_deg"]
     angle_ok = angle is None or abs(angle) <= np.rad2deg(metrics.ANGLE_TOLERANCE)
     failure = metrics.failure_reason(result["intercepted"], arrived, arrived or bool(s["reachable"][0]), lost,
-                                     angle_ok, arrived or bool(s["catchable"][0] > 0.5))
+                                     angle_ok, arrived or metrics.catchable_quadratic(*(float(x) for x in s["meeting"])))
     result.update(failure=failure, seed=task.scenario.seed, tracked_fraction=tracked)
     return result
 

@@ -80,7 +80,7 @@ STATE = Layout(
     ("arrival_xy", 2), ("arrival_person", 2), ("arrival_velocity", 2),
     ("hits", 1),  # EKF: accepted detections towards confirmation (M of N)
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
-    ("catchable", 1),  # metrics.catchable at the last row
+    ("meeting", 3),  # the meeting quadratic of metrics.catchable at the last row
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
@@ -380,7 +380,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     new["phantom_rows"] = s["phantom_rows"] + ca.logic_and(confirmed > 0.5, error > _metrics.PHANTOM_DISTANCE)
     gap = ca.norm_2(person - p["start_xy"]) - p["d_stop"]
     new["reachable"] = ca.logic_or(s["reachable"], gap <= p["v_max"] * t)
-    new["catchable"] = G.catchable(*xi, p["v_max"], p["d_stop"])
+    new["meeting"] = ca.vertcat(*G.meeting_quadratic(*xi, p["v_max"], p["d_stop"]))
 
     # The arrival: the first step in the stop.
     arrives = ca.logic_and(ca.logic_not(arrived), mode == _policy.STOP)

@@ -177,7 +177,13 @@ def catchable(pose, person, velocity, v_max, d_stop):
     within ``d_stop`` of a person at ``person`` who walks on at ``velocity`` (F_W):
     |xi + v_t t| <= d_stop + v_max t for some t >= 0 (generated ``catchable``)."""
     xi = evaluate("relative_state", *pose, *person, *velocity)
-    return bool(evaluate("catchable", *(float(o) for o in xi), v_max, d_stop)[0] > 0.5)
+    return catchable_quadratic(*(float(o) for o in evaluate("meeting_quadratic", *(float(o) for o in xi),
+                                                               v_max, d_stop)))
+
+
+def catchable_quadratic(a, b, c):
+    """Whether q(t) = a t^2 + b t + c (generated ``meeting_quadratic``) is <= 0 for some t >= 0."""
+    return bool(c <= 0 or a < 0 or (b < 0 and (a == 0 or b * b >= 4 * a * c)))
 
 
 def failure(episode):
@@ -188,7 +194,7 @@ def failure(episode):
     * unreachable: the robot did not arrive, and at the end of the episode the
       person, walking on at their velocity then, could not be caught at all:
       no robot at v_max from the robot's final position ever comes within
-      d_stop of them (:func:`catchable`; a person faster than the robot who
+      d_stop of them (:func:`catchable`, derivations/arrival.py; a person faster than the robot who
       walks away from it);
     * lost track: the camera + EKF had no track of the person for at least
       ``LOST_TRACK_TIME`` s;

@@ -114,7 +114,7 @@ def test_catchable_against_sampling():
         if abs(np.hypot(*v) - V_MAX) < 0.1:  # so slow to close that 200 s cannot show it
             continue
         sampled = np.any(np.hypot(xi[0] + v[0] * t, xi[1] + v[1] * t) - 1.0 - V_MAX * t <= 1e-9)
-        exact = float(G.catchable(*xi, *v, V_MAX, 1.0)) > 0.5
+        exact = metrics.catchable((0.0, 0.0, 0.0), xi, v, V_MAX, 1.0)
         if exact != sampled:  # only at the boundary, where the closest approach is within sampling
             gap = np.min(np.hypot(xi[0] + v[0] * t, xi[1] + v[1] * t) - 1.0 - V_MAX * t)
             assert abs(gap) < 1e-3, (xi, v, exact, gap)

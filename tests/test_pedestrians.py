@@ -327,6 +327,6 @@ def test_success_rate_on_the_recorded_scenes(sweep):
     print(f"{name}: success {rate:.3f} over {sweep['episodes']} people; failures {sweep['failure_counts']}")
     assert sweep["episodes"] == {"eth_hotel.obsmat.txt": 24, "ucy_zara01.obsmat.txt": 81}[name]
     assert rate >= MEASURED[name] - MARGIN, (rate, sweep["failure_counts"])
-    assert reasons <= {"out of reach", "lost track", "timeout", "approach angle"}
+    assert reasons <= {"out of reach", "lost track", "timeout", "approach angle", "unreachable"}
     assert sweep["min_distance_m"] >= 1.0 - 0.05
     assert sweep["frame_period_s"] == 0.04 and sweep["clock"]["frame_step"] == 10
