@@ -319,6 +319,11 @@ SPECS = SPECS + (
          "tau >= 0 is the time to go over the arc.",
          RELATIVE + (TURN_STATE[4], _p("v_max", v_max, "m/s"), _p("tau", tau, "s")),
          (_p("residual", turning.meeting_residual, "m^2"),)),
+    Spec("turn_standoff_velocity", "(8), (12), stand-off on an arc",
+         "The velocity in F_R of a point s fixed in the walking frame of a person turning at omega_t "
+         "(the stand-off point): it moves on a circle of the same centre and rate.",
+         RELATIVE + (TURN_STATE[4], _p("s1", turning.s1, "m"), _p("s2", turning.s2, "m")),
+         (_p("us1", turning.standoff_velocity[0], "m/s"), _p("us2", turning.standoff_velocity[1], "m/s"))),
 )
 
 BY_NAME = {s.name: s for s in SPECS}

@@ -27,6 +27,11 @@ Derived, as eq. (7) is, from the world model and the frame change (2):
   order q_omega |v_t| T^2, second order in T) is left out;
 * the prediction along the arc: the person's position and velocity after a
   horizon tau, in the current F_R;
+* the motion of a point fixed in the person's walking frame (the stand-off
+  point d_stop in front of them): it turns with the person, so it moves on a
+  concentric circle at the same rate, with the velocity
+  v_t^R + omega_t J (s - xi) (J the quarter turn), and the prediction and the
+  time to go of the arc apply to it as to the person;
 * the meeting residual of a robot at speed v_max and a point moving on the
   arc, whose smallest non-negative root is the time to go over the arc. It
   has no closed form; ``interception.turning`` finds it by a fixed number of
@@ -167,3 +172,11 @@ predicted_velocity = rotation(omega_t * tau) * _vR
 #: positive while a robot at v_max cannot yet be there, zero at a meeting. The
 #: square, not the norm, keeps it smooth where p = 0.
 meeting_residual = sp.expand((predicted_position.T * predicted_position)[0]) - (v_max * tau) ** 2
+
+# ---------------------------------------------------------------- the stand-off point on the arc
+#: A point s fixed in the person's walking frame (offset s - xi along their
+#: heading) turns with that frame at omega_t: its velocity in F_R is the
+#: person's plus omega_t J (s - xi), and it moves on a circle of the same centre.
+s1, s2 = sp.symbols("s1 s2", real=True)
+_J = sp.Matrix([[0, -1], [1, 0]])
+standoff_velocity = _vR + omega_t * _J * (sp.Matrix([s1, s2]) - kin.xi)

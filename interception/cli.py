@@ -23,6 +23,12 @@ import pathlib
 import sys
 
 
+#: The sensing's models of the person's motion (``EstimationConfig.model``), and the
+#: commands' default, chosen by measurement (see the book's chapter on people who turn).
+PREDICTION_MODELS = ("cv", "ct", "imm")
+DEFAULT_PREDICTION_MODEL = "cv"
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -146,6 +152,9 @@ def build_parser():
                      help="seconds per frame of --track, > 0 (default: inferred from the file)")
     sim.add_argument("--occlude", type=_window, action="append", default=[], metavar="T0,T1",
                      help="the camera sees nothing from T0 to T1 s (repeatable)")
+    sim.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
     sim.add_argument("--bag", metavar="OUT", help="also write the episode as a ROS 2 bag (a new folder, MCAP): "
@@ -162,6 +171,9 @@ def build_parser():
     tab.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     tab.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     out = tab.add_mutually_exclusive_group()
+    tab.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
     out.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
     out.add_argument("--markdown", action="store_true", help="print a Markdown table")
     tab.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
@@ -183,6 +195,9 @@ def build_parser():
     ped.add_argument("--frame-period", type=pos, metavar="S",
                      help="seconds per frame, > 0 (default: inferred from the file)")
     ped.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
+    ped.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
     ped.add_argument("--json", action="store_true", help="print one JSON object")
     ped.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
@@ -361,6 +376,11 @@ def _simulate(args):
     config = scenario.controller.replace(**changes)
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
+    if args.prediction_model != "cv":
+        if args.perfect_sensing:
+            raise ValueError(f"--prediction-model {args.prediction_model} is the camera's estimator; it cannot be "
+                             "used with --perfect-sensing")
+        scenario = scenario.replace(estimation=scenario.estimation.replace(model=args.prediction_model))
     if args.occlude:
         if args.perfect_sensing:
             raise ValueError("--occlude needs the camera (not --perfect-sensing)")
@@ -459,7 +479,7 @@ def _table(args):
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
     rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
-                               progress=not args.quiet)
+                               progress=not args.quiet, model=args.prediction_model)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -481,7 +501,7 @@ def _pedestrians(args):
     pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
                                           processes=args.processes, frame_period=args.frame_period,
-                                          progress=not args.quiet)
+                                          progress=not args.quiet, model=args.prediction_model)
     if args.json:
         print(json.dumps(_finite(report), indent=2))
     else:

@@ -177,6 +177,8 @@ class Command(NamedTuple):
 MAX_POSITION = 1e4
 #: The largest |vtx_R|, |vty_R| the controller takes, m/s: twice a sprinter's speed.
 MAX_SPEED = 20.0
+#: The largest |omega_t| the controller takes, rad/s: a person spinning on the spot.
+MAX_TURN_RATE = 10.0
 
 
 @dataclass
@@ -221,7 +223,7 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit]
-        self._fast = _Buffered(self._function, tail=self._parameters)
+        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.TURN))
 
     @property
     def parameters(self):
@@ -234,12 +236,15 @@ class InterceptionController:
         self._last = (0.0, 0.0)
         self._stopped = False
 
-    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0):
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0, omega_t=0.0):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``
         and ``sigma_pos`` (m, >= 0) describe the track, as
         :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
+        ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
+        a turning walker's filter gives it (:class:`~interception.imm.TrackedIMM`); 0, the default,
+        predicts straight (eq. 8).
 
         Raises
         ------
@@ -253,7 +258,8 @@ class InterceptionController:
             ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
         track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
                  check.number("sigma_pos", sigma_pos, low=0.0))
-        out = self._fast(*state, *self._last, float(self._stopped), *track)  # the parameters are set once
+        turn = _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s")
+        out = self._fast(*state, *self._last, float(self._stopped), *track, turn)  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
@@ -283,19 +289,25 @@ class _Buffered:
     casadi's ``FunctionBuffer``, in place on numpy arrays: casadi converts each
     argument of a plain call (about 3 us apiece), which for the policy's 21
     scalar inputs costs ten times the evaluation. ``tail``: the values of the
-    last inputs (the parameters), set once."""
+    last inputs (the parameters), set once; ``after``: how many inputs follow
+    them, given with each call after the head."""
 
-    def __init__(self, function, tail=()):
+    def __init__(self, function, tail=(), after=0):
         vector = _vector(function)
         self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
-        self._head = function.n_in() - len(tail)
-        self._args[self._head:] = tail
+        self._head = function.n_in() - len(tail) - after
+        self._after = after
+        self._args[self._head:self._head + len(tail)] = tail
         self._buffer, self._evaluate = vector.buffer()
         self._buffer.set_arg(0, memoryview(self._args))
         self._buffer.set_res(0, memoryview(self._res))
 
     def __call__(self, *head):
         """The outputs (a list of floats) for the inputs before the tail, in ``function``'s order."""
-        self._args[:self._head] = head
+        if self._after:
+            self._args[:self._head] = head[:self._head]
+            self._args[-self._after:] = head[self._head:]
+        else:
+            self._args[:self._head] = head
         self._evaluate()
         return self._res.tolist()

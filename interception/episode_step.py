@@ -293,7 +293,8 @@ def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizo
     sigma_pos): the policy's outputs, its stop latched once the episode has arrived."""
     policy = _policy.policy(labels, prediction, goal, horizon)
     out = dict(zip(_policy.OUTPUTS, policy(*ca.vertsplit(estimate), last[0], last[1], arrived,
-                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS))))
+                                           *ca.vertsplit(track), *(p[n] for n in _policy.PARAMETERS),
+                                           *(0 for _ in _policy.TURN))))  # the constant-velocity EKF: straight
     return out
 
 

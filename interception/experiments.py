@@ -71,7 +71,7 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
 
 # ---------------------------------------------------------------- Table I
 def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perfect=False,
-            processes=PROCESSES, progress=True):
+            processes=PROCESSES, progress=True, model="cv"):
     """Table I over ``seeds`` seeded runs per row (seeds 0 .. seeds-1, the same
     for every row, so the comparisons are paired).
 
@@ -87,7 +87,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {d!r}")
     keys, tasks = [], []
     for walker in walkers:
-        scenario = scenarios.get(walker)
+        scenario = _with_model(scenarios.get(walker), model)
         for design in designs:
             for prediction in (True, False):
                 config = DESIGNS[design](scenario.controller).replace(predict=prediction)
@@ -113,6 +113,11 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             "paper": {"approach_angle_error_deg": {"low": low, "high": high}, "arrival_time_s": paper_arrival},
         })
     return rows
+
+
+def _with_model(scenario, model):
+    """``scenario`` with its sensing's model of the person's motion set to ``model``."""
+    return scenario.replace(estimation=scenario.estimation.replace(model=model))
 
 
 def claim(rows):
@@ -183,11 +188,12 @@ def table_text(rows, markdown=False):
 
 # ---------------------------------------------------------------- pedestrians
 def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES, progress=True,
-                     frame_period=None):
+                     frame_period=None, model="cv"):
     """Every person of an ``obsmat`` file (or shipped recording, by name) whose
     track lasts ``min_duration`` s or more, intercepted from the
     recorded-person start (seed = person id); the file's clock inferred, or
-    ``frame_period`` s per frame.
+    ``frame_period`` s per frame; ``model``: the sensing's model of the
+    person's motion (``EstimationConfig.model``).
 
     Returns ``{"file", "frame_period_s", "clock", "episodes", "success_rate", "min_distance_m",
     "arrival_time_s": distribution, "approach_angle_error_deg": distribution,
@@ -200,7 +206,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     ids = pedestrians.people(path, min_duration, frame_period)
     recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration, frame_period=frame_period)
                 for p in ids)
-    tasks = [(s, s.controller, perfect) for s in recorded]
+    tasks = [(s, s.controller, perfect) for s in map(lambda s: _with_model(s, model), recorded)]
     results = run_many(tasks, processes, os.path.basename(str(path)), progress)
     summary = metrics.aggregate(results)
     people = []

@@ -28,7 +28,8 @@ measurement model. Three things are added around it:
   of the detection against the combined prediction.
 
 With the single model ``("ct",)`` it is the turning walker's EKF alone, with
-the same gate and track management.
+the same gate and track management. The gate takes the model that explains
+a detection best (:meth:`TurningIMM.gate_innovation`).
 
 References: Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to
 Tracking and Navigation*, Wiley 2001, ch. 11 (the IMM, the coordinated turn).
@@ -43,7 +44,7 @@ from filterpy.kalman import ExtendedKalmanFilter, IMMEstimator
 from . import ekf_step, turning
 from . import generated as G
 from . import validation as check
-from .ekf import FilterConfig, Update, covariance, detected_position, matrix
+from .ekf import NO_TRACK, FilterConfig, Update, covariance, detected_position, matrix
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
 
@@ -232,6 +233,22 @@ class TurningIMM:
         S = H @ self.P @ H.T + R_
         return y, S, float((y.T @ np.linalg.solve(S, y)).item())
 
+    def gate_innovation(self, z, R=None):
+        """(y, S, NIS) of the detection against the model that explains it best
+        (the smallest NIS): the gate. During a sharp turn the combined prediction
+        lags the turning model's, and a gate on it rejects the detections that
+        would teach the IMM the turn (Bar-Shalom et al. 2001, sec. 11.6.6)."""
+        z = self._checked_z(z)
+        noise = self._noise(R)
+        best = None
+        for flt in self.filters:
+            h, H, R_, y = flt._innovate(flt.x, z, noise)
+            S = H @ flt.P @ H.T + R_
+            nis = float((y.T @ np.linalg.solve(S, y)).item())
+            if best is None or nis < best[2]:
+                best = (y, S, nis)
+        return best
+
     def update(self, z, R=None):
         """Use one detection z ((depth, bearing) or (xi1, xi2)); None is a miss."""
         if z is None:
@@ -245,8 +262,8 @@ class TurningIMM:
             status = "reinitialised" if self.initialised else "initialised"
             self._initialise(z, noise)
             return Update(status, float("nan"))
-        _, _, nis = self.innovation(z, R)
-        if nis > self._gate:
+        _, _, nis = self.innovation(z, R)  # the NIS reported: the combined prediction's
+        if self.gate_innovation(z, R)[2] > self._gate:
             self.rejections += 1
             return Update("rejected", nis)
         for flt in self.filters:
@@ -285,3 +302,152 @@ class TurningIMM:
             self._imm = IMMEstimator(self.filters, np.array([1 - c.mu_ct, c.mu_ct]), c.transition(1.0))
         self.initialised = True
         self.since_accepted, self.rejections = 0.0, 0
+
+
+#: The estimators of the person's motion a camera's sensing can run (``EstimationConfig.model``):
+#: the constant-velocity EKF of eq. (7), the turning walker's EKF alone, the IMM of both.
+SENSING_MODELS = ("cv", "ct", "imm")
+
+
+class TrackedIMM:
+    """:class:`TurningIMM` with :class:`~interception.ekf.TargetEKF`'s interface
+    and track management, for the closed loop's sensing.
+
+    The gate, the clutter test, track loss and confirmation are exactly
+    ``TargetEKF``'s (the :class:`~interception.ekf.FilterConfig`), applied to
+    the combined prediction; ``x`` and ``P`` are the combined estimate's first
+    four states, eq. (7)'s order. :meth:`track` adds ``omega_t``, the turn rate
+    the policy predicts with: that of the turning model weighted by its
+    probability (the straight model predicts no turn), so that an IMM that is
+    not sure the person turns predicts less of a turn.
+
+    Examples
+    --------
+    >>> from interception.ekf import FilterConfig
+    >>> t = TrackedIMM(IMMConfig(filter=FilterConfig(measurement="cartesian")))
+    >>> t.update([4.0, 1.0]).status, t.confirmed
+    ('initialised', False)
+    >>> sorted(t.track())
+    ['omega_t', 'sigma_pos', 'track_age', 'track_confirmed']
+    """
+
+    def __init__(self, config=None):
+        self.imm = TurningIMM(config)
+        self.config = self.imm.config.filter
+        self._clutter = self.config.clutter
+        self.hits = 0
+
+    def reset(self):
+        """Forget the track."""
+        self.imm.reset()
+        self.hits = 0
+
+    # ------------------------------------------------------------ TargetEKF's interface
+    @property
+    def initialised(self):
+        return self.imm.initialised
+
+    @property
+    def x(self):
+        """The combined estimate [v_tx^R, v_ty^R, xi1, xi2] (a copy)."""
+        return self.imm.x[:4]
+
+    @property
+    def P(self):
+        """Its covariance (a copy)."""
+        return self.imm.P[:4, :4]
+
+    @property
+    def omega_t(self):
+        """The turn rate to predict with, rad/s: the turning model's times its probability."""
+        if not self.imm.initialised:
+            return 0.0
+        for f, m in zip(self.imm.filters, self.imm.mu):
+            if f.model == "ct":
+                return float(m * f.x[4, 0])
+        return 0.0
+
+    @property
+    def lost(self):
+        c, i = self.config, self.imm
+        tentative_died = self.hits < c.confirm_hits and i.since_accepted > c.confirm_window
+        return i.initialised and (i.since_accepted > c.reinit_after or i.rejections >= c.max_rejections
+                                  or tentative_died)
+
+    @property
+    def has_track(self):
+        return self.imm.initialised and not self.lost
+
+    @property
+    def confirmed(self):
+        c = self.config
+        return self.has_track and self.hits >= c.confirm_hits and self.imm.since_accepted <= c.confirm_window
+
+    @property
+    def track_age(self):
+        return float(self.imm.since_accepted) if self.has_track else NO_TRACK
+
+    @property
+    def sigma_pos(self):
+        if not self.imm.initialised:
+            return NO_TRACK
+        P = self.imm.P
+        return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
+
+    def confirm(self):
+        if not self.has_track:
+            raise ValueError("confirm: there is no track to confirm (update with a detection first)")
+        self.hits = self.config.confirm_hits
+
+    def track(self):
+        """The controller's track inputs and the turn rate: ``{"track_age", "track_confirmed",
+        "sigma_pos", "omega_t"}``."""
+        return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
+                "omega_t": self.omega_t if self.has_track else 0.0}
+
+    def estimate(self):
+        return self.imm.estimate() if self.imm.initialised else None
+
+    def snapshot(self):
+        i = self.imm
+        return ([(f.x.copy(), f.P.copy()) for f in i.filters], i._imm, None if i._imm is None else i._imm.mu.copy(),
+                i.initialised, i.since_accepted, i.rejections, self.hits)
+
+    def restore(self, snapshot):
+        filters, imm, mu, initialised, since, rejections, hits = snapshot
+        i = self.imm
+        for f, (x, P) in zip(i.filters, filters):
+            f.x, f.P = x.copy(), P.copy()
+        i._imm = imm
+        if imm is not None:
+            imm.mu = mu.copy()
+            imm._compute_state_estimate()
+        i.initialised, i.since_accepted, i.rejections, self.hits = initialised, since, rejections, hits
+
+    def predict(self, v, omega, T):
+        self.imm.predict(v, omega, T)
+
+    def update(self, z, R=None):
+        """One detection, as :meth:`~interception.ekf.TargetEKF.update`: the gate and the
+        clutter test on the combined prediction, then the IMM's update."""
+        if z is None:
+            return Update("missed", float("nan"))
+        i, c = self.imm, self.config
+        z = i._checked_z(z)
+        if R is not None and c.measurement != "cartesian":
+            raise ValueError("R must be None for range-bearing measurements (the noise model gives it)")
+        if not i.initialised or self.lost:
+            status = "reinitialised" if i.initialised else "initialised"
+            i._initialise(z, i._noise(R))
+            self.hits = 1
+            return Update(status, float("nan"))
+        _, _, nis = i.innovation(z, R)
+        _, S, best = i.gate_innovation(z, R)
+        bound = self._clutter + (2 * np.log(max(np.hypot(*z), 1e-3)) if c.measurement == "cartesian" else 0.0)
+        if best > c.gate or best + np.log(np.linalg.det(S)) > bound:
+            i.rejections += 1
+            return Update("rejected", nis)
+        since = i.since_accepted
+        result = i.update(z, R)
+        self.hits = 1 if since > c.confirm_window else min(self.hits + 1, c.confirm_hits)
+        return result

@@ -12,12 +12,16 @@ import functools
 import casadi as ca
 
 from . import generated as G
+from . import turning
 
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
+#: Inputs of the policy after the parameters: the person's estimated turn rate, rad/s
+#: (0: a straight walker, the goal of eq. 8 exactly as without it).
+TURN = ("omega_t",)
 #: Outputs of the policy.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "vt_norm", "distance", "bearing", "lambda",
            "horizon")
@@ -40,7 +44,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     latched stop, the track's state (``TRACK``: the time since its last
     accepted detection, s; 1 if it is confirmed, else 0; its position's
     standard deviation along the worst direction, m), and the parameters
-    named in ``PARAMETERS``. Outputs: ``OUTPUTS``.
+    named in ``PARAMETERS``, then the person's estimated turn rate
+    ``omega_t`` (rad/s; with 0 the goal is eq. 8's; otherwise, with the
+    derived prediction, it is predicted along the arc, see
+    :func:`turning_goal`). Outputs: ``OUTPUTS``.
 
     The track gate: the robot drives only while the track is confirmed, its
     age at most ``max_track_age``, its sigma_pos at most ``max_sigma_pos``
@@ -69,10 +76,14 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     latched = ca.SX.sym("stopped")
     track_age, confirmed, sigma_pos = (ca.SX.sym(n) for n in TRACK)
     p = {n: ca.SX.sym(n) for n in PARAMETERS}
+    omega_t = ca.SX.sym("omega_t")
     xi1, xi2, vtx, vty = state
 
-    g = predicted_goal({"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
-                        "omega_prev": previous[1], **p}, labels, prediction, goal, horizon)
+    inputs = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
+              "omega_prev": previous[1], **p}
+    g = predicted_goal(inputs, labels, prediction, goal, horizon)
+    if prediction == "target":  # a turning person: the goal along the arc
+        g = turning_goal(inputs, omega_t, g, labels, goal, horizon)
     e, alpha, theta_e, sigma, vt = (g[n] for n in ("e", "alpha", "theta_e", "sigma", "vt"))
     distance, bearing, tau = g["distance"], g["bearing"], g["tau"]
 
@@ -90,8 +101,9 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
     return ca.Function(
         f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
-        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values()], outputs,
-        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS], list(OUTPUTS),
+        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values(), omega_t], outputs,
+        ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS, *TURN],
+        list(OUTPUTS),
     )
 
 
@@ -140,6 +152,46 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
+
+
+def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go"):
+    """The goal of eq. (8) for a person turning at ``omega_t``, on casadi symbols.
+
+    ``x``: the policy's inputs by name; ``straight``: :func:`predicted_goal`'s
+    dict, returned unchanged where ``omega_t == 0`` (exactly, not in the
+    limit). Otherwise the point to predict (the person, or the stand-off
+    point, fixed in their walking frame and so turning with them,
+    ``turn_standoff_velocity``) moves on an arc: the horizon is the time to go
+    over the arc (:func:`~interception.turning.arc_time_to_go`) and the goal
+    the point there (``turn_predict``), its desired heading (eq. 12) that of
+    the person's velocity there. For a person who keeps turning at omega_t
+    the goal is then at rest in F_W, as for the straight walker.
+    """
+    xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
+    sigma_now = straight["sigma_now"]
+    if goal == "stand-off":
+        s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
+    else:
+        s1, s2 = xi1, xi2
+    u1, u2 = G.turn_standoff_velocity(xi1, xi2, vtx, vty, omega_t, s1, s2)
+    if horizon == "time-to-go":
+        tau = turning.arc_time_to_go()(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"])
+    else:
+        tau = x["tau"]
+    xs1, xs2, _, _ = G.turn_predict(s1, s2, u1, u2, omega_t, tau)
+    _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
+
+    coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
+    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
+    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+    slow = vt < x["v_walk_min"]
+    alpha = ca.if_else(slow, alpha0, alpha)
+    theta_e = ca.if_else(slow, theta_e0, theta_e)
+    sigma = ca.if_else(slow, sigma0, sigma)
+    arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
+           "vt": vt}
+    straight_walker = omega_t == 0
+    return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
 
 
 def envelope(x, v, omega, mode, omega_face):

@@ -25,6 +25,7 @@ from . import generated as G
 from . import validation as check
 from .camera import Camera, CameraConfig
 from .ekf import STATE, FilterConfig, TargetEKF, matrix
+from .imm import SENSING_MODELS, IMMConfig, TrackedIMM
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,13 @@ class EstimationConfig:
     filter: FilterConfig = field(default_factory=FilterConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     noise_from_camera: bool = True
+    #: the person's motion model: "cv" (eq. 7's EKF), "ct" (the turning walker's EKF) or
+    #: "imm" (both, :class:`~interception.imm.TrackedIMM`); with "ct" and "imm" the track
+    #: gives the policy the person's turn rate
+    model: str = "cv"
+
+    def __post_init__(self):
+        check.choice("model", self.model, SENSING_MODELS)
 
     def filter_config(self):
         """The filter's configuration, with the camera's noise model if so chosen."""
@@ -54,6 +62,13 @@ class EstimationConfig:
 
     def as_dict(self):
         return asdict(self)
+
+
+def _tracker(config):
+    """The filter of ``config.model``, with TargetEKF's interface."""
+    if config.model == "cv":
+        return TargetEKF(config.filter_config())
+    return TrackedIMM(IMMConfig(filter=config.filter_config(), models=("ct",) if config.model == "ct" else ("cv", "ct")))
 
 
 class _Step:
@@ -84,7 +99,7 @@ class CameraEKF:
     def reset(self, seed=None):
         """Start a new episode (the camera's Generator seeded with ``seed``, or the constructor's)."""
         seed = self.seed if seed is None else seed
-        self.ekf = TargetEKF(self.config.filter_config())
+        self.ekf = _tracker(self.config)
         self.camera = Camera(self.config.camera, seed)
         self._acquired = False
         self._steps = deque()

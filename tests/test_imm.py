@@ -166,3 +166,104 @@ def test_bad_input():
     f.update([3.0, 0.1])
     with pytest.raises(ValueError, match="tau"):
         f.predict_position(-1.0)
+
+
+# ---------------------------------------------------------------- in the closed loop's sensing
+from interception.ekf import TargetEKF  # noqa: E402
+from interception.imm import TrackedIMM  # noqa: E402
+from interception.sensing import CameraEKF, EstimationConfig  # noqa: E402
+from interception.walkers import UTurnWalker  # noqa: E402
+
+
+def test_tracked_imm_manages_the_track_as_the_ekf():
+    """Tentative, confirmed after confirm_hits, aged and lost exactly as TargetEKF on the same detections."""
+    rng = np.random.default_rng(2)
+    walker = StraightWalker(start=(4.0, -1.0), heading=1.0, speed=1.1)
+    ekf, imm = TargetEKF(CARTESIAN), TrackedIMM(IMMConfig(filter=CARTESIAN))
+    T = 1 / 15
+    for k in range(40):
+        if k:
+            ekf.predict(0.2, 0.1, T), imm.predict(0.2, 0.1, T)
+        z = walker.state(k * T)[0] + rng.normal(0.0, 0.05, 2) if k % 7 != 3 else None
+        assert ekf.update(z).status == imm.update(z).status
+        assert (ekf.confirmed, ekf.has_track, ekf.track_age) == (imm.confirmed, imm.has_track, imm.track_age)
+    for _ in range(50):  # no detections: the track ages, then is lost
+        ekf.predict(0.2, 0.1, T), imm.predict(0.2, 0.1, T)
+        assert (ekf.confirmed, ekf.lost, ekf.track()["track_age"]) == (imm.confirmed, imm.lost, imm.track()["track_age"])
+    assert imm.lost and imm.track()["omega_t"] == 0.0
+
+
+def test_tracked_imm_snapshot_replays_exactly():
+    """restore(snapshot) and the same steps again give the same estimate, bit for bit (late detections)."""
+    rng = np.random.default_rng(4)
+    walker = CircleWalker(start=(3.0, 1.0), speed=1.2, radius=3.0)
+    f = TrackedIMM(IMMConfig(filter=CARTESIAN))
+    zs = [walker.state(k * 0.1)[0] + rng.normal(0.0, 0.05, 2) for k in range(60)]
+    for k, z in enumerate(zs[:40]):
+        if k:
+            f.predict(0.0, 0.0, 0.1)
+        f.update(z)
+    saved = f.snapshot()
+
+    def forward():
+        for z in zs[40:]:
+            f.predict(0.3, -0.2, 0.1)
+            f.update(z)
+        return f.x, f.P, f.omega_t, f.imm.mu, f.track()
+
+    first = forward()
+    f.restore(saved)
+    again = forward()
+    for a, b in zip(first[:4], again[:4]):
+        np.testing.assert_array_equal(a, b)
+    assert first[4] == again[4]
+
+
+def _u_turn_losses(config, seeds, radius=1.0, speed=1.2):
+    """Track losses of the sensing's IMM over a U-turn at speed / radius rad/s, seen through the
+    camera's range-bearing noise at 15 Hz by a robot driving at 0.4 m/s."""
+    from interception.consistency import _detect, start
+
+    losses = 0
+    for seed in seeds:
+        walker = UTurnWalker(start=(0.0, 0.0), heading=0.0, speed=speed, turn_after=4.0, radius=radius)
+        rng = np.random.default_rng(seed)
+        f, pose, dt = TrackedIMM(config), start(walker), 1 / 15
+        for k in range(151):
+            if k:
+                f.predict(0.4, 0.0, dt)
+                pose = np.array([float(o) for o in G.unicycle_step(*pose, 0.4, 0.0, dt)])
+            p, u = walker.state(k * dt)
+            status = f.update(_detect(rng, [float(o) for o in G.relative_state(*pose, *p, *u)],
+                                      FilterConfig().noise)).status
+            losses += status == "reinitialised"
+    return losses
+
+
+def test_sharp_turn_keeps_the_track():
+    """A U-turn of 1 m radius at 1.2 m/s (1.2 rad/s, eight prior deviations): the IMM follows it
+    without losing the track, in each of 10 runs (it lost it in 6 of 10 with the gate on the combined
+    prediction and q_turn = 0.005)."""
+    assert _u_turn_losses(IMMConfig(), range(10)) == 0
+
+
+def test_camera_sensing_with_the_imm_gives_the_turn_rate():
+    walker = CircleWalker(start=(5.0, 2.0), heading=2.0, speed=1.2, radius=4.0)
+    sensing = CameraEKF(EstimationConfig(model="imm"), seed=1)
+    T = 0.02
+    for k in range(400):
+        p, u = walker.state(k * T)
+        sensing.estimate(k * T, (0.0, 0.0, 0.0), tuple(p), tuple(u), (0.0, 0.0), T)
+    track = sensing.track()
+    assert set(track) == {"track_age", "track_confirmed", "sigma_pos", "omega_t"}
+    imm = sensing.ekf.imm
+    w = imm.filters[1].x[4, 0]
+    assert w == pytest.approx(1.2 / 4.0, rel=0.25)  # the turning model's rate
+    assert imm.mu[1] > stationary(imm.config)[1]  # and the turning model the likelier one
+    assert track["omega_t"] == imm.mu[1] * w  # the policy's: weighted by its probability
+    assert "omega_t" not in CameraEKF(EstimationConfig(), seed=1).track()  # the straight EKF: eq. (8) as before
+
+
+def test_bad_sensing_model():
+    with pytest.raises(ValueError, match="model must be one of cv, ct, imm"):
+        EstimationConfig(model="kalman")

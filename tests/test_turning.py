@@ -228,3 +228,90 @@ def test_arc_time_to_go_is_finite_and_bounded(args):
 def test_meeting_residual_is_its_definition():
     xs = tr.predicted_position
     assert sp.expand(tr.meeting_residual - (xs.dot(xs) - (v_max * tau) ** 2)) == 0
+
+
+# ---------------------------------------------------------------- the policy's goal along the arc
+from interception import policy as pol  # noqa: E402
+from interception.controller import ControllerConfig, InterceptionController  # noqa: E402
+
+
+def _inputs(config, xi, track=(0.0, 1.0, 0.0)):
+    c = InterceptionController(config)
+    return {**dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), xi)), "v_prev": 0.0, "omega_prev": 0.0, "stopped": 0.0,
+            **dict(zip(pol.TRACK, track)), **dict(zip(pol.PARAMETERS, c.parameters))}
+
+
+@pytest.mark.parametrize("variant", [("consistent", "target", "stand-off", "time-to-go"),
+                                     ("consistent", "target", "person", "fixed"),
+                                     ("paper", "paper", "person", "fixed")])
+def test_policy_without_turn_is_the_straight_goal_exactly(variant):
+    """omega_t = 0 (the appended input's default) gives predicted_goal's goal and command, bit for bit."""
+    f = pol.policy(*variant)
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        xi = [*rng.uniform(-8, 8, 2), *rng.uniform(-1.5, 1.5, 2)]
+        x = _inputs(ControllerConfig(beta=float(rng.uniform(-1, 1))), xi)
+        out = f.call({**x, "omega_t": 0.0})
+        g = pol.predicted_goal({n: ca_dm(v) for n, v in x.items()}, *variant)
+        for name, key in (("e", "e"), ("alpha", "alpha"), ("theta_e", "theta_e"), ("sigma", "sigma"), ("horizon", "tau")):
+            assert float(out[name]) == float(g[key]), name
+        assert f.call(x)["v"] == out["v"]  # the input left out is 0
+
+
+def ca_dm(value):
+    import casadi as ca
+
+    return ca.DM(value)
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.6])
+@pytest.mark.parametrize("turn", [1, -1])
+def test_arc_goal_is_the_stand_off_point_where_the_circle_walker_will_be(turn, beta):
+    """With the true turn rate and a fixed horizon, the goal is the stand-off point of the
+    person tau later on their circle (the walker's own formula), seen from the robot now."""
+    import casadi as ca
+
+    walker = CircleWalker(start=(3.0, 2.0), heading=2.5, speed=1.3, radius=2.5, turn=turn)
+    config = ControllerConfig(beta=beta, horizon_mode="fixed", horizon=60)
+    pose = (0.5, -1.0, 0.4)
+    for t in (0.0, 1.7, 4.2):
+        p, u = walker.state(t)
+        xi = [float(o) for o in G.relative_state(*pose, *p, *u)]
+        x = {n: ca.DM(v) for n, v in _inputs(config, xi).items()}
+        straight = pol.predicted_goal(x, goal="stand-off", horizon="fixed")
+        g = pol.turning_goal(x, ca.DM(turn * 1.3 / 2.5), straight, goal="stand-off", horizon="fixed")
+        pf, uf = walker.state(t + config.tau)
+        xf = [float(o) for o in G.relative_state(*pose, *pf, *uf)]
+        sigma = float(G.error_coordinates(*xf, beta)[3])
+        s = [float(o) for o in G.standoff_point(xf[0], xf[1], sigma, config.d_stop + config.stop_margin)]
+        np.testing.assert_allclose([float(g["xs1"]), float(g["xs2"])], s, rtol=0, atol=1e-12)
+        assert float(g["sigma"]) == pytest.approx(sigma, abs=1e-12)
+
+
+def test_arc_goal_time_to_go_meets_the_goal():
+    """Over the time to go, a robot at v_plan covers the distance to the goal on the arc
+    (where they meet within tau_max; a person faster than v_plan may not be met)."""
+    import casadi as ca
+
+    config = ControllerConfig()
+    rng = np.random.default_rng(5)
+    met = 0
+    for _ in range(40):
+        xi = [*rng.uniform(3, 8, 1), *rng.uniform(-5, 5, 1), *rng.uniform(-1.2, 1.2, 2)]
+        x = {n: ca.DM(v) for n, v in _inputs(config, xi).items()}
+        w = ca.DM(rng.uniform(-0.8, 0.8))
+        g = pol.turning_goal(x, w, pol.predicted_goal(x))
+        tau = float(g["tau"])
+        assert 0 < tau <= config.tau_max
+        if tau < config.tau_max:
+            met += 1
+            assert math.hypot(float(g["xs1"]), float(g["xs2"])) == pytest.approx(config.v_plan * tau, abs=1e-6)
+    assert met >= 20
+
+
+def test_controller_turn_rate_out_of_range():
+    ctrl = InterceptionController()
+    with pytest.raises(ValueError, match=r"omega_t must be a finite number with \|omega_t\| <= 10 rad/s"):
+        ctrl(6.0, 3.0, 0.0, -1.2, omega_t=12.0)
+    with pytest.raises(ValueError, match="omega_t"):
+        ctrl(6.0, 3.0, 0.0, -1.2, omega_t=float("nan"))
