@@ -71,6 +71,9 @@ def variant(task):
     if not task.perfect and e.camera.latency != 0:
         raise ValueError(f"camera latency must be 0 for the batch engine (it does not replay late detections), "
                          f"got {e.camera.latency!r}")
+    if not task.perfect and e.model != "cv":
+        raise ValueError(f"the sensing's model must be 'cv' for the batch engine (it runs the constant-velocity "
+                         f"EKF), got {e.model!r}; run the episode with simulation.simulate")
     f = e.filter_config()
     return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement,
             "perfect" if task.perfect else "camera-ekf")

@@ -315,3 +315,38 @@ def test_controller_turn_rate_out_of_range():
         ctrl(6.0, 3.0, 0.0, -1.2, omega_t=12.0)
     with pytest.raises(ValueError, match="omega_t"):
         ctrl(6.0, 3.0, 0.0, -1.2, omega_t=float("nan"))
+
+
+class _KnownTurn:
+    """Perfect sensing that also gives the person's true turn rate (the circle walker's)."""
+
+    def __init__(self, rate):
+        from interception.simulation import PerfectSensing
+
+        self._perfect, self.rate = PerfectSensing(), rate
+
+    def reset(self, seed=None):
+        pass
+
+    def estimate(self, *args):
+        return self._perfect.estimate(*args)
+
+    def track(self):
+        return {**self._perfect.track(), "omega_t": self.rate}
+
+    def summary(self):
+        return {"sensing": "perfect, with the turn rate"}
+
+
+def test_the_arc_goal_meets_the_circle_walker_at_the_right_angle():
+    """Table I's circle walker (10 m radius at 1.2 m/s, turning right) with exact sensing: given its
+    turn rate, the robot arrives facing the person from the specified angle (beta = 0) to within a
+    degree, where the straight prediction misses by several."""
+    from interception import scenarios, simulation
+
+    s = scenarios.get("circle")
+    rate = s.walker.turn * s.walker.speed / s.walker.radius
+    straight = simulation.simulate(s).metrics
+    arc = simulation.simulate(s, sensing=_KnownTurn(rate)).metrics
+    assert straight["arrived"] and arc["arrived"]
+    assert abs(arc["approach_angle_error_deg"]) < 1.0 < abs(straight["approach_angle_error_deg"]) / 3
