@@ -376,10 +376,7 @@ def _simulate(args):
     config = scenario.controller.replace(**changes)
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
-    if args.prediction_model != "cv":
-        if args.perfect_sensing:
-            raise ValueError(f"--prediction-model {args.prediction_model} is the camera's estimator; it cannot be "
-                             "used with --perfect-sensing")
+    if _prediction_model(args) != "cv":
         scenario = scenario.replace(estimation=scenario.estimation.replace(model=args.prediction_model))
     if args.occlude:
         if args.perfect_sensing:
@@ -474,12 +471,20 @@ def _fmt(x, spec):
     return "n/a" if x is None or not math.isfinite(x) else format(x, spec)
 
 
+def _prediction_model(args):
+    """--prediction-model, refused with --perfect-sensing (it names the camera's estimator)."""
+    if args.perfect_sensing and args.prediction_model != "cv":
+        raise ValueError(f"--prediction-model {args.prediction_model} is the camera's estimator; it cannot be "
+                         "used with --perfect-sensing")
+    return args.prediction_model
+
+
 def _table(args):
     from . import experiments
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
     rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
-                               progress=not args.quiet, model=args.prediction_model)
+                               progress=not args.quiet, model=_prediction_model(args))
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -501,7 +506,7 @@ def _pedestrians(args):
     pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
                                           processes=args.processes, frame_period=args.frame_period,
-                                          progress=not args.quiet, model=args.prediction_model)
+                                          progress=not args.quiet, model=_prediction_model(args))
     if args.json:
         print(json.dumps(_finite(report), indent=2))
     else:

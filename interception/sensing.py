@@ -250,4 +250,5 @@ class CameraEKF:
             "tracked_fraction": float(np.mean(tracked)) if len(tracked) else 0.0,
             "confirmed_fraction": float(np.mean(h["confirmed"])) if len(tracked) else 0.0,
             "occluded": counts["occluded"],
+            "model": self.config.model,
         }

@@ -350,3 +350,17 @@ def test_the_arc_goal_meets_the_circle_walker_at_the_right_angle():
     arc = simulation.simulate(s, sensing=_KnownTurn(rate)).metrics
     assert straight["arrived"] and arc["arrived"]
     assert abs(arc["approach_angle_error_deg"]) < 1.0 < abs(straight["approach_angle_error_deg"]) / 3
+
+
+def test_prediction_model_on_the_command_line(capsys):
+    import json
+
+    from interception.cli import main
+
+    assert main(["simulate", "--target", "circle", "--prediction-model", "imm", "--duration", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["estimation"]["model"] == "imm"
+    assert main(["simulate", "--prediction-model", "ct", "--perfect-sensing"]) == 2
+    assert "--prediction-model ct is the camera's estimator" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["table", "--prediction-model", "kalman"])
+    assert "invalid choice: 'kalman'" in capsys.readouterr().err
