@@ -194,6 +194,8 @@ NO_BEARING = 1e9
 MAX_POSITION = 1e4
 #: The largest |vtx_R|, |vty_R| the controller takes, m/s: twice a sprinter's speed.
 MAX_SPEED = 20.0
+#: The largest |omega_t| the controller takes, rad/s: a person spinning on the spot.
+MAX_TURN_RATE = 10.0
 
 
 @dataclass
@@ -239,7 +241,7 @@ class InterceptionController:
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
                             float(bool(c.allow_reverse))]
-        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM))
+        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN))
 
     @property
     def parameters(self):
@@ -253,7 +255,7 @@ class InterceptionController:
         self._stopped = False
 
     def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 reacquire_bearing=NO_BEARING):
+                 reacquire_bearing=NO_BEARING, omega_t=0.0):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
@@ -261,6 +263,9 @@ class InterceptionController:
         re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
         beyond +-pi: none, the estimate's) describe the track, as
         :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
+        ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
+        a turning walker's filter gives it (:class:`~interception.imm.TrackedIMM`); 0, the default,
+        predicts straight (eq. 8).
 
         Raises
         ------
@@ -275,7 +280,8 @@ class InterceptionController:
         track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
                  check.number("sigma_pos", sigma_pos, low=0.0))
         aim = check.number("reacquire_bearing", reacquire_bearing)
-        out = self._fast(*state, *self._last, float(self._stopped), *track, aim)  # the parameters are set once
+        turn = _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s")
+        out = self._fast(*state, *self._last, float(self._stopped), *track, aim, turn)  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"

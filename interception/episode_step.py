@@ -325,7 +325,7 @@ def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizo
     policy = _policy.policy(labels, prediction, goal, horizon) if controller is None else controller
     x = dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), ca.vertsplit(estimate)))
     x.update(v_prev=last[0], omega_prev=last[1], stopped=arrived, **dict(zip(_policy.TRACK, ca.vertsplit(track))),
-             reacquire_bearing=aim)
+             reacquire_bearing=aim, omega_t=0)  # omega_t: the constant-velocity EKF, straight
     x.update({n: p[n] for n in _policy.PARAMETERS})
     unknown = set(policy.name_in()) - set(x)
     if unknown:

@@ -76,16 +76,17 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order: on the batch
     engine (the same figures), or with :func:`run_many` where a camera has
-    latency (the batch engine does not replay late detections)."""
+    latency or a sensing model other than ``cv`` (the batch engine neither replays
+    late detections nor runs the IMM)."""
     tasks = list(tasks)
-    if all(perfect or s.estimation.camera.latency == 0 for s, _, perfect in tasks):
+    if all(perfect or (s.estimation.camera.latency == 0 and s.estimation.model == "cv") for s, _, perfect in tasks):
         return batch.run(tasks, processes=processes, progress=progress, label=label)
     return run_many(tasks, processes, label, progress)
 
 
 # ---------------------------------------------------------------- Table I
 def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perfect=False,
-            processes=PROCESSES, progress=True):
+            processes=PROCESSES, progress=True, model="cv"):
     """Table I over ``seeds`` seeded runs per row (seeds 0 .. seeds-1, the same
     for every row, so the comparisons are paired).
 
@@ -101,7 +102,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {d!r}")
     keys, tasks = [], []
     for walker in walkers:
-        scenario = scenarios.get(walker)
+        scenario = _with_model(scenarios.get(walker), model)
         for design in designs:
             for prediction in (True, False):
                 config = DESIGNS[design](scenario.controller).replace(predict=prediction)
@@ -138,6 +139,11 @@ def _interval(mean, runs, key):
     """[low, high] of the 95 % interval of the mean |runs[key]| (Student t); None for fewer than 2."""
     m, half = mean_ci(None if r[key] is None else abs(r[key]) for r in runs)
     return None if half is None else [m - half, m + half]
+
+
+def _with_model(scenario, model):
+    """``scenario`` with its sensing's model of the person's motion set to ``model``."""
+    return scenario.replace(estimation=scenario.estimation.replace(model=model))
 
 
 def claim(rows):
@@ -216,11 +222,12 @@ def table_text(rows, markdown=False):
 
 # ---------------------------------------------------------------- pedestrians
 def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES, progress=True,
-                     frame_period=None):
+                     frame_period=None, model="cv"):
     """Every person of an ``obsmat`` file (or shipped recording, by name) whose
     track lasts ``min_duration`` s or more, intercepted from the
     recorded-person start (seed = person id); the file's clock inferred, or
-    ``frame_period`` s per frame.
+    ``frame_period`` s per frame; ``model``: the sensing's model of the
+    person's motion (``EstimationConfig.model``).
 
     Returns ``{"file", "frame_period_s", "clock", "episodes", "success_rate", "min_distance_m",
     "arrival_time_s": distribution, "approach_angle_error_deg": distribution,
@@ -233,7 +240,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     ids = pedestrians.people(path, min_duration, frame_period)
     recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration, frame_period=frame_period)
                 for p in ids)
-    tasks = [(s, s.controller, perfect) for s in recorded]
+    tasks = [(s, s.controller, perfect) for s in map(lambda s: _with_model(s, model), recorded)]
     results = run_tasks(tasks, processes, os.path.basename(str(path)), progress)
     summary = metrics.aggregate(results)
     people = []

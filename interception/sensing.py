@@ -28,6 +28,7 @@ from . import generated as G
 from . import validation as check
 from .camera import Camera, CameraConfig, view_limit
 from .ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
+from .imm import SENSING_MODELS, IMMConfig, TrackedIMM
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,13 @@ class EstimationConfig:
     filter: FilterConfig = field(default_factory=FilterConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     noise_from_camera: bool = True
+    #: the person's motion model: "cv" (eq. 7's EKF), "ct" (the turning walker's EKF) or
+    #: "imm" (both, :class:`~interception.imm.TrackedIMM`); with "ct" and "imm" the track
+    #: gives the policy the person's turn rate
+    model: str = "cv"
+
+    def __post_init__(self):
+        check.choice("model", self.model, SENSING_MODELS)
 
     def filter_config(self):
         """The filter's configuration, with the camera's noise model if so chosen."""
@@ -57,6 +65,14 @@ class EstimationConfig:
 
     def as_dict(self):
         return asdict(self)
+
+
+def _tracker(config, fast=False):
+    """The filter of ``config.model``, with TargetEKF's interface (``fast``: the
+    constant-velocity EKF through the generated steps, :class:`~interception.ekf.FastTargetEKF`)."""
+    if config.model == "cv":
+        return (FastTargetEKF if fast else TargetEKF)(config.filter_config())
+    return TrackedIMM(IMMConfig(filter=config.filter_config(), models=("ct",) if config.model == "ct" else ("cv", "ct")))
 
 
 class _Step:
@@ -90,7 +106,7 @@ class CameraEKF:
     def reset(self, seed=None):
         """Start a new episode (the camera's Generator seeded with ``seed``, or the constructor's)."""
         seed = self.seed if seed is None else seed
-        self.ekf = (FastTargetEKF if self.fast else TargetEKF)(self.config.filter_config())
+        self.ekf = _tracker(self.config, self.fast)
         self.camera = Camera(self.config.camera, seed)
         self._acquired = False
         self._steps = deque()
@@ -248,4 +264,5 @@ class CameraEKF:
             "tracked_fraction": float(np.mean(tracked)) if len(tracked) else 0.0,
             "confirmed_fraction": float(np.mean(h["confirmed"])) if len(tracked) else 0.0,
             "occluded": counts["occluded"],
+            "model": self.config.model,
         }
