@@ -249,17 +249,22 @@ def test_the_derivatives_along_the_held_flow_are_those_of_the_rate():
             assert abs(d2(*x) - fd2) <= 1e-6 * (1 + abs(fd2))
 
 
+_HELD = sp.lambdify(_ARGS, [S.held["v"], S.held["omega"]], "math")
+_REACH = lambdify_arb(S.reach_args, list(S.reach))
+_MOVED = sp.lambdify(_ARGS, list(S.moved_and_held), "mpmath")
+
+
 @settings(max_examples=examples(40))
 @given(e=st.floats(0.05, 10), al=st.floats(-3.1, 3.1), th=st.floats(-3.1, 3.1), vt=st.floats(0, 2),
        t=st.floats(1e-4, 0.15), frac=st.floats(0, 1))
 def test_the_errors_after_a_sample_lie_within_the_reach(e, al, th, vt, t, frac):
     """The a priori enclosure of the errors within t of the sample contains the exact flow's errors."""
     params = (1.5, 6.0, 1.0, 1.5)
-    held = sp.lambdify(_ARGS, [S.held["v"], S.held["omega"]], "math")(e, al, th, vt, 0.0, *params)
-    reach = lambdify_arb(S.reach_args, list(S.reach))(e, *held, t)
+    held = _HELD(e, al, th, vt, 0.0, *params)
+    reach = _REACH(e, *held, t)
     assume(all(r.is_finite() for r in reach))
     with mpmath.workdps(30):
-        after = sp.lambdify(_ARGS, list(S.moved_and_held), "mpmath")(e, al, th, vt, frac * t, *params)[:3]
+        after = _MOVED(e, al, th, vt, frac * t, *params)[:3]
     for x0, x1, r in zip((e, al, th), after, reach):
         assert abs(float(x1) - x0) <= float(r.upper()) + 1e-12
 

@@ -22,7 +22,7 @@ from .enclose import tight
 
 #: Quick (CI) and thorough budgets.
 BUDGETS = {
-    "quick": {"period_boxes": 40_000, "period_depth": 32, "period_targets": (0.02,), "period_gains": (),
+    "quick": {"period_boxes": 60_000, "period_depth": 32, "period_targets": (0.02,), "period_gains": (),
               "period_gain_targets": (), "level_boxes": 4_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
                                                                      (1.5, 3.0), (1.5, 12.0)),
               "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05),
