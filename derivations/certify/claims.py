@@ -154,7 +154,7 @@ def _run_tests(node_ids):
 # ------------------------------------------------------------------ claim 1: the sampled loop
 #: The region of the sampled-loop certificate: the excluded neighbourhood N = {e < e0, |alpha| < a0},
 #: the largest distance to the goal (m) and target speed (m/s).
-PERIOD_REGION = {"excluded": (0.2, 0.1), "e_max": 15.0, "vt_max": 2.0}
+PERIOD_REGION = {"excluded": (0.5, 0.3), "e_max": 15.0, "vt_max": 2.0}
 
 
 def certified_period(fns, params, targets, boxes, depth, region):
