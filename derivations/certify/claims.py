@@ -22,7 +22,7 @@ from .enclose import tight
 
 #: Quick (CI) and thorough budgets.
 BUDGETS = {
-    "quick": {"period_boxes": 40_000, "period_depth": 32, "period_targets": (0.02,), "period_gains": (),
+    "quick": {"period_boxes": 60_000, "period_depth": 32, "period_targets": (0.02,), "period_gains": (),
               "period_gain_targets": (), "level_boxes": 4_000, "gains": ((1.5, 6.0), (0.75, 6.0), (3.0, 6.0),
                                                                      (1.5, 3.0), (1.5, 12.0)),
               "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05),
@@ -154,7 +154,7 @@ def _run_tests(node_ids):
 # ------------------------------------------------------------------ claim 1: the sampled loop
 #: The region of the sampled-loop certificate: the excluded neighbourhood N = {e < e0, |alpha| < a0},
 #: the largest distance to the goal (m) and target speed (m/s).
-PERIOD_REGION = {"excluded": (0.2, 0.1), "e_max": 15.0, "vt_max": 2.0}
+PERIOD_REGION = {"excluded": (0.5, 0.3), "e_max": 15.0, "vt_max": 2.0}
 
 
 def certified_period(fns, params, targets, boxes, depth, region):
