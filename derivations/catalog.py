@@ -358,3 +358,18 @@ SPECS = SPECS + (
 )
 
 BY_NAME = {s.name: s for s in SPECS}
+
+# ---------------------------------------------------------------- a person not seen
+from . import unseen  # noqa: E402  (appended)
+
+SPECS = SPECS + (
+    Spec("unseen_clearance", "the clearance of a person not seen",
+         "The clearance the robot may use when the person was last seen `a` seconds ago: d - d_stop - "
+         "v_h max(a - a_0, 0), the worst case for a person who closes on the robot at up to v_h faster than "
+         "estimated while unseen beyond the nominal interval a_0 between detections.",
+         (_p("d", unseen.distance, "m"), _p("d_stop", unseen.d_stop, "m"), _p("track_age", unseen.age, "s"),
+          _p("v_person_max", unseen.v_h, "m/s"), _p("unseen_after", unseen.a0, "s")),
+         (_p("x_unseen", unseen.unseen_clearance, "m"),)),
+)
+
+BY_NAME = {s.name: s for s in SPECS}

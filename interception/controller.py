@@ -125,6 +125,13 @@ class ControllerConfig:
     alpha_max: float = np.inf
     #: whether the robot may drive backwards (v < 0)
     allow_reverse: bool = True
+    #: the fastest a person may close on the robot beyond their estimated velocity while
+    #: unseen, m/s (a brisk walk): the brake limit acts on the clearance such a person
+    #: may have left after track_age - unseen_after s unseen (generated ``unseen_clearance``)
+    v_person_max: float = 2.0
+    #: the nominal interval between detections, which the estimate's error covers, s
+    #: (one to two frames of the default 15 Hz camera)
+    unseen_after: float = 0.1
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -156,6 +163,8 @@ class ControllerConfig:
                     and value > 0):  # inf allowed: no limit
                 raise ValueError(f"{name} must be a number > 0 (inf for no limit), got {value!r}")
         check.choice("allow_reverse", self.allow_reverse, (True, False))
+        check.number("v_person_max", self.v_person_max, low=0.0)
+        check.number("unseen_after", self.unseen_after, low=0.0)
 
     @property
     def tau(self):
@@ -240,7 +249,7 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
-                            float(bool(c.allow_reverse))]
+                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after]
         self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN))
 
     @property

@@ -17,7 +17,7 @@ from . import turning
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit",
-              "a_max", "alpha_max", "allow_reverse")
+              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
@@ -223,7 +223,12 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     ``arrival_widening`` (the lag of eq. 14 and the brake limit's, see
     ``derivations/arrival.py``), so that a robot trailing them arrives; and the
     speed limit near the person includes the generated ``stopping_speed``, from
-    which braking at ``a_max`` still stops outside d_stop.
+    which braking at ``a_max`` still stops outside d_stop. Both act on the
+    generated ``unseen_clearance`` (``derivations/unseen.py``): the clearance a
+    person last seen ``track_age`` s ago may have left, had they closed on the
+    robot at up to ``v_person_max`` faster than estimated while unseen beyond
+    ``unseen_after``; where it is used up the approach stands still (v = omega
+    = 0, the common factor 0).
     """
     p = x  # the parameters among them, by name
     latched, track_age, confirmed, sigma_pos = x["stopped"], x["track_age"], x["track_confirmed"], x["sigma_pos"]
@@ -263,15 +268,24 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # and (brake T < 1) never covers the remaining clearance within one sample.
     # With a deceleration limit, also no faster than braking at a_max can stand from
     # before the person, walking on towards the robot, uses up the clearance.
-    clearance = distance - p["d_stop"]
+    # The clearance is the worst case for a person not seen for track_age: one who
+    # closed on the robot at up to v_person_max faster than estimated while unseen
+    # (generated unseen_clearance; d - d_stop on a fresh track).
+    clearance = G.unseen_clearance(distance, p["d_stop"], track_age, p["v_person_max"], p["unseen_after"])
     approach = ca.fmax(-(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9), 0)
     # (the clearance less stop_margin, the allowance for the estimate's error: braking is
     # planned on the estimated distance, which may be that much too long)
     v_stop = G.stopping_speed(ca.fmax(clearance - p["stop_margin"], 0), approach, p["T"], p["a_max"])
-    v_limit = ca.fmin(p["v_max"], ca.fmax(ca.fmin(p["brake"] * clearance, v_stop), 1e-9))
+    room = ca.fmin(p["brake"] * clearance, v_stop)
+    v_limit = ca.fmin(p["v_max"], ca.fmax(room, 1e-9))
     # One common factor keeps V_dot <= 0 (eq. 18 is linear in v and omega); it
     # changes the speed along the path, not the path.
     v, omega, lam = G.saturate(v, omega, v_limit, p["omega_max"])
+    # With no room left (the clearance used up) the approach stands still: the
+    # common factor 0 exactly, not the floor that keeps the saturation defined.
+    standstill = ca.logic_and(ca.logic_not(halt), room <= 0)
+    v = ca.if_else(standstill, 0, v)
+    omega = ca.if_else(standstill, 0, omega)
 
     # The track gate: one more common factor; shut, the robot stands and turns
     # towards reacquire_bearing (a fresh track's, or the last confirmed one) to

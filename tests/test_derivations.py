@@ -295,3 +295,13 @@ def test_approach_error_zero_on_the_ray():
     values = {r: 2, speed: sp.Rational(13, 10), chi: sp.Rational(7, 10), beta: sp.Rational(-4, 10), x_t: 1, y_t: -3}
     assert abs(float(err.subs(values).subs(offset, 0))) < 1e-15
     assert float(err.subs(values).subs(offset, sp.Rational(3, 10))) == pytest.approx(0.3, abs=1e-15)
+
+
+def test_the_unseen_clearance_is_the_clearance_on_a_fresh_track_and_the_worst_case_after():
+    from derivations import unseen
+
+    assert unseen.fresh_identity() == 0
+    assert unseen.worst_case_identity() == 0
+    # before a_0 nothing is charged
+    early = unseen.unseen_clearance.subs({unseen.age: 0, unseen.a0: 0.1, unseen.distance: 2, unseen.d_stop: 1})
+    assert early == 1

@@ -472,3 +472,38 @@ def test_sigma_pos_is_the_square_root_of_the_largest_eigenvalue(a, b, c, floor):
     P = L @ L.T + floor * np.eye(2)
     want = math.sqrt(np.linalg.eigvalsh(P)[-1])
     assert float(G.position_deviation(P[0, 0], P[0, 1], P[1, 1])) == pytest.approx(want, rel=1e-9)
+
+
+# ---------------------------------------------------------------- a person who walks while unseen
+#: (seed, occlusion start, length, p_outlier, pause): a person who stops and walks on
+#: towards the robot while the camera sees nothing. On a track the robot coasted on
+#: for up to max_track_age, it drove on towards a person it could not see and came
+#: within 0.77, 0.91, 0.49 and 0.83 m of them while still closing.
+UNSEEN_WALKERS = [(5972, 6.62, 1.28, 0.039, 1.23), (2390, 7.37, 1.96, 0.072, 1.71),
+                  (4804, 6.93, 3.29, 0.087, 1.35), (3868, 7.11, 4.25, 0.095, 1.5)]
+
+
+@pytest.mark.parametrize("case", UNSEEN_WALKERS, ids=lambda c: f"seed{c[0]}")
+def test_the_robot_never_closes_on_a_person_who_walked_while_unseen(case, engine):
+    seed, start, length, p_outlier, pause = case
+    base = stop_abruptly(scenarios.get("straight").replace(seed=seed), pause)
+    e = base.estimation
+    scenario = base.replace(estimation=e.replace(camera=e.camera.replace(p_outlier=p_outlier,
+                                                                         occlusions=((start, start + length),))))
+    [r] = batch.run([(scenario, None, False)], engine)
+    assert_safe(r)
+
+
+def test_the_brake_acts_on_the_clearance_an_unseen_person_may_have_left():
+    """d - d_stop less v_person_max (track_age - unseen_after): a person estimated
+    1.5 m away and standing, last seen 0.3 s ago, may be 1.5 - 2.0 x 0.2 = 1.1 m
+    away, so the robot closes no faster than brake x 0.1 m, where eq. (14) asks for
+    k1 x 0.4 m on a fresh track; last seen 0.4 s ago the
+    clearance is used up and the approach stands still, v and omega exactly 0."""
+    config = ControllerConfig()
+    fresh = InterceptionController(config)(1.5, 0.0, 0.0, 0.0, track_age=0.0)
+    old = InterceptionController(config)(1.5, 0.0, 0.0, 0.0, track_age=0.3)
+    older = InterceptionController(config)(1.5, 0.0, 0.0, 0.0, track_age=0.4)
+    assert fresh.v == pytest.approx(config.k1 * (1.5 - config.d_stop - config.stop_margin))  # eq. (14), unlimited
+    assert 0 < old.v <= config.brake * (0.5 - config.v_person_max * (0.3 - config.unseen_after)) + 1e-12 < fresh.v
+    assert (older.v, older.omega) == (0.0, 0.0) and older.mode == "approach"
