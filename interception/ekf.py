@@ -193,7 +193,57 @@ class _Filter(ExtendedKalmanFilter):
         self.x = self.x_next
 
 
-class TargetEKF:
+class TrackMemory:
+    """Where a track was last confirmed, for the camera and the re-acquire turn.
+
+    ``confirmed_position`` is where the last detection of a confirmed track put
+    the person, in F_R: moved with the robot's own motion only (generated
+    ``relative_step`` of a point at rest), never with the person's predicted
+    walk, so that a stale track points nowhere a coasting prediction went. The
+    filter that mixes this in has ``x`` (eq. 7's order), ``initialised``,
+    ``has_track``, ``confirmed``, ``config.confirm_window`` and ``_since()``.
+    """
+
+    confirmed_position = None
+
+    @property
+    def fresh(self):
+        """True when there is a track with an accepted detection at most
+        ``confirm_window`` ago: its estimate is worth pointing the camera at
+        (a confirmed track, or a tentative one that is still alive)."""
+        return self.has_track and self._since() <= self.config.confirm_window
+
+    @property
+    def confirmed_bearing(self):
+        """The bearing in F_R of :attr:`confirmed_position`, rad; ``NO_TRACK`` before
+        any track was confirmed."""
+        if self.confirmed_position is None:
+            return NO_TRACK
+        return float(G.measure_range_bearing(0.0, 0.0, *self.confirmed_position)[1])
+
+    @property
+    def reacquire_bearing(self):
+        """Where the camera points and the re-acquire turn aims, rad in F_R: the
+        estimate's bearing while the track is :attr:`fresh`, else (stale, or
+        lost) :attr:`confirmed_bearing`, never a coasting prediction's."""
+        if self.fresh or (self.initialised and self.confirmed_position is None):
+            return float(G.measure_range_bearing(*np.ravel(self.x)[:4])[1])
+        return self.confirmed_bearing
+
+    def _keep_confirmed(self):
+        """After an accepted detection: a confirmed track's position is the last confirmed one."""
+        if self.confirmed:
+            x = np.ravel(self.x)
+            self.confirmed_position = (float(x[2]), float(x[3]))
+
+    def _move_confirmed(self, v, omega, T):
+        """The stored position over T s of the robot's motion (v, omega): a point at rest in F_W."""
+        if self.confirmed_position is not None:
+            self.confirmed_position = tuple(float(o) for o in G.relative_step(0.0, 0.0, *self.confirmed_position,
+                                                                              v, omega, T)[2:])
+
+
+class TargetEKF(TrackMemory):
     """The extended Kalman filter of the person's state in F_R.
 
     Examples
@@ -238,6 +288,9 @@ class TargetEKF:
         """The state estimate [v_tx^R, v_ty^R, xi1, xi2] (a copy)."""
         return self._kf.x[:, 0].copy()
 
+    def _since(self):
+        return self.since_accepted
+
     @property
     def P(self):
         """The state covariance (a copy)."""
@@ -277,30 +330,6 @@ class TargetEKF:
             return NO_TRACK
         P = self._kf.P
         return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
-
-    @property
-    def fresh(self):
-        """True when there is a track with an accepted detection at most
-        ``confirm_window`` ago: its estimate is worth pointing the camera at
-        (a confirmed track, or a tentative one that is still alive)."""
-        return self.has_track and self.since_accepted <= self.config.confirm_window
-
-    @property
-    def confirmed_bearing(self):
-        """The bearing in F_R of :attr:`confirmed_position`, rad; ``NO_TRACK`` before
-        any track was confirmed."""
-        if self.confirmed_position is None:
-            return NO_TRACK
-        return float(G.measure_range_bearing(0.0, 0.0, *self.confirmed_position)[1])
-
-    @property
-    def reacquire_bearing(self):
-        """Where the camera points and the re-acquire turn aims, rad in F_R: the
-        estimate's bearing while the track is :attr:`fresh`, else (stale, or
-        lost) :attr:`confirmed_bearing`, never a coasting prediction's."""
-        if self.fresh or (self.initialised and self.confirmed_position is None):
-            return float(G.measure_range_bearing(*self._kf.x[:, 0])[1])
-        return self.confirmed_bearing
 
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as
@@ -352,9 +381,7 @@ class TargetEKF:
             return
         self._propagate(v, omega, T)
         self.since_accepted += T
-        if self.confirmed_position is not None:  # a point at rest in F_W, seen from the moving robot
-            self.confirmed_position = tuple(float(o) for o in G.relative_step(0.0, 0.0, *self.confirmed_position,
-                                                                              v, omega, T)[2:])
+        self._move_confirmed(v, omega, T)
 
     def _propagate(self, v, omega, T):
         """x and P over T: filterpy's predict with the generated step, F and Q."""
@@ -434,11 +461,6 @@ class TargetEKF:
             raise ValueError("the update would make P indefinite; it was not applied") from None
 
     # ------------------------------------------------------------ helpers
-    def _keep_confirmed(self):
-        """After an accepted detection: a confirmed track's position is the last confirmed one."""
-        if self.confirmed:
-            self.confirmed_position = (float(self._kf.x[2, 0]), float(self._kf.x[3, 0]))
-
     def _clutter_bound(self, z):
         """The clutter test's bound in the measurement's space: the clutter density
         is per m rad; per m^2 at depth rho it is smaller by rho (cartesian)."""

@@ -44,7 +44,7 @@ from filterpy.kalman import ExtendedKalmanFilter, IMMEstimator
 from . import ekf_step, turning
 from . import generated as G
 from . import validation as check
-from .ekf import NO_TRACK, FilterConfig, Update, covariance, detected_position, matrix
+from .ekf import NO_TRACK, FilterConfig, TrackMemory, Update, covariance, detected_position, matrix
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
 
@@ -309,7 +309,7 @@ class TurningIMM:
 SENSING_MODELS = ("cv", "ct", "imm")
 
 
-class TrackedIMM:
+class TrackedIMM(TrackMemory):
     """:class:`TurningIMM` with :class:`~interception.ekf.TargetEKF`'s interface
     and track management, for the closed loop's sensing.
 
@@ -328,7 +328,7 @@ class TrackedIMM:
     >>> t.update([4.0, 1.0]).status, t.confirmed
     ('initialised', False)
     >>> sorted(t.track())
-    ['omega_t', 'sigma_pos', 'track_age', 'track_confirmed']
+    ['omega_t', 'reacquire_bearing', 'sigma_pos', 'track_age', 'track_confirmed']
     """
 
     def __init__(self, config=None):
@@ -336,16 +336,21 @@ class TrackedIMM:
         self.config = self.imm.config.filter
         self._clutter = self.config.clutter
         self.hits = 0
+        self.confirmed_position = None
 
     def reset(self):
         """Forget the track."""
         self.imm.reset()
         self.hits = 0
+        self.confirmed_position = None
 
     # ------------------------------------------------------------ TargetEKF's interface
     @property
     def initialised(self):
         return self.imm.initialised
+
+    def _since(self):
+        return self.imm.since_accepted
 
     @property
     def x(self):
@@ -398,12 +403,13 @@ class TrackedIMM:
         if not self.has_track:
             raise ValueError("confirm: there is no track to confirm (update with a detection first)")
         self.hits = self.config.confirm_hits
+        self._keep_confirmed()
 
     def track(self):
         """The controller's track inputs and the turn rate: ``{"track_age", "track_confirmed",
-        "sigma_pos", "omega_t"}``."""
+        "sigma_pos", "reacquire_bearing", "omega_t"}``."""
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
-                "omega_t": self.omega_t if self.has_track else 0.0}
+                "reacquire_bearing": self.reacquire_bearing, "omega_t": self.omega_t if self.has_track else 0.0}
 
     def estimate(self):
         return self.imm.estimate() if self.imm.initialised else None
@@ -411,10 +417,10 @@ class TrackedIMM:
     def snapshot(self):
         i = self.imm
         return ([(f.x.copy(), f.P.copy()) for f in i.filters], i._imm, None if i._imm is None else i._imm.mu.copy(),
-                i.initialised, i.since_accepted, i.rejections, self.hits)
+                i.initialised, i.since_accepted, i.rejections, self.hits, self.confirmed_position)
 
     def restore(self, snapshot):
-        filters, imm, mu, initialised, since, rejections, hits = snapshot
+        filters, imm, mu, initialised, since, rejections, hits, self.confirmed_position = snapshot
         i = self.imm
         for f, (x, P) in zip(i.filters, filters):
             f.x, f.P = x.copy(), P.copy()
@@ -426,6 +432,7 @@ class TrackedIMM:
 
     def predict(self, v, omega, T):
         self.imm.predict(v, omega, T)
+        self._move_confirmed(v, omega, T)
 
     def update(self, z, R=None):
         """One detection, as :meth:`~interception.ekf.TargetEKF.update`: the gate and the
@@ -440,6 +447,7 @@ class TrackedIMM:
             status = "reinitialised" if i.initialised else "initialised"
             i._initialise(z, i._noise(R))
             self.hits = 1
+            self._keep_confirmed()
             return Update(status, float("nan"))
         _, _, nis = i.innovation(z, R)
         _, S, best = i.gate_innovation(z, R)
@@ -450,4 +458,5 @@ class TrackedIMM:
         since = i.since_accepted
         result = i.update(z, R)
         self.hits = 1 if since > c.confirm_window else min(self.hits + 1, c.confirm_hits)
+        self._keep_confirmed()
         return result
