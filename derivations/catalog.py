@@ -239,6 +239,30 @@ SPECS = SPECS + (
          "|xi + v_t^R tau| = v_max tau, clipped to tau_max; tau_max when there is none.",
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("tau_max", prediction.tau_max, "s")),
          (_p("tau", prediction.time_to_go, "s"),)),
+    Spec("goal_horizon", "(8), horizon",
+         "The horizon of the goal: the meeting time of time_to_go where a robot at v_max can meet the "
+         "target; else, while the target closes, the meeting time of the slowest robot that could meet "
+         "it, |xi|^2 / (-xi . v_t^R) (equal to the meeting time where that ceases to exist), and tau_max "
+         "when it does not close; clipped to tau_max: continuous in the estimate.",
+         RELATIVE + (_p("v_max", v_max, "m/s"), _p("tau_max", prediction.tau_max, "s")),
+         (_p("tau", prediction.goal_horizon, "s"),)),
+    Spec("walking_weight", "(12), slow walker",
+         "Weight of the walking direction in the desired heading: 0 below v_walk_min / 2, 1 from "
+         "v_walk_min, linear between.",
+         (RELATIVE[2], RELATIVE[3], _p("v_walk_min", prediction.v_walk_min, "m/s")),
+         (_p("w", prediction.walking_weight, ""),)),
+    Spec("blended_standoff_point", "(8), (12), slow walker",
+         "The stand-off point blended between the walking direction (weight w) and the line of sight, "
+         "and the desired heading of the blend.",
+         (RELATIVE[0], RELATIVE[1], _p("sigma_walk", prediction.sigma_walk, "rad"),
+          _p("sigma_sight", prediction.sigma_sight, "rad"), _p("w", prediction.walk_weight_symbol, ""),
+          _p("d_stop", prediction.d_standoff, "m")),
+         (_p("s1", prediction.blended_standoff_point[0], "m"), _p("s2", prediction.blended_standoff_point[1], "m"),
+          _p("sigma", prediction.blended_heading, "rad"))),
+    Spec("world_point", "(2)",
+         "A point given in F_R (the robot at pose x, y, theta) in F_W.",
+         POSE + (RELATIVE[0], RELATIVE[1]),
+         (_p("x_w", kinematics.frame_change[0], "m"), _p("y_w", kinematics.frame_change[1], "m"))),
     Spec("wrap_angle", "angles",
          "An angle wrapped to (-pi, pi].",
          (_p("angle", estimation.angle, "rad"),),

@@ -97,9 +97,12 @@ ERRATA = (
         "The proof covers a fixed goal; the predicted goal moves",
         paper=_matrix(es.paper_open_loop, ("e", "alpha", "theta_e")),
         derived=_matrix(es.moving_goal_rates, ("e", "alpha", "theta_e")),
-        code=("The controller uses eq. (14) as designed. By default it predicts over the time to go, which "
-              "keeps the goal of a constant-velocity walker at rest, inside the theorem; moving_goal_terms "
-              "gives the extra rates and the extra V_dot for a goal that moves (the paper's fixed horizon)."),
+        code=("The controller uses eq. (14) as designed. By default it predicts over the time to go: for a "
+              "constant-velocity walker the goal then moves at v_t (1 + dtau/dt), slowly but not at rest "
+              "(0.11 m/s on the straight walker with perfect sensing: dtau/dt is about -1.09, since the robot "
+              "closes at v_max, not v_plan, and tau is clipped), so Theorem 1 does not strictly cover it "
+              "either; moving_goal_terms gives the extra rates and the extra V_dot for a goal that moves "
+              "(small with the time to go, large with the paper's fixed horizon)."),
         test="tests/test_errata.py::test_moving_goal",
         explanation=(
             "Eq. (13) is derived for a goal at rest. A goal moving with velocity u in F_R and a desired "
@@ -165,8 +168,8 @@ ERRATA = ERRATA + (
         derived=pred.standoff_point + kin.vR * tau,
         code=("The default goal is the stand-off point d_stop in front of the predicted person, along the "
               "desired heading (standoff_point, then predict_goal), predicted over the time to go, so that "
-              "for a walker of constant velocity the goal is at rest (the case Theorem 1 covers). The "
-              "paper's goal (the person) and its fixed horizon n T stay selectable."),
+              "for a walker of constant velocity the goal moves slowly, at v_t (1 + dtau/dt) (the goal of "
+              "Theorem 1 is at rest). The paper's goal (the person) and its fixed horizon n T stay selectable."),
         test="tests/test_simulation.py::test_paper_goal_leaves_the_angle_uncontrolled",
         explanation=(
             "Theorem 1 drives e, alpha and theta_e to zero together, at the goal. The paper's goal is the "

@@ -65,3 +65,64 @@ time_to_go = sp.Piecewise(
     (sp.Min(2 * a0 / sp.Piecewise((_denominator, _catchable), (1, True)), tau_max), _catchable),
     (tau_max, True),
 )
+
+# ------------------------------------------------------------ the goal horizon
+# time_to_go leaps from the meeting time to tau_max where the meeting equation
+# loses its root (a target faster than the robot, D -> 0): the goal jumps by
+# |v_t| tau_max. The goal's horizon keeps the meeting time wherever it exists
+# and, where it does not, takes the meeting time of the slowest robot that
+# could still meet the target: the double root of the meeting equation at the
+# speed v_c with D(v_c) = 0. At v_c = v_max (the boundary) that is the meeting
+# time itself; it grows without bound as the target stops closing (a1 -> 0-),
+# where it joins tau_max, the horizon of a target that walks away.
+
+_v_c2 = sp.Symbol("v_c2", positive=True)  # v_c^2
+_critical = sp.solve(discriminant.subs(v_max, sp.sqrt(_v_c2)), _v_c2)
+assert len(_critical) == 1
+#: The meeting time at the critical speed v_c (the double root -a1 / (2 a2) at
+#: v_max = v_c): 2 a0 / (-a1) = |xi|^2 / (-xi . v_t^R), which does not depend
+#: on v_max. It is also the time at which the target crosses the line through
+#: the robot perpendicular to the line of sight.
+critical_meeting_time = sp.simplify((-a1 / (2 * a2)).subs(v_max, sp.sqrt(_critical[0])))
+assert sp.simplify(critical_meeting_time - 2 * a0 / (-a1)) == 0
+#: Its difference from the double root -a1 / (2 a2) at v_max: D / (2 a1 a2),
+#: zero on the boundary D = 0, where it is the meeting time.
+critical_minus_double_root = sp.factor(sp.together(critical_meeting_time + a1 / (2 * a2)))
+assert sp.simplify(critical_minus_double_root - discriminant / (2 * a1 * a2)) == 0
+#: The horizon of the goal: the meeting time (time_to_go) where a robot at
+#: v_max can meet the target; else the critical meeting time while the target
+#: closes (a1 < 0), and tau_max when it does not; clipped to tau_max. A
+#: continuous function of (xi, v_t^R). Divisions guarded as in time_to_go.
+goal_horizon = sp.Piecewise(
+    (0, a0 <= 0),
+    (sp.Min(2 * a0 / sp.Piecewise((_denominator, _catchable), (1, True)), tau_max), _catchable),
+    (sp.Min(2 * a0 / sp.Piecewise((-a1, a1 < 0), (1, True)), tau_max), a1 < 0),
+    (tau_max, True),
+)
+
+# ------------------------------------------------------- the slow-walker blend
+# A target slower than v_walk_min has no reliable walking direction; the
+# desired heading is then the line of sight. A switch at v_walk_min moves the
+# stand-off point by up to 2 d_stop in one step. No continuous heading can join
+# the two (the walking direction turns once round as v_t^R turns once round
+# near 0, the line of sight does not), but the stand-off point can: it is the
+# blend of the two stand-off points, with a weight that rises from 0 at
+# v_walk_min / 2 to 1 at v_walk_min (v_walk_min > 0).
+
+v_walk_min = sp.Symbol("v_walk_min", positive=True)
+sigma_walk, sigma_sight = sp.symbols("sigma_walk sigma_sight", real=True)
+walk_weight_symbol = sp.Symbol("w", nonnegative=True)
+_speed = sp.sqrt(kin.vR[0] ** 2 + kin.vR[1] ** 2)
+#: Weight of the walking direction: 0 below v_walk_min / 2, 1 from v_walk_min,
+#: linear between (Lipschitz in v_t^R with constant 2 / v_walk_min).
+walking_weight = sp.Min(sp.Max(2 * _speed / v_walk_min - 1, 0), 1)
+_blend = (walk_weight_symbol * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+          + (1 - walk_weight_symbol) * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)]))
+#: The blended stand-off point: w (stand-off along sigma_walk) + (1 - w)
+#: (stand-off along sigma_sight), at distance at most d_stop from the target.
+blended_standoff_point = kin.xi - d_standoff * _blend
+assert sp.simplify(blended_standoff_point.subs(walk_weight_symbol, 1)
+                   - standoff_point.subs(sigma, sigma_walk)) == sp.zeros(2, 1)
+#: The desired heading of the blend: the direction of the blended unit vectors
+#: (sigma_walk at w = 1, sigma_sight at w = 0).
+blended_heading = sp.atan2(_blend[1], _blend[0])

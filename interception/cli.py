@@ -326,7 +326,7 @@ def _compare(args):
 
 
 def _simulate(args):
-    from . import scenarios, simulation
+    from . import metrics, scenarios, simulation
     from .walkers import StandingPerson
 
     if args.plot:
@@ -383,6 +383,7 @@ def _simulate(args):
                          f"(d_stop {config.d_stop:g} m and its margins): nothing to intercept; "
                          "choose a smaller --d-stop or another --robot-start")
     report = dict(episode.metrics)
+    report["max_goal_step_m"] = metrics.max_goal_step(episode)
     if args.track is not None:
         from . import pedestrians
         report["frame_period_s"] = pedestrians.clock(args.track, args.frame_period).frame_period_s

@@ -252,3 +252,29 @@ def tracking_totals(results):
     moving = [m for m in moving if m is not None]
     return {"min_distance_robot_moving_m": min(moving) if moving else None,
             **{key: float(sum(r.get(key) or 0.0 for r in results)) for key in TRACKING_KEYS[1:]}}
+
+
+def goal_world(episode):
+    """The controller's goal at each step, in F_W (N, 2): the point at
+    distance e and bearing alpha from the robot (theta_e with the paper's
+    labels), placed by eq. (2)."""
+    e, alpha, theta_e, _ = np.asarray(episode.errors, float).T
+    bearing = theta_e if episode.config.labels == "paper" else alpha
+    g1, g2 = evaluate("range_bearing_position", e, bearing, 0.0, 0.0)[:2]
+    x, y, theta = np.asarray(episode.pose, float).T
+    return np.column_stack([np.asarray(o, float).ravel() for o in evaluate("world_point", x, y, theta, g1, g2)])
+
+
+def max_goal_step(episode):
+    """``max_goal_step_m``: the largest change of the predicted goal in F_W
+    between consecutive control steps, both with a confirmed track, up to the
+    arrival (afterwards the person is held still and the goal is no longer
+    predicted); None if there is no such pair."""
+    k = len(episode.t) if episode.arrival_index is None else episode.arrival_index + 1
+    track = episode.track if episode.track is not None else np.tile([0.0, 1.0, 0.0], (len(episode.t), 1))
+    confirmed = np.asarray(track, float)[:k, 1] > 0.5
+    pairs = confirmed[1:] & confirmed[:-1]
+    if not pairs.any():
+        return None
+    steps = np.hypot(*np.diff(goal_world(episode)[:k], axis=0).T)
+    return float(np.max(steps[pairs]))

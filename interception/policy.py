@@ -109,15 +109,18 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     # The point to predict: the person, or the stand-off point in front of
     # them (sigma of eq. 12 depends on the target velocity only; for a target
     # with no walking direction, the line of sight).
-    distance, bearing, _, sigma_now, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_now)
-    if goal == "stand-off":
-        # where the robot will stop: d_stop widened by the margin for sensing error
-        s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
-    else:
+    distance, bearing, _, sigma_walk, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
+    # The walking direction's weight rises from 0 at v_walk_min / 2 to 1 at
+    # v_walk_min: the stand-off point is a blend, continuous in the estimate.
+    w = G.walking_weight(vtx, vty, x["v_walk_min"])
+    # where the robot will stop: d_stop widened by the margin for sensing error
+    d = x["d_stop"] + x["stop_margin"] if goal == "stand-off" else 0
+    s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d)
+    if goal != "stand-off":
         s1, s2 = xi1, xi2
     if horizon == "time-to-go":
-        tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
+        # the meeting time, or where there is none that of the slowest robot that could meet: continuous
+        tau = G.goal_horizon(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
     else:
         tau = x["tau"]
 
@@ -129,14 +132,14 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
 
     # Eqs. (10)-(12). A target slower than v_walk_min has no reliable walking
     # direction: the desired heading is then the line of sight (as if it walked
-    # straight at the robot, beta = 0), so the robot approaches it directly.
+    # straight at the robot, beta = 0), so the robot approaches it directly;
+    # between v_walk_min / 2 and v_walk_min the heading of the blend.
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
-    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-    slow = vt < x["v_walk_min"]
-    alpha = ca.if_else(slow, alpha0, alpha)
-    theta_e = ca.if_else(slow, theta_e0, theta_e)
-    sigma = ca.if_else(slow, sigma0, sigma)
+    e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
+    _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing
+    sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w, 0)[2]
+    # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
+    _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}

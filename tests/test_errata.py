@@ -198,6 +198,22 @@ def test_moving_goal():
         assert abs(measured[k] - want) < 1e-25, k
     printed = _printed_13(_consistent_point(POSE, GOAL), COMMAND)
     assert max(abs(measured[k] - printed[k]) for k in ("e", "alpha", "theta_e")) > 0.1
+    # The time-to-go goal of a constant-velocity walker is not at rest: it moves
+    # at v_t (1 + dtau/dt), and dtau/dt is not -1 (the robot closes at v_max).
+    import numpy as np
+    from interception import metrics, scenarios, simulation
+    from interception.controller import InterceptionController
+
+    s = scenarios.get("straight")
+    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    k = ep.arrival_index
+    t, goal = ep.t[:k], metrics.goal_world(ep)[:k]
+    ctrl = InterceptionController(s.controller)
+    tau = np.array([ctrl(*ep.estimate[j]).horizon for j in range(k)])
+    speed = np.hypot(*np.gradient(goal, t, axis=0).T)
+    claimed = np.hypot(*ep.person_velocity[:k].T) * np.abs(1 + np.gradient(tau, t))
+    np.testing.assert_allclose(speed, claimed, atol=1e-9)
+    assert 0.05 < np.median(speed) < 0.2 and np.median(np.gradient(tau, t)) < -1.05
 
 
 # ---------------------------------------------------------------- (23)
