@@ -241,14 +241,13 @@ SPECS = SPECS + (
          (_p("tau", prediction.time_to_go, "s"),)),
     Spec("goal_horizon", "(8), horizon",
          "The horizon of the goal: the meeting time of time_to_go where a robot at v_max can meet the "
-         "target; else, while the target closes, the meeting time of the slowest robot that could meet "
-         "it, |xi|^2 / (-xi . v_t^R) (equal to the meeting time where that ceases to exist), and tau_max "
-         "when it does not close; clipped to tau_max: continuous in the estimate.",
+         "target, else the least-lag time sqrt(a0 / a2) (the minimiser of f(tau) / tau, equal to the "
+         "meeting time where that ceases to exist), clipped to tau_max: continuous in the estimate.",
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("tau_max", prediction.tau_max, "s")),
          (_p("tau", prediction.goal_horizon, "s"),)),
     Spec("walking_weight", "(12), slow walker",
-         "Weight of the walking direction in the desired heading: 0 below v_walk_min / 2, 1 from "
-         "v_walk_min, linear between.",
+         "Weight of the walking direction in the desired heading: 0 up to v_walk_min, 1 from "
+         "2 v_walk_min, linear between.",
          (RELATIVE[2], RELATIVE[3], _p("v_walk_min", prediction.v_walk_min, "m/s")),
          (_p("w", prediction.walking_weight, ""),)),
     Spec("blended_standoff_point", "(8), (12), slow walker",

@@ -70,34 +70,32 @@ time_to_go = sp.Piecewise(
 # time_to_go leaps from the meeting time to tau_max where the meeting equation
 # loses its root (a target faster than the robot, D -> 0): the goal jumps by
 # |v_t| tau_max. The goal's horizon keeps the meeting time wherever it exists
-# and, where it does not, takes the meeting time of the slowest robot that
-# could still meet the target: the double root of the meeting equation at the
-# speed v_c with D(v_c) = 0. At v_c = v_max (the boundary) that is the meeting
-# time itself; it grows without bound as the target stops closing (a1 -> 0-),
-# where it joins tau_max, the horizon of a target that walks away.
+# and, where it does not, takes the horizon at which the robot falls least
+# behind per unit time: the minimiser of f(tau) / tau, f the meeting condition
+# |xi + v_t^R tau|^2 - (v_max tau)^2. Where f has a double root (D = 0) the
+# minimum of f / tau is 0, at that root, so the two agree on the boundary; as
+# a2 -> 0+ it grows without bound, as the meeting time of a target slightly
+# slower than the robot and walking away does (both then clipped to tau_max).
 
-_v_c2 = sp.Symbol("v_c2", positive=True)  # v_c^2
-_critical = sp.solve(discriminant.subs(v_max, sp.sqrt(_v_c2)), _v_c2)
-assert len(_critical) == 1
-#: The meeting time at the critical speed v_c (the double root -a1 / (2 a2) at
-#: v_max = v_c): 2 a0 / (-a1) = |xi|^2 / (-xi . v_t^R), which does not depend
-#: on v_max. It is also the time at which the target crosses the line through
-#: the robot perpendicular to the line of sight.
-critical_meeting_time = sp.simplify((-a1 / (2 * a2)).subs(v_max, sp.sqrt(_critical[0])))
-assert sp.simplify(critical_meeting_time - 2 * a0 / (-a1)) == 0
-#: Its difference from the double root -a1 / (2 a2) at v_max: D / (2 a1 a2),
-#: zero on the boundary D = 0, where it is the meeting time.
-critical_minus_double_root = sp.factor(sp.together(critical_meeting_time + a1 / (2 * a2)))
-assert sp.simplify(critical_minus_double_root - discriminant / (2 * a1 * a2)) == 0
+#: The stationary point of f(tau) / tau for tau > 0 (a2 > 0: a target faster
+#: than the robot): tau^2 = a0 / a2.
+least_lag_time = [r for r in sp.solve(sp.diff(meeting_condition / tau, tau), tau)
+                  if r.could_extract_minus_sign() is False][0]
+assert sp.simplify(least_lag_time ** 2 - a0 / a2) == 0
+#: On the boundary D = 0 (a0 = a1^2 / (4 a2), a1 < 0) it is the double root
+#: -a1 / (2 a2), the meeting time: a0 / a2 - (a1 / (2 a2))^2 = -D / (4 a2^2).
+assert sp.simplify(a0 / a2 - (a1 / (2 * a2)) ** 2 + discriminant / (4 * a2 ** 2)) == 0
+# min(tau_max, sqrt(a0 / a2)) for a2 > 0 (tau_max for a2 <= a0 / tau_max^2),
+# written so that no argument of sqrt or of a division is negative or zero
+# (casadi evaluates both branches of a choice).
+_floor = sp.Piecewise((sp.Max(a2 * tau_max ** 2, a0), a0 > 0), (1, True))
 #: The horizon of the goal: the meeting time (time_to_go) where a robot at
-#: v_max can meet the target; else the critical meeting time while the target
-#: closes (a1 < 0), and tau_max when it does not; clipped to tau_max. A
-#: continuous function of (xi, v_t^R). Divisions guarded as in time_to_go.
+#: v_max can meet the target, else the least-lag time sqrt(a0 / a2), both
+#: clipped to tau_max. A continuous function of (xi, v_t^R).
 goal_horizon = sp.Piecewise(
     (0, a0 <= 0),
     (sp.Min(2 * a0 / sp.Piecewise((_denominator, _catchable), (1, True)), tau_max), _catchable),
-    (sp.Min(2 * a0 / sp.Piecewise((-a1, a1 < 0), (1, True)), tau_max), a1 < 0),
-    (tau_max, True),
+    (tau_max * sp.sqrt(a0 / _floor), True),
 )
 
 # ------------------------------------------------------- the slow-walker blend
@@ -107,15 +105,16 @@ goal_horizon = sp.Piecewise(
 # the two (the walking direction turns once round as v_t^R turns once round
 # near 0, the line of sight does not), but the stand-off point can: it is the
 # blend of the two stand-off points, with a weight that rises from 0 at
-# v_walk_min / 2 to 1 at v_walk_min (v_walk_min > 0).
+# v_walk_min (below it, the line of sight, as before) to 1 at 2 v_walk_min
+# (v_walk_min > 0).
 
 v_walk_min = sp.Symbol("v_walk_min", positive=True)
 sigma_walk, sigma_sight = sp.symbols("sigma_walk sigma_sight", real=True)
 walk_weight_symbol = sp.Symbol("w", nonnegative=True)
 _speed = sp.sqrt(kin.vR[0] ** 2 + kin.vR[1] ** 2)
-#: Weight of the walking direction: 0 below v_walk_min / 2, 1 from v_walk_min,
-#: linear between (Lipschitz in v_t^R with constant 2 / v_walk_min).
-walking_weight = sp.Min(sp.Max(2 * _speed / v_walk_min - 1, 0), 1)
+#: Weight of the walking direction: 0 up to v_walk_min, 1 from 2 v_walk_min,
+#: linear between (Lipschitz in v_t^R with constant 1 / v_walk_min).
+walking_weight = sp.Min(sp.Max(_speed / v_walk_min - 1, 0), 1)
 _blend = (walk_weight_symbol * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
           + (1 - walk_weight_symbol) * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)]))
 #: The blended stand-off point: w (stand-off along sigma_walk) + (1 - w)

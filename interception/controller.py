@@ -105,7 +105,7 @@ class ControllerConfig:
     #: (about 3 standard deviations of the estimate at the stand-off; 0 for exact sensing)
     stop_margin: float = 0.1
     e_switch: float = 0.05  #: below this distance to the goal the switch law replaces eq. (14), m
-    #: slower targets are approached along the line of sight (blended from v_walk_min / 2), m/s; > 0
+    #: slower targets are approached along the line of sight (blended up to 2 v_walk_min), m/s; > 0
     v_walk_min: float = 0.2
     labels: str = "consistent"  #: "consistent" (derived) or "paper" (eqs. 11-12 as printed)
     prediction: str = "target"  #: "target" (derived eq. 8) or "paper" (xi + xi_dot n T)
@@ -137,7 +137,7 @@ class ControllerConfig:
                              f"or T < 1/brake = {1.0 / self.brake:g} s")
         check.number("e_switch", self.e_switch, low=0.0)
         check.number("stop_margin", self.stop_margin, low=0.0)
-        # > 0: the walking direction's weight rises over [v_walk_min / 2, v_walk_min] (a
+        # > 0: the walking direction's weight rises over [v_walk_min, 2 v_walk_min] (a
         # standing person would otherwise be given the walking direction of a zero velocity)
         check.positive("v_walk_min", self.v_walk_min)
         check.choice("labels", self.labels, _policy.LABELS)

@@ -61,8 +61,9 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     ``"stand-off"`` at the point d_stop in front of them along the desired
     heading. ``horizon="fixed"`` predicts ``tau`` ahead (n T, the paper's);
     ``"time-to-go"`` predicts as far as a robot at ``v_plan`` needs to reach
-    the goal (at most ``tau_max``): for a target of constant velocity that goal
-    is then at rest in F_W, the case Theorem 1 covers.
+    the goal (at most ``tau_max``; generated ``goal_horizon``, continuous where
+    the goal cannot be met): for a target of constant velocity that goal then
+    moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem 1 covers.
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -110,8 +111,8 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     # them (sigma of eq. 12 depends on the target velocity only; for a target
     # with no walking direction, the line of sight).
     distance, bearing, _, sigma_walk, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    # The walking direction's weight rises from 0 at v_walk_min / 2 to 1 at
-    # v_walk_min: the stand-off point is a blend, continuous in the estimate.
+    # The walking direction's weight rises from 0 at v_walk_min to 1 at
+    # 2 v_walk_min: the stand-off point is a blend, continuous in the estimate.
     w = G.walking_weight(vtx, vty, x["v_walk_min"])
     # where the robot will stop: d_stop widened by the margin for sensing error
     d = x["d_stop"] + x["stop_margin"] if goal == "stand-off" else 0
@@ -119,7 +120,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     if goal != "stand-off":
         s1, s2 = xi1, xi2
     if horizon == "time-to-go":
-        # the meeting time, or where there is none that of the slowest robot that could meet: continuous
+        # the meeting time, or where there is none the least-lag time: continuous
         tau = G.goal_horizon(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
     else:
         tau = x["tau"]
@@ -133,7 +134,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     # Eqs. (10)-(12). A target slower than v_walk_min has no reliable walking
     # direction: the desired heading is then the line of sight (as if it walked
     # straight at the robot, beta = 0), so the robot approaches it directly;
-    # between v_walk_min / 2 and v_walk_min the heading of the blend.
+    # between v_walk_min and 2 v_walk_min the heading of the blend.
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
     e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
     _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing

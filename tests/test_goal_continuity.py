@@ -19,6 +19,7 @@ def _goal(ctrl, *estimate):
 
 
 def _walking(c, speed=1.2):
+    """The velocity of a walker whose direction has cosine c against the line of sight."""
     return speed * c, speed * np.sqrt(1 - c * c)
 
 
@@ -29,9 +30,10 @@ def test_horizon_has_no_leap_at_the_catchable_boundary():
     ctrl = InterceptionController(ControllerConfig(goal="person"))
     inside, outside = (ctrl(0.3, 0.0, *_walking(c)) for c in (-0.746, -0.745))
     assert abs(inside.horizon - outside.horizon) < 0.05
-    cs = np.linspace(-1.0, 1.0, 20001)
-    goals = np.array([_goal(ctrl, 0.3, 0.0, *_walking(c)) for c in cs])
-    assert np.max(np.hypot(*np.diff(goals, axis=0).T)) < 0.05  # steps of 1e-4 in cos(heading)
+    # every walking direction, in steps of 1e-4 rad: at most 0.1 m (the leap was 11.6 m)
+    headings = np.arange(0.0, np.pi, 1e-4)
+    goals = np.array([_goal(ctrl, 0.3, 0.0, 1.2 * np.cos(h), 1.2 * np.sin(h)) for h in headings])
+    assert np.max(np.hypot(*np.diff(goals, axis=0).T)) < 0.1
 
 
 def test_goal_horizon_is_the_meeting_time_where_there_is_one():
@@ -53,7 +55,7 @@ def test_slow_walker_goal_has_no_leap():
     below, above = (_goal(ctrl, 5.0, 0.0, v, 0.0) for v in (0.1999, 0.2001))
     assert np.hypot(*(below - above)) < 0.01
     # across the whole blend, in every walking direction: steps of 1e-4 m/s
-    speeds = np.linspace(0.0, 0.4, 4001)
+    speeds = np.linspace(0.0, 0.6, 6001)
     for heading in np.linspace(-np.pi, np.pi, 9):
         goals = np.array([_goal(ctrl, 5.0, 1.0, s * np.cos(heading), s * np.sin(heading)) for s in speeds])
         assert np.max(np.hypot(*np.diff(goals, axis=0).T)) < 0.05
@@ -64,11 +66,48 @@ def test_v_walk_min_must_be_positive():
         ControllerConfig(v_walk_min=0.0)
 
 
+def _goal_steps(ep):
+    """Independently of metrics: the goal e (cos alpha, sin alpha) in F_R,
+    rotated by theta and moved to the robot, its steps up to the arrival."""
+    k = ep.arrival_index + 1
+    e, alpha = ep.errors[:k, 0], ep.errors[:k, 1]
+    x, y, theta = ep.pose[:k].T
+    goal = np.column_stack([x + e * np.cos(theta + alpha), y + e * np.sin(theta + alpha)])
+    return np.hypot(*np.diff(goal, axis=0).T)
+
+
 @pytest.mark.parametrize("walker", ["sine-high", "circle"])
 def test_goal_does_not_leap_before_arrival(walker):
-    """Perfect sensing: the goal moved 11-12 m in one step when the person
-    became uncatchable at v_plan, right before arrival."""
+    """Perfect sensing: the goal moved 10.9 m (sine-high) and 11.4 m (circle)
+    in one step when the person became uncatchable at v_plan, right before
+    arrival. It now moves on continuously (largest steps 0.47 m and 0.11 m)."""
     s = scenarios.get(walker)
     ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
     assert ep.arrival_index is not None
-    assert metrics.max_goal_step(ep) < 0.5
+    steps = _goal_steps(ep)
+    assert np.max(steps) < 0.5
+    assert metrics.max_goal_step(ep) == pytest.approx(np.max(steps), abs=1e-9)
+
+
+#: The largest change of the goal, m, for a change of the estimate of at most
+#: 1 cm and 1 cm/s, over the working range (the person 1.17-15 m away, at most
+#: 2 m/s): measured, not derived (the sup over 2 10^6 random estimates is 3.7 m,
+#: for a person walking at about v_plan, where the horizon is near tau_max and
+#: steep; the median is 5 cm, 99.9 % are below 0.45 m) ...
+GOAL_STEP_BOUND = 5.0
+#: ... and for a person slower than 0.7 m/s (v_plan - 0.1; measured sup 0.65 m).
+GOAL_STEP_BOUND_SLOW = 1.0
+
+_CTRL = InterceptionController(ControllerConfig())
+
+
+@settings(max_examples=300, deadline=None)
+@given(r=st.floats(1.17, 15.0), bearing=st.floats(-np.pi, np.pi), speed=st.floats(0.0, 2.0),
+       heading=st.floats(-np.pi, np.pi), dx=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+       dv=st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+def test_a_small_change_of_the_estimate_moves_the_goal_a_bounded_step(r, bearing, speed, heading, dx, dv):
+    dx, dv = (0.01 * np.array(d) / max(1.0, np.hypot(*d)) for d in (dx, dv))  # |dx| <= 1 cm, |dv| <= 1 cm/s
+    xi, v = r * np.array([np.cos(bearing), np.sin(bearing)]), speed * np.array([np.cos(heading), np.sin(heading)])
+    step = np.hypot(*(_goal(_CTRL, *xi, *v) - _goal(_CTRL, *(xi + dx), *(v + dv))))
+    slow = max(np.hypot(*v), np.hypot(*(v + dv))) < 0.7
+    assert step <= (GOAL_STEP_BOUND_SLOW if slow else GOAL_STEP_BOUND)

@@ -75,7 +75,7 @@ DOCS = {
     "omega_max": "angular speed limit, rad/s",
     "d_stop": "stand-off distance, m",
     "e_switch": "below this distance to the goal the switch law replaces eq. (14), m",
-    "v_walk_min": "slower targets are approached along the line of sight (blended from v_walk_min / 2), m/s",
+    "v_walk_min": "slower targets are approached along the line of sight (blended up to 2 v_walk_min), m/s",
     "T": "control period, s",
     "v_plan": "speed assumed for the time to go, m/s",
     "tau_max": "longest prediction, s (0: no prediction)",
