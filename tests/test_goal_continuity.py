@@ -111,3 +111,16 @@ def test_a_small_change_of_the_estimate_moves_the_goal_a_bounded_step(r, bearing
     step = np.hypot(*(_goal(_CTRL, *xi, *v) - _goal(_CTRL, *(xi + dx), *(v + dv))))
     slow = max(np.hypot(*v), np.hypot(*(v + dv))) < 0.7
     assert step <= (GOAL_STEP_BOUND_SLOW if slow else GOAL_STEP_BOUND)
+
+
+def test_simulate_json_reports_the_largest_goal_step(capsys):
+    import json
+
+    from interception.cli import main
+
+    assert main(["simulate", "--perfect-sensing", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    s = scenarios.get(scenarios.DEFAULT)
+    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    assert r["max_goal_step_m"] == pytest.approx(np.max(_goal_steps(ep)), abs=1e-9)
+    assert 0.0 < r["max_goal_step_m"] < 0.05  # a straight walker, perfect sensing: the goal drifts
