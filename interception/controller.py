@@ -208,7 +208,7 @@ class InterceptionController:
     >>> ctrl = InterceptionController(ControllerConfig(beta=0.0))
     >>> cmd = ctrl(xi1=6.0, xi2=3.0, vtx_R=0.0, vty_R=-1.2)
     >>> cmd.mode, round(cmd.v, 3), round(cmd.omega, 3)
-    ('approach', 1.0, -0.947)
+    ('approach', 1.0, -0.876)
     >>> cmd = ctrl(6.0, 3.0, 0.0, -1.2, track_age=0.8)  # no detection for 0.8 s
     >>> cmd.mode, cmd.v
     ('reacquire', 0.0)

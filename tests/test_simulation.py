@@ -81,9 +81,10 @@ GEOMETRIES = [((9, 8), -125), ((12, 5), -150), ((11, 6), -135), ((12, 8), -130),
 
 
 def test_lyapunov_function_decreases_while_the_goal_is_at_rest(default):
-    """With the time-to-go horizon the goal of a constant-velocity walker is
-    (nearly) at rest in F_W; V of eq. (17) then decreases along the approach,
-    up to the drift of the goal between samples."""
+    """With the time-to-go horizon the goal of a constant-velocity walker
+    moves slowly in F_W (at v_t (1 + dtau/dt), about 0.11 m/s); V of eq. (17)
+    then decreases along the approach, up to the drift of the goal between
+    samples."""
     approach = default.mode == "approach"
     V = default.V[approach]
     assert V[-1] < 0.01 * V[0]
