@@ -249,12 +249,12 @@ SPECS = SPECS + (
          "Weight of the walking direction in the desired heading: 0 up to v_walk_min, 1 from "
          "2 v_walk_min, linear between.",
          (RELATIVE[2], RELATIVE[3], _p("v_walk_min", prediction.v_walk_min, "m/s")),
-         (_p("w", prediction.walking_weight, ""),)),
+         (_p("w", prediction.walking_weight, "1"),)),
     Spec("blended_standoff_point", "(8), (12), slow walker",
          "The stand-off point blended between the walking direction (weight w) and the line of sight, "
          "and the desired heading of the blend.",
          (RELATIVE[0], RELATIVE[1], _p("sigma_walk", prediction.sigma_walk, "rad"),
-          _p("sigma_sight", prediction.sigma_sight, "rad"), _p("w", prediction.walk_weight_symbol, ""),
+          _p("sigma_sight", prediction.sigma_sight, "rad"), _p("w", prediction.walk_weight_symbol, "1"),
           _p("d_stop", prediction.d_standoff, "m")),
          (_p("s1", prediction.blended_standoff_point[0], "m"), _p("s2", prediction.blended_standoff_point[1], "m"),
           _p("sigma", prediction.blended_heading, "rad"))),
