@@ -65,3 +65,63 @@ time_to_go = sp.Piecewise(
     (sp.Min(2 * a0 / sp.Piecewise((_denominator, _catchable), (1, True)), tau_max), _catchable),
     (tau_max, True),
 )
+
+# ------------------------------------------------------------ the goal horizon
+# time_to_go leaps from the meeting time to tau_max where the meeting equation
+# loses its root (a target faster than the robot, D -> 0): the goal jumps by
+# |v_t| tau_max. The goal's horizon keeps the meeting time wherever it exists
+# and, where it does not, takes the horizon at which the robot falls least
+# behind per unit time: the minimiser of f(tau) / tau, f the meeting condition
+# |xi + v_t^R tau|^2 - (v_max tau)^2. Where f has a double root (D = 0) the
+# minimum of f / tau is 0, at that root, so the two agree on the boundary; as
+# a2 -> 0+ it grows without bound, as the meeting time of a target slightly
+# slower than the robot and walking away does (both then clipped to tau_max).
+
+#: The stationary point of f(tau) / tau for tau > 0 (a2 > 0: a target faster
+#: than the robot): tau^2 = a0 / a2.
+least_lag_time = [r for r in sp.solve(sp.diff(meeting_condition / tau, tau), tau)
+                  if r.could_extract_minus_sign() is False][0]
+assert sp.simplify(least_lag_time ** 2 - a0 / a2) == 0
+#: On the boundary D = 0 (a0 = a1^2 / (4 a2), a1 < 0) it is the double root
+#: -a1 / (2 a2), the meeting time: a0 / a2 - (a1 / (2 a2))^2 = -D / (4 a2^2).
+assert sp.simplify(a0 / a2 - (a1 / (2 * a2)) ** 2 + discriminant / (4 * a2 ** 2)) == 0
+# min(tau_max, sqrt(a0 / a2)) for a2 > 0 (tau_max for a2 <= a0 / tau_max^2),
+# written so that no argument of sqrt or of a division is negative or zero
+# (casadi evaluates both branches of a choice).
+_floor = sp.Piecewise((sp.Max(a2 * tau_max ** 2, a0), a0 > 0), (1, True))
+#: The horizon of the goal: the meeting time (time_to_go) where a robot at
+#: v_max can meet the target, else the least-lag time sqrt(a0 / a2), both
+#: clipped to tau_max. A continuous function of (xi, v_t^R).
+goal_horizon = sp.Piecewise(
+    (0, a0 <= 0),
+    (sp.Min(2 * a0 / sp.Piecewise((_denominator, _catchable), (1, True)), tau_max), _catchable),
+    (tau_max * sp.sqrt(a0 / _floor), True),
+)
+
+# ------------------------------------------------------- the slow-walker blend
+# A target slower than v_walk_min has no reliable walking direction; the
+# desired heading is then the line of sight. A switch at v_walk_min moves the
+# stand-off point by up to 2 d_stop in one step. No continuous heading can join
+# the two (the walking direction turns once round as v_t^R turns once round
+# near 0, the line of sight does not), but the stand-off point can: it is the
+# blend of the two stand-off points, with a weight that rises from 0 at
+# v_walk_min (below it, the line of sight, as before) to 1 at 2 v_walk_min
+# (v_walk_min > 0).
+
+v_walk_min = sp.Symbol("v_walk_min", positive=True)
+sigma_walk, sigma_sight = sp.symbols("sigma_walk sigma_sight", real=True)
+walk_weight_symbol = sp.Symbol("w", nonnegative=True)
+_speed = sp.sqrt(kin.vR[0] ** 2 + kin.vR[1] ** 2)
+#: Weight of the walking direction: 0 up to v_walk_min, 1 from 2 v_walk_min,
+#: linear between (Lipschitz in v_t^R with constant 1 / v_walk_min).
+walking_weight = sp.Min(sp.Max(_speed / v_walk_min - 1, 0), 1)
+_blend = (walk_weight_symbol * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+          + (1 - walk_weight_symbol) * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)]))
+#: The blended stand-off point: w (stand-off along sigma_walk) + (1 - w)
+#: (stand-off along sigma_sight), at distance at most d_stop from the target.
+blended_standoff_point = kin.xi - d_standoff * _blend
+assert sp.simplify(blended_standoff_point.subs(walk_weight_symbol, 1)
+                   - standoff_point.subs(sigma, sigma_walk)) == sp.zeros(2, 1)
+#: The desired heading of the blend: the direction of the blended unit vectors
+#: (sigma_walk at w = 1, sigma_sight at w = 0).
+blended_heading = sp.atan2(_blend[1], _blend[0])

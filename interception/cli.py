@@ -349,7 +349,7 @@ def _compare(args):
 
 
 def _simulate(args):
-    from . import scenarios, simulation
+    from . import metrics, scenarios, simulation
     from .walkers import StandingPerson
 
     if args.plot:
@@ -411,6 +411,7 @@ def _simulate(args):
     report = dict(episode.metrics)
     from . import metrics
     report["failure_reason"] = metrics.failure(episode)
+    report["max_goal_step_m"] = metrics.max_goal_step(episode)
     if args.track is not None:
         from . import pedestrians
         report["frame_period_s"] = pedestrians.clock(args.track, args.frame_period).frame_period_s

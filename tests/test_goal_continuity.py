@@ -1,0 +1,126 @@
+"""The predicted goal is a continuous function of the estimate: no leap at the
+catchable boundary of the time to go, none at the slow-walker switch, and a
+bounded change for a 1 cm / 1 cm/s change of the estimate."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from interception import generated as G
+from interception import metrics, scenarios, simulation
+from interception.controller import ControllerConfig, InterceptionController
+
+
+def _goal(ctrl, *estimate):
+    """The goal in F_R of one call: at distance e and bearing alpha (consistent labels)."""
+    cmd = ctrl(*estimate)
+    return cmd.e * np.array([np.cos(cmd.alpha), np.sin(cmd.alpha)])
+
+
+def _walking(c, speed=1.2):
+    """The velocity of a walker whose direction has cosine c against the line of sight."""
+    return speed * c, speed * np.sqrt(1 - c * c)
+
+
+def test_horizon_has_no_leap_at_the_catchable_boundary():
+    """A walker faster than v_plan, seen from just outside and just inside the
+    set where the meeting equation has a root: the horizon was 0.32 s on one
+    side and tau_max = 10 s on the other, and the goal moved by 11.6 m."""
+    ctrl = InterceptionController(ControllerConfig(goal="person"))
+    inside, outside = (ctrl(0.3, 0.0, *_walking(c)) for c in (-0.746, -0.745))
+    assert abs(inside.horizon - outside.horizon) < 0.05
+    # every walking direction, in steps of 1e-4 rad: at most 0.1 m (the leap was 11.6 m)
+    headings = np.arange(0.0, np.pi, 1e-4)
+    goals = np.array([_goal(ctrl, 0.3, 0.0, 1.2 * np.cos(h), 1.2 * np.sin(h)) for h in headings])
+    assert np.max(np.hypot(*np.diff(goals, axis=0).T)) < 0.1
+
+
+def test_goal_horizon_is_the_meeting_time_where_there_is_one():
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        xi = rng.uniform(-8, 8, 2)
+        v = rng.uniform(-1.5, 1.5, 2)
+        meeting = float(G.time_to_go(*xi, *v, 0.8, 10.0))
+        a2 = v @ v - 0.8 ** 2
+        has_root = a2 < 0 or (2 * xi @ v < 0 and (2 * xi @ v) ** 2 >= 4 * a2 * (xi @ xi))
+        if has_root:
+            assert float(G.goal_horizon(*xi, *v, 0.8, 10.0)) == pytest.approx(meeting, rel=1e-12, abs=1e-12)
+
+
+def test_slow_walker_goal_has_no_leap():
+    """At |v_t^R| = v_walk_min the stand-off point swung from the line of sight
+    to the walking direction: e = 5.20 m against e = 8.10 m."""
+    ctrl = InterceptionController(ControllerConfig())
+    below, above = (_goal(ctrl, 5.0, 0.0, v, 0.0) for v in (0.1999, 0.2001))
+    assert np.hypot(*(below - above)) < 0.01
+    # across the whole blend, in every walking direction: steps of 1e-4 m/s
+    speeds = np.linspace(0.0, 0.6, 6001)
+    for heading in np.linspace(-np.pi, np.pi, 9):
+        goals = np.array([_goal(ctrl, 5.0, 1.0, s * np.cos(heading), s * np.sin(heading)) for s in speeds])
+        assert np.max(np.hypot(*np.diff(goals, axis=0).T)) < 0.05
+
+
+def test_v_walk_min_must_be_positive():
+    with pytest.raises(ValueError, match="v_walk_min must be a finite number > 0"):
+        ControllerConfig(v_walk_min=0.0)
+
+
+def _goal_steps(ep):
+    """Independently of metrics: the goal e (cos alpha, sin alpha) in F_R,
+    rotated by theta and moved to the robot, its steps up to the arrival."""
+    k = ep.arrival_index + 1
+    e, alpha = ep.errors[:k, 0], ep.errors[:k, 1]
+    x, y, theta = ep.pose[:k].T
+    goal = np.column_stack([x + e * np.cos(theta + alpha), y + e * np.sin(theta + alpha)])
+    return np.hypot(*np.diff(goal, axis=0).T)
+
+
+@pytest.mark.parametrize("walker", ["sine-high", "circle"])
+def test_goal_does_not_leap_before_arrival(walker):
+    """Perfect sensing: the goal moved 10.9 m (sine-high) and 11.4 m (circle)
+    in one step when the person became uncatchable at v_plan, right before
+    arrival. It now moves on continuously (largest steps 0.47 m and 0.11 m)."""
+    s = scenarios.get(walker)
+    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    assert ep.arrival_index is not None
+    steps = _goal_steps(ep)
+    assert np.max(steps) < 0.5
+    assert metrics.max_goal_step(ep) == pytest.approx(np.max(steps), abs=1e-9)
+
+
+#: The largest change of the goal, m, for a change of the estimate of at most
+#: 1 cm and 1 cm/s, over the working range (the person 1.17-15 m away, at most
+#: 2 m/s): measured, not derived (the sup over 2 10^6 random estimates is 3.7 m,
+#: for a person walking at about v_plan, where the horizon is near tau_max and
+#: steep; the median is 5 cm, 99.9 % are below 0.45 m) ...
+GOAL_STEP_BOUND = 5.0
+#: ... and for a person slower than 0.7 m/s (v_plan - 0.1; measured sup 0.65 m).
+GOAL_STEP_BOUND_SLOW = 1.0
+
+_CTRL = InterceptionController(ControllerConfig())
+
+
+@settings(max_examples=300, deadline=None)
+@given(r=st.floats(1.17, 15.0), bearing=st.floats(-np.pi, np.pi), speed=st.floats(0.0, 2.0),
+       heading=st.floats(-np.pi, np.pi), dx=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+       dv=st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+def test_a_small_change_of_the_estimate_moves_the_goal_a_bounded_step(r, bearing, speed, heading, dx, dv):
+    dx, dv = (0.01 * np.array(d) / max(1.0, np.hypot(*d)) for d in (dx, dv))  # |dx| <= 1 cm, |dv| <= 1 cm/s
+    xi, v = r * np.array([np.cos(bearing), np.sin(bearing)]), speed * np.array([np.cos(heading), np.sin(heading)])
+    step = np.hypot(*(_goal(_CTRL, *xi, *v) - _goal(_CTRL, *(xi + dx), *(v + dv))))
+    slow = max(np.hypot(*v), np.hypot(*(v + dv))) < 0.7
+    assert step <= (GOAL_STEP_BOUND_SLOW if slow else GOAL_STEP_BOUND)
+
+
+def test_simulate_json_reports_the_largest_goal_step(capsys):
+    import json
+
+    from interception.cli import main
+
+    assert main(["simulate", "--perfect-sensing", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    s = scenarios.get(scenarios.DEFAULT)
+    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    assert r["max_goal_step_m"] == pytest.approx(np.max(_goal_steps(ep)), abs=1e-9)
+    assert 0.0 < r["max_goal_step_m"] < 0.05  # a straight walker, perfect sensing: the goal drifts
