@@ -64,9 +64,10 @@ def _whole(text):
 
 
 def _horizon(text):
-    n = text if text == "time-to-go" else _whole(text)
+    n = text if text in ("time-to-go", "continuous") else _whole(text)
     if n is None:
-        raise argparse.ArgumentTypeError(f"must be 'time-to-go' or a whole number of samples >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be 'time-to-go', 'continuous' or a whole number of samples >= 0, "
+                                         f"got {text!r}")
     return n
 
 
@@ -124,7 +125,8 @@ def build_parser():
     pos = _number(0.0, low_open=True, what="a finite number")
     sim.add_argument("--beta", type=_number(-math.pi, high=math.pi), help="approach angle in rad, in [-pi, pi]")
     sim.add_argument("--horizon", type=_horizon,
-                     help="prediction horizon: 'time-to-go' (default) or n samples (the paper's fixed n T)")
+                     help="prediction horizon: 'time-to-go' (default), 'continuous' (the same, continuous where "
+                          "the goal cannot be met) or n samples (the paper's fixed n T)")
     sim.add_argument("--no-prediction", action="store_true", help="aim at where the person is now")
     sim.add_argument("--goal", choices=("stand-off", "person"),
                      help="aim at the stand-off point in front of the person (default) or at the person")
@@ -376,8 +378,8 @@ def _simulate(args):
         ("d_stop", "d_stop"), ("goal", "goal"), ("labels", "labels"), ("a_max", "a_max"),
         ("alpha_max", "alpha_max"), ("allow_reverse", "allow_reverse")) if getattr(args, a) is not None}
     if args.horizon is not None:
-        if args.horizon == "time-to-go":
-            changes["horizon_mode"] = "time-to-go"
+        if args.horizon in ("time-to-go", "continuous"):
+            changes["horizon_mode"] = args.horizon
         else:
             changes.update(horizon_mode="fixed", horizon=args.horizon)
     if args.no_prediction:

@@ -89,7 +89,9 @@ class ControllerConfig:
 
     beta: float = 0.0  #: approach angle, eq. (12), rad; head-on for |beta| < pi/2
     predict: bool = True  #: predict the target (eq. 8); False aims at where it is now
-    horizon_mode: str = "time-to-go"  #: "time-to-go" (to reach the goal at v_plan) or "fixed" (n T)
+    #: "time-to-go" (to reach the goal at v_plan), "continuous" (the same, continuous where the goal
+    #: cannot be met) or "fixed" (n T)
+    horizon_mode: str = "time-to-go"
     horizon: int = 50  #: n of eq. (8) for the fixed horizon, samples
     v_plan: float = 0.8  #: speed assumed for the time to go, m/s (below v_max: the robot also turns)
     tau_max: float = 10.0  #: longest prediction, s
@@ -105,7 +107,8 @@ class ControllerConfig:
     #: (about 3 standard deviations of the estimate at the stand-off; 0 for exact sensing)
     stop_margin: float = 0.1
     e_switch: float = 0.05  #: below this distance to the goal the switch law replaces eq. (14), m
-    #: slower targets are approached along the line of sight (blended up to 2 v_walk_min), m/s; > 0
+    #: slower targets are approached along the line of sight (with the continuous horizon,
+    #: blended up to 2 v_walk_min), m/s; > 0
     v_walk_min: float = 0.2
     labels: str = "consistent"  #: "consistent" (derived) or "paper" (eqs. 11-12 as printed)
     prediction: str = "target"  #: "target" (derived eq. 8) or "paper" (xi + xi_dot n T)
@@ -236,7 +239,7 @@ class InterceptionController:
     >>> ctrl = InterceptionController(ControllerConfig(beta=0.0))
     >>> cmd = ctrl(xi1=6.0, xi2=3.0, vtx_R=0.0, vty_R=-1.2)
     >>> cmd.mode, round(cmd.v, 3), round(cmd.omega, 3)
-    ('approach', 1.0, -0.876)
+    ('approach', 1.0, -0.947)
     >>> cmd = ctrl(6.0, 3.0, 0.0, -1.2, track_age=0.8)  # no detection for 0.8 s
     >>> cmd.mode, cmd.v
     ('reacquire', 0.0)

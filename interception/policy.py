@@ -38,7 +38,7 @@ MODES = ("approach", "settle", "stop", "reacquire")
 LABELS = ("consistent", "paper")
 PREDICTIONS = ("target", "paper")
 GOALS = ("stand-off", "person")
-HORIZONS = ("fixed", "time-to-go")
+HORIZONS = ("fixed", "time-to-go", "continuous")
 
 
 @functools.cache
@@ -78,9 +78,13 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     ``"stand-off"`` at the point d_stop in front of them along the desired
     heading. ``horizon="fixed"`` predicts ``tau`` ahead (n T, the paper's);
     ``"time-to-go"`` predicts as far as a robot at ``v_plan`` needs to reach
-    the goal (at most ``tau_max``; generated ``goal_horizon``, continuous where
-    the goal cannot be met): for a target of constant velocity that goal then
-    moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem 1 covers.
+    the goal (generated ``time_to_go``; ``tau_max`` where it cannot be met, a
+    leap of the goal at that boundary): for a target of constant velocity that
+    goal then moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem
+    1 covers. ``"continuous"`` is the same where the goal can be met, and
+    elsewhere the least-lag time (generated ``goal_horizon``), with the
+    slow-walker switch blended (``walking_weight``): a goal continuous in the
+    estimate, not yet the default (see the book's prediction chapter).
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -131,21 +135,28 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     that predicts as ours does calls this.
     """
     xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
+    continuous = horizon == "continuous"
     # The point to predict: the person, or the stand-off point in front of
     # them (sigma of eq. 12 depends on the target velocity only; for a target
     # with no walking direction, the line of sight).
     distance, bearing, _, sigma_walk, vt_now = G.error_coordinates(xi1, xi2, vtx, vty, x["beta"])
-    # The walking direction's weight rises from 0 at v_walk_min to 1 at
-    # 2 v_walk_min: the stand-off point is a blend, continuous in the estimate.
-    w = G.walking_weight(vtx, vty, x["v_walk_min"])
     # where the robot will stop: d_stop widened by the margin for sensing error
-    d = x["d_stop"] + x["stop_margin"] if goal == "stand-off" else 0
-    s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d)
+    d = x["d_stop"] + x["stop_margin"]
+    if continuous:
+        # The walking direction's weight rises from 0 at v_walk_min to 1 at
+        # 2 v_walk_min: the stand-off point is a blend, continuous in the estimate.
+        w = G.walking_weight(vtx, vty, x["v_walk_min"])
+        s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d if goal == "stand-off" else 0)
+    else:
+        sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_walk)
+        s1, s2 = G.standoff_point(xi1, xi2, sigma_now, d)
     if goal != "stand-off":
         s1, s2 = xi1, xi2
-    if horizon == "time-to-go":
+    if continuous:
         # the meeting time, or where there is none the least-lag time: continuous
         tau = G.goal_horizon(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
+    elif horizon == "time-to-go":
+        tau = G.time_to_go(s1, s2, vtx, vty, x["v_plan"], x["tau_max"])
     else:
         tau = x["tau"]
 
@@ -158,13 +169,21 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     # Eqs. (10)-(12). A target slower than v_walk_min has no reliable walking
     # direction: the desired heading is then the line of sight (as if it walked
     # straight at the robot, beta = 0), so the robot approaches it directly;
-    # between v_walk_min and 2 v_walk_min the heading of the blend.
+    # with the continuous horizon, between v_walk_min and 2 v_walk_min the heading of the blend.
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
-    _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing
-    sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w, 0)[2]
-    # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
-    _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+    if continuous:
+        e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
+        _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing
+        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w, 0)[2]
+        # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
+        _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+    else:
+        e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
+        _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+        slow = vt < x["v_walk_min"]
+        alpha = ca.if_else(slow, alpha0, alpha)
+        theta_e = ca.if_else(slow, theta_e0, theta_e)
+        sigma = ca.if_else(slow, sigma0, sigma)
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
@@ -190,7 +209,7 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     else:
         s1, s2 = xi1, xi2
     u1, u2 = G.turn_standoff_velocity(xi1, xi2, vtx, vty, omega_t, s1, s2)
-    if horizon == "time-to-go":
+    if horizon in ("time-to-go", "continuous"):
         tau = turning.arc_time_to_go()(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"])
     else:
         tau = x["tau"]

@@ -1,6 +1,7 @@
-"""The predicted goal is a continuous function of the estimate: no leap at the
-catchable boundary of the time to go, none at the slow-walker switch, and a
-bounded change for a 1 cm / 1 cm/s change of the estimate."""
+"""With the continuous horizon the predicted goal is a continuous function of
+the estimate: no leap at the catchable boundary of the time to go, none at the
+slow-walker switch, and a bounded change for a 1 cm / 1 cm/s change of the
+estimate. The time-to-go horizon (the default) still leaps: its tests say so."""
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ def test_horizon_has_no_leap_at_the_catchable_boundary():
     """A walker faster than v_plan, seen from just outside and just inside the
     set where the meeting equation has a root: the horizon was 0.32 s on one
     side and tau_max = 10 s on the other, and the goal moved by 11.6 m."""
-    ctrl = InterceptionController(ControllerConfig(goal="person"))
+    ctrl = InterceptionController(ControllerConfig(goal="person", horizon_mode="continuous"))
     inside, outside = (ctrl(0.3, 0.0, *_walking(c)) for c in (-0.746, -0.745))
     assert abs(inside.horizon - outside.horizon) < 0.05
     # every walking direction, in steps of 1e-4 rad: at most 0.1 m (the leap was 11.6 m)
@@ -51,7 +52,7 @@ def test_goal_horizon_is_the_meeting_time_where_there_is_one():
 def test_slow_walker_goal_has_no_leap():
     """At |v_t^R| = v_walk_min the stand-off point swung from the line of sight
     to the walking direction: e = 5.20 m against e = 8.10 m."""
-    ctrl = InterceptionController(ControllerConfig())
+    ctrl = InterceptionController(ControllerConfig(horizon_mode="continuous"))
     below, above = (_goal(ctrl, 5.0, 0.0, v, 0.0) for v in (0.1999, 0.2001))
     assert np.hypot(*(below - above)) < 0.01
     # across the whole blend, in every walking direction: steps of 1e-4 m/s
@@ -82,11 +83,14 @@ def test_goal_does_not_leap_before_arrival(walker):
     in one step when the person became uncatchable at v_plan, right before
     arrival. It now moves on continuously (largest steps 0.47 m and 0.11 m)."""
     s = scenarios.get(walker)
-    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    ep = simulation.simulate(s, s.controller.replace(horizon_mode="continuous"), sensing=s.sensing(perfect=True))
     assert ep.arrival_index is not None
     steps = _goal_steps(ep)
     assert np.max(steps) < 0.5
     assert metrics.max_goal_step(ep) == pytest.approx(np.max(steps), abs=1e-9)
+    # the default horizon leaps there, by tau_max of the person's walk
+    leaping = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    assert metrics.max_goal_step(leaping) > 5.0
 
 
 #: The largest change of the goal, m, for a change of the estimate of at most
@@ -98,7 +102,7 @@ GOAL_STEP_BOUND = 5.0
 #: ... and for a person slower than 0.7 m/s (v_plan - 0.1; measured sup 0.65 m).
 GOAL_STEP_BOUND_SLOW = 1.0
 
-_CTRL = InterceptionController(ControllerConfig())
+_CTRL = InterceptionController(ControllerConfig(horizon_mode="continuous"))
 
 
 @settings(max_examples=300, deadline=None)
