@@ -17,8 +17,8 @@ sigma = gamma_f - gamma the desired heading relative to the current one:
 
 Adaptation: the target is the stand-off point d_stop (+ stop_margin) in front
 of the person, along their walking direction turned by beta, predicted over
-the time to go (the same prediction as ours: generated ``blended_standoff_point``,
-``goal_horizon``, ``predict_goal``): for a person walking straight that goal
+the time to go (the same prediction as ours: generated ``standoff_point``,
+``time_to_go``, ``predict_goal``): for a person walking straight that goal
 moves slowly, near the law's own case. gamma_f faces the person (generated
 ``error_coordinates``). The speed is ``v_max cos(alpha)`` while the goal is
 ahead (0 behind), since a unicycle, unlike a missile, may slow down; t_go is

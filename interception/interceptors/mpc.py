@@ -4,8 +4,8 @@ At each solve, in the robot's frame (the robot at the origin, facing x):
 
 * the goal is the point ours aims at: the stand-off point d_stop (+
   stop_margin) in front of the person along their walking direction turned by
-  beta, predicted over the time to go (generated ``blended_standoff_point``,
-  ``goal_horizon``, ``predict_goal``: the same prediction as ours), with the
+  beta, predicted over the time to go (generated ``standoff_point``,
+  ``time_to_go``, ``predict_goal``: the same prediction as ours), with the
   desired final heading sigma that faces the person;
 * the decision variables are the commands (v_k, omega_k) over ``STEPS``
   intervals of ``DT`` s (a 3 s horizon), bounded by v in [0, v_max] and
