@@ -279,7 +279,7 @@ class InterceptionController:
         beyond +-pi: none, the estimate's) describe the track, as
         :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
         ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
-        a turning walker's filter gives it (:class:`~interception.imm.TrackedIMM`); 0, the default,
+        a turning walker's filter gives it (``imm.TrackedIMM``); 0, the default,
         predicts straight (eq. 8).
 
         Raises

@@ -215,7 +215,7 @@ class TrackMemory:
 
     @property
     def confirmed_bearing(self):
-        """The bearing in F_R of :attr:`confirmed_position`, rad; ``NO_TRACK`` before
+        """The bearing in F_R of ``confirmed_position``, rad; ``NO_TRACK`` before
         any track was confirmed."""
         if self.confirmed_position is None:
             return NO_TRACK
@@ -341,7 +341,7 @@ class TargetEKF(TrackMemory):
 
     def track(self):
         """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos",
-        "reacquire_bearing"}`` (the last, where the re-acquire turn aims: :attr:`reacquire_bearing`)."""
+        "reacquire_bearing"}`` (the last, where the re-acquire turn aims: ``reacquire_bearing``)."""
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
                 "reacquire_bearing": self.reacquire_bearing}
 

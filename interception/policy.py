@@ -197,7 +197,7 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     limit). Otherwise the point to predict (the person, or the stand-off
     point, fixed in their walking frame and so turning with them,
     ``turn_standoff_velocity``) moves on an arc: the horizon is the time to go
-    over the arc (:func:`~interception.turning.arc_time_to_go`) and the goal
+    over the arc (``turning.arc_time_to_go``) and the goal
     the point there (``turn_predict``), its desired heading (eq. 12) that of
     the person's velocity there. For a person who keeps turning at omega_t
     the goal is then at rest in F_W, as for the straight walker.

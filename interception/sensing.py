@@ -43,7 +43,7 @@ class EstimationConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     noise_from_camera: bool = True
     #: the person's motion model: "cv" (eq. 7's EKF), "ct" (the turning walker's EKF) or
-    #: "imm" (both, :class:`~interception.imm.TrackedIMM`); with "ct" and "imm" the track
+    #: "imm" (both, ``imm.TrackedIMM``); with "ct" and "imm" the track
     #: gives the policy the person's turn rate
     model: str = "cv"
 
