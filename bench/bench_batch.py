@@ -22,7 +22,7 @@ numpy (the camera's random numbers above all), the casadi evaluation, and the
 summary (the metrics from the final state); the inputs as they were prepared
 before (two numpy calls per frame for the draws, every column written per
 episode) beside today's (numpy's generator functions called in C, one call per
-episode: interception.draws; the schedule's columns written once per buffer),
+episode: interception.simulation.draws; the schedule's columns written once per buffer),
 in the same run.
 
 These machines are shared and noisy: each figure is the best of a few repeats.
@@ -33,8 +33,11 @@ import time
 
 import numpy as np
 
-from interception import batch, build, scenarios, simulation
-from interception.walkers import StraightWalker
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception import build
+from interception.people.walkers import StraightWalker
 
 DURATION = 20.0
 

@@ -13,9 +13,9 @@ These machines are noisy: compare the ratios printed at the end, not absolute ti
 import numpy as np
 from timing import best
 
-from interception import ekf_step
+from interception.estimation import ekf_step
 from interception import generated as G
-from interception.ekf import FilterConfig, TargetEKF
+from interception.estimation.ekf import FilterConfig, TargetEKF
 
 
 def main():

@@ -28,8 +28,9 @@ import tempfile
 import numpy as np
 from timing import best
 
-from interception import ControllerConfig, InterceptionController, ekf_step
-from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF
+from interception.estimation import ekf_step
+from interception import ControllerConfig, InterceptionController
+from interception.estimation.ekf import FastTargetEKF, FilterConfig, TargetEKF
 from interception.export import c
 
 TIMER = r"""

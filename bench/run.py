@@ -12,8 +12,10 @@ These machines are noisy: compare the ratios printed at the end, not absolute ti
 import numpy as np
 from timing import best
 
-from interception import control_law, generated, scenarios, simulation
-from interception.walkers import StraightWalker
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception import control_law, generated
+from interception.people.walkers import StraightWalker
 
 
 def numpy_law():

@@ -1,6 +1,6 @@
 """The safety stop under estimation error: the one-sample distance bound.
 
-The policy (``interception.policy``) commands v = 0 when the estimated
+The policy (``interception.control.policy``) commands v = 0 when the estimated
 distance to the person d_hat is at most the stop threshold
 D = d_stop + stop_margin + e_switch + v_max T, or once stopped (the latch),
 and otherwise |v| <= min(v_max, brake (d_hat - d_stop)) (the brake limit

@@ -34,7 +34,7 @@ Derived, as eq. (7) is, from the world model and the frame change (2):
   time to go of the arc apply to it as to the person;
 * the meeting residual of a robot at speed v_max and a point moving on the
   arc, whose smallest non-negative root is the time to go over the arc. It
-  has no closed form; ``interception.turning`` finds it by a fixed number of
+  has no closed form; ``interception.estimation.turning`` finds it by a fixed number of
   bisection steps inside a casadi graph.
 """
 

@@ -8,12 +8,12 @@ runs here as a generated casadi function.
 Main entry points: :func:`control_law` (eq. 14), :class:`InterceptionController`
 and :class:`ControllerConfig` for a robot loop, :func:`simulate` for a
 closed-loop episode; :class:`TargetEKF` and :class:`FilterConfig`, the
-person's filter with its track management, whose :meth:`~interception.ekf.TargetEKF.track`
+person's filter with its track management, whose :meth:`~interception.estimation.ekf.TargetEKF.track`
 the controller takes with the estimate.
 """
 
-from .controller import Command, ControllerConfig, InterceptionController, control_law
-from .ekf import FilterConfig, TargetEKF
+from interception.control.controller import Command, ControllerConfig, InterceptionController, control_law
+from interception.estimation.ekf import FilterConfig, TargetEKF
 
 __all__ = ["Command", "ControllerConfig", "FilterConfig", "InterceptionController", "TargetEKF", "control_law"]
 __version__ = "0.1.0"

@@ -260,7 +260,7 @@ def replay(path, scenario=None, topics=None, base_frame=BASE):
     :data:`TOPICS` (keys ``odom``, ``detection``, ``cmd_vel``). Returns a
     :class:`Replay`.
     """
-    from .export.c import Step, defaults, parameter_layout
+    from interception.export.c import Step, defaults, parameter_layout
 
     data = read(path, topics, base_frame)
     step = Step(scenario)

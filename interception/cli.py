@@ -113,7 +113,8 @@ def _count(low):
 
 
 def build_parser():
-    from . import pedestrians, scenarios
+    from interception.people import pedestrians
+    from interception.simulation import scenarios
 
     parser = _Parser(prog="interception", description="Prediction-based interception with a specified approach angle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -239,7 +240,8 @@ def build_parser():
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
     swp.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
-    from . import compare, interceptors
+    from interception.comparison import compare
+    from interception import interceptors
 
     cmp_ = sub.add_parser("compare", help="interceptors against each other and the minimum-time oracle",
                           description="Rows are interceptors, one table per scenario: success rate, arrival time "
@@ -335,7 +337,8 @@ def _names(allowed, what):
 
 
 def _compare(args):
-    from . import compare, scenarios
+    from interception.simulation import scenarios
+    from interception.comparison import compare
 
     given = args.scenarios is not None or args.track is not None
     names = args.scenarios or ([] if given else list(scenarios.TABLE_I))
@@ -351,8 +354,10 @@ def _compare(args):
 
 
 def _simulate(args):
-    from . import metrics, scenarios, simulation
-    from .walkers import StandingPerson
+    from interception.simulation import metrics
+    from interception.simulation import simulation
+    from interception.simulation import scenarios
+    from interception.people.walkers import StandingPerson
 
     if args.plot:
         _plot_file(args.plot)
@@ -397,8 +402,8 @@ def _simulate(args):
             occlusions=e.camera.occlusions + tuple(args.occlude))))
     sensing = scenario.sensing(perfect=args.perfect_sensing)
     if args.bag:
-        from . import bags
-        from .export.record import RecordingCameraEKF
+        from interception import bags
+        from interception.export.record import RecordingCameraEKF
 
         if args.perfect_sensing:
             raise ValueError("--bag records the camera's detections; it cannot be used with --perfect-sensing")
@@ -411,22 +416,22 @@ def _simulate(args):
                          f"(d_stop {config.d_stop:g} m and its margins): nothing to intercept; "
                          "choose a smaller --d-stop or another --robot-start")
     report = dict(episode.metrics)
-    from . import metrics
+    from interception.simulation import metrics
     report["failure_reason"] = metrics.failure(episode)
     report["max_goal_step_m"] = metrics.max_goal_step(episode)
     if args.track is not None:
-        from . import pedestrians
+        from interception.people import pedestrians
         report["frame_period_s"] = pedestrians.clock(args.track, args.frame_period).frame_period_s
     report["controller"] = config.as_dict()
     report["sensing"] = episode.sensing.get("sensing")
     if not args.perfect_sensing:
         report["estimation"] = episode.sensing
     if args.plot:
-        from . import plotting
+        from interception import plotting
         plotting.plot_episode(episode, args.plot)
         report["plot"] = args.plot
     if args.bag:
-        from .export.record import Recording
+        from interception.export.record import Recording
 
         bags.write(args.bag, Recording(episode, sensing.detections, sensing.covariances))
         report["bag"] = args.bag
@@ -495,7 +500,7 @@ def _prediction_model(args):
 
 
 def _table(args):
-    from . import experiments
+    from interception.comparison import experiments
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
     rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
@@ -508,7 +513,7 @@ def _table(args):
 
 
 def _figures(args):
-    from . import experiments
+    from interception.comparison import experiments
 
     for path in experiments.write_figures(_figures_folder(args.directory), seed=args.seed):
         print(path)
@@ -516,7 +521,8 @@ def _figures(args):
 
 
 def _pedestrians(args):
-    from . import experiments, pedestrians
+    from interception.people import pedestrians
+    from interception.comparison import experiments
 
     pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
@@ -540,7 +546,7 @@ def _regenerate(args):
 
 
 def _export(args):
-    from .export import c
+    from interception.export import c
 
     names = c.export(args.directory, build=args.build)
     print(f"wrote {len(names)} files to {args.directory}: {', '.join(names)}")
@@ -555,7 +561,7 @@ def _export(args):
 
 
 def _replay(args):
-    from . import bags
+    from interception import bags
 
     topics = {"odom": args.odom_topic, "detection": args.detection_topic, "cmd_vel": args.cmd_topic}
     result = bags.replay(args.bag, topics=topics)
@@ -582,7 +588,8 @@ def _replay(args):
 
 
 def _sweep(args):
-    from . import scenarios, sweep
+    from interception.simulation import scenarios
+    from interception.comparison import sweep
 
     specs = sweep.parse(args.param)
     sweep.check_output(args.output)

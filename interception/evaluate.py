@@ -9,7 +9,7 @@ import functools
 
 import numpy as np
 
-from . import generated
+from interception import generated
 
 
 @functools.lru_cache(maxsize=64)

@@ -96,7 +96,7 @@ def _mark_arrival(ax, episode, color):
 def plot_angle_error(ax, episodes):
     """Approach-angle error over time (metrics.approach_angle_errors), one curve
     per episode of ``{label: Episode}``; dotted lines: the arrivals."""
-    from . import metrics
+    from interception.simulation import metrics
 
     for i, (label, episode) in enumerate(episodes.items()):
         color = ("k", "g", "C1", "C3")[i % 4]

@@ -1,7 +1,7 @@
 """Plots of the filter at work, for the book and for reports.
 
 * :func:`plot_estimate`: the estimate and its 3-sigma band against the truth,
-  from a :class:`~interception.sensing.CameraEKF` history;
+  from a :class:`~interception.simulation.sensing.CameraEKF` history;
 * :func:`monte_carlo_nees` and :func:`plot_nees`: the average NEES of the
   derived and the paper's model over seeded Monte-Carlo runs while the robot
   turns, against the chi-square band.
@@ -15,9 +15,9 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.stats import chi2  # noqa: E402
 
-from . import generated as G  # noqa: E402
-from .ekf import FilterConfig, TargetEKF  # noqa: E402
-from .evaluate import evaluate  # noqa: E402
+from interception import generated as G  # noqa: E402
+from interception.estimation.ekf import FilterConfig, TargetEKF  # noqa: E402
+from interception.evaluate import evaluate  # noqa: E402
 
 _PANELS = ((2, r"$\xi_1$ [m]"), (3, r"$\xi_2$ [m]"), (0, r"$v_{tx}^R$ [m/s]"), (1, r"$v_{ty}^R$ [m/s]"))
 

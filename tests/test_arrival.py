@@ -19,12 +19,14 @@ from hypothesis import strategies as st
 from conftest import examples
 
 from derivations import arrival
-from interception import batch, generated as G, metrics
+from interception.simulation import metrics
+from interception.batch import batch
+from interception import generated as G
 from interception.cli import main
-from interception.controller import ControllerConfig
-from interception.scenarios import Scenario
-from interception.simulation import simulate
-from interception.walkers import StraightWalker
+from interception.control.controller import ControllerConfig
+from interception.simulation.scenarios import Scenario
+from interception.simulation.simulation import simulate
+from interception.people.walkers import StraightWalker
 
 V_MAX = ControllerConfig().v_max
 

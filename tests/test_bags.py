@@ -12,7 +12,8 @@ pytest.importorskip("rosbags")
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from interception import bags, scenarios  # noqa: E402
+from interception.simulation import scenarios  # noqa: E402
+from interception import bags
 from interception.cli import main  # noqa: E402
 from interception.export.record import record  # noqa: E402
 

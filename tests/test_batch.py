@@ -13,9 +13,14 @@ import math
 import numpy as np
 import pytest
 
-from interception import batch, build, camera, metrics, scenarios, simulation
-from interception.camera import Camera, CameraConfig
-from interception.sensing import CameraEKF
+from interception.simulation import metrics
+from interception.simulation import camera
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception import build
+from interception.simulation.camera import Camera, CameraConfig
+from interception.simulation.sensing import CameraEKF
 
 TOLERANCE = 1e-9
 ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance", "track",
@@ -223,7 +228,7 @@ def test_without_a_compiler_the_virtual_machine_runs(monkeypatch):
 def test_draws_in_c_are_numpys_bit_for_bit():
     """camera.episode_draws through the C library (numpy's own generator functions on
     the episode's Generator) equals the numpy calls, for many seeds and lengths."""
-    from interception import draws
+    from interception.simulation import draws
 
     if draws.native() is None:
         pytest.skip("no C compiler or no numpy random library here")
@@ -234,7 +239,7 @@ def test_draws_in_c_are_numpys_bit_for_bit():
 
 
 def test_draws_without_the_c_library_are_the_numpy_calls(monkeypatch):
-    from interception import draws
+    from interception.simulation import draws
 
     monkeypatch.setattr(draws, "native", lambda: None)
     assert not draws.episode_draws(np.random.default_rng(1), 3, np.empty((4, 6)))

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.stats import binom, chi2
 
-from interception.camera import Camera, CameraConfig
-from interception.sensing import CameraEKF, EstimationConfig
+from interception.simulation.camera import Camera, CameraConfig
+from interception.simulation.sensing import CameraEKF, EstimationConfig
 
 POSE = (1.0, -1.0, 0.4)
 

@@ -120,7 +120,7 @@ def test_speed_sets_the_persons_speed(capsys):
     """simulate had no way to set the person's speed; a standing person refuses it."""
     assert main(["simulate", "--perfect-sensing", "--speed", "0.6", "--json", "--duration", "0.1"]) == 0
     assert json.loads(capsys.readouterr().out)["scenario"] == "straight"
-    from interception import scenarios
+    from interception.simulation import scenarios
     from interception.cli import build_parser
     args = build_parser().parse_args(["simulate", "--speed", "0.6"])
     assert args.speed == 0.6 and scenarios.get("straight").with_speed(args.speed).walker.speed == 0.6
@@ -129,7 +129,7 @@ def test_speed_sets_the_persons_speed(capsys):
 
 
 def test_speed_of_a_recorded_person_stretches_the_episode():
-    from interception import scenarios
+    from interception.simulation import scenarios
     s = scenarios.get("recorded")
     slow = s.with_speed(s.walker.speed / 2)
     assert slow.duration == pytest.approx(2 * s.duration) == pytest.approx(slow.walker.duration)

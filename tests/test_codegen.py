@@ -134,7 +134,7 @@ def test_manifest_describes_every_function():
 def test_runtime_does_not_import_sympy():
     code = (
         "import sys\n"
-        "import interception, interception.controller, interception.generated\n"
+        "import interception, interception.control.controller, interception.generated\n"
         "from interception import generated\n"
         "[generated.load(name) for name in generated.FUNCTIONS]\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('sympy', 'derivations', 'mpmath'))\n"

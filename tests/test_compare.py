@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from interception import cli, compare, oracle, pedestrians, scenarios
+from interception.people import pedestrians
+from interception.simulation import scenarios
+from interception.comparison import oracle
+from interception.comparison import compare
+from interception import cli
 
 KEYS = {"interceptor", "scenario", "episodes", "success_rate", "oracle_success_rate", "arrival_time_s",
         "bound_time_s", "arrival_ratio_to_bound", "approach_angle_error_deg", "min_distance_m", "control_effort"}
@@ -106,7 +110,7 @@ def test_shipped_recordings_have_people():
 def test_table_and_pedestrians_run_on_the_batch_engine(monkeypatch):
     """Table I's and the pedestrian sweep's episodes run on the batch engine (the
     readable path is not called), with the readable path's figures to 1e-9."""
-    from interception import experiments
+    from interception.comparison import experiments
 
     path = pedestrians.recording("eth_hotel")
     ids = pedestrians.people(path, 30.0)
@@ -147,7 +151,8 @@ def test_table_and_pedestrians_run_on_the_batch_engine(monkeypatch):
 
 def test_a_camera_with_latency_runs_the_readable_path(monkeypatch):
     """The batch engine does not replay late detections: such episodes run simulate."""
-    from interception import batch, experiments
+    from interception.batch import batch
+    from interception.comparison import experiments
 
     s = scenarios.get("straight")
     late = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=0.1)), duration=3.0)

@@ -24,7 +24,7 @@ from derivations import kinematics as kin
 from derivations import prediction as pred
 from derivations.symbols import unsinc
 from interception import generated as G
-from interception.ekf import FilterConfig, TargetEKF
+from interception.estimation.ekf import FilterConfig, TargetEKF
 from interception.evaluate import evaluate
 
 finite = dict(allow_nan=False, allow_infinity=False)

@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 from conftest import examples
 from scipy.stats import chi2, t as student
 
-from interception import ekf_step
+from interception.estimation import ekf_step
 from interception import generated as G
-from interception.ekf import FilterConfig, TargetEKF
+from interception.estimation.ekf import FilterConfig, TargetEKF
 from interception.evaluate import evaluate
 
 RUNS = 60

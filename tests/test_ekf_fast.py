@@ -7,9 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from interception import ekf_step, scenarios, simulation
-from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF
-from interception.sensing import CameraEKF
+from interception.estimation import ekf_step
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.estimation.ekf import FastTargetEKF, FilterConfig, TargetEKF
+from interception.simulation.sensing import CameraEKF
 
 TOLERANCE = 1e-12
 

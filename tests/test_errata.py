@@ -201,8 +201,10 @@ def test_moving_goal():
     # The time-to-go goal of a constant-velocity walker is not at rest: it moves
     # at v_t (1 + dtau/dt), and dtau/dt is not -1 (the robot closes at v_max).
     import numpy as np
-    from interception import metrics, scenarios, simulation
-    from interception.controller import InterceptionController
+    from interception.simulation import metrics
+    from interception.simulation import simulation
+    from interception.simulation import scenarios
+    from interception.control.controller import InterceptionController
 
     s = scenarios.get("straight")
     ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))

@@ -11,8 +11,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from interception import episode_step
-from interception import policy as _policy
+from interception.batch import episode_step
+from interception.control import policy as _policy
 from interception.cli import main
 from interception.export import c
 

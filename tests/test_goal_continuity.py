@@ -9,8 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from interception import generated as G
-from interception import metrics, scenarios, simulation
-from interception.controller import ControllerConfig, InterceptionController
+from interception.simulation import metrics
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.control.controller import ControllerConfig, InterceptionController
 
 
 def _goal(ctrl, *estimate):

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from interception import consistency as cs
+from interception.estimation import consistency as cs
 from interception import generated as G
-from interception.ekf import FilterConfig
-from interception.imm import IMMConfig, TurningIMM
-from interception.walkers import CircleWalker, StraightWalker
+from interception.estimation.ekf import FilterConfig
+from interception.estimation.imm import IMMConfig, TurningIMM
+from interception.people.walkers import CircleWalker, StraightWalker
 
 CARTESIAN = FilterConfig(measurement="cartesian", sigma_position=0.05)
 
@@ -169,10 +169,10 @@ def test_bad_input():
 
 
 # ---------------------------------------------------------------- in the closed loop's sensing
-from interception.ekf import TargetEKF  # noqa: E402
-from interception.imm import TrackedIMM  # noqa: E402
-from interception.sensing import CameraEKF, EstimationConfig  # noqa: E402
-from interception.walkers import UTurnWalker  # noqa: E402
+from interception.estimation.ekf import TargetEKF  # noqa: E402
+from interception.estimation.imm import TrackedIMM  # noqa: E402
+from interception.simulation.sensing import CameraEKF, EstimationConfig  # noqa: E402
+from interception.people.walkers import UTurnWalker  # noqa: E402
 
 
 def test_tracked_imm_manages_the_track_as_the_ekf():
@@ -222,7 +222,7 @@ def test_tracked_imm_snapshot_replays_exactly():
 def _u_turn_losses(config, seeds, radius=1.0, speed=1.2):
     """Track losses of the sensing's IMM over a U-turn at speed / radius rad/s, seen through the
     camera's range-bearing noise at 15 Hz by a robot driving at 0.4 m/s."""
-    from interception.consistency import _detect, start
+    from interception.estimation.consistency import _detect, start
 
     losses = 0
     for seed in seeds:
@@ -274,7 +274,8 @@ def test_bad_sensing_model():
 
 def test_batch_engine_refuses_the_imm_with_a_reason():
     """The batch engine runs the constant-velocity EKF only: another model is refused, not run as cv."""
-    from interception import batch, scenarios
+    from interception.simulation import scenarios
+    from interception.batch import batch
 
     s = scenarios.get("straight")
     imm = s.replace(estimation=s.estimation.replace(model="imm"))

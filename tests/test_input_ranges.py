@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from interception import ControllerConfig, InterceptionController
-from interception.controller import MAX_POSITION, MAX_SPEED
+from interception.control.controller import MAX_POSITION, MAX_SPEED
 
 #: Every float, the extremes included (and inf and nan, which must be refused too); each
 #: input also drawn from its range alone, so that many examples are accepted ones.

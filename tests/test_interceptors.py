@@ -7,7 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from interception import InterceptionController, interceptors, policy, scenarios, simulation
+from interception.control import policy
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception import InterceptionController, interceptors
 from interception.interceptors import interface, mpc
 
 CLOSED_FORM = ("ours", "ours-no-prediction", "paper", "paper-no-prediction", "pursuit", "png", "impact-angle")
@@ -168,7 +171,9 @@ def test_the_batch_engine_runs_the_interceptor_as_the_readable_path(name):
     """Whole episodes of every closed-form interceptor on the batch engine (the
     interceptor's Function in the step) equal simulate(controller=...) to 1e-9:
     every row, the modes, the arrival, and the metrics of the summary."""
-    from interception import batch, build, metrics
+    from interception.simulation import metrics
+    from interception.batch import batch
+    from interception import build
 
     engine = "compiled" if build.compiler() else "vm"
     tasks = [batch.Task(scenarios.get(w).replace(seed=seed), None, perfect, name) for w, seed, perfect in BATCH_CASES]
@@ -192,7 +197,7 @@ def test_the_batch_engine_runs_the_interceptor_as_the_readable_path(name):
 
 
 def test_the_mpc_is_refused_by_the_batch_engine_with_a_reason():
-    from interception import batch
+    from interception.batch import batch
 
     with pytest.raises(ValueError, match="mpc.*simulate"):
         batch.variant(batch._task(batch.Task(scenarios.get("straight"), None, False, "mpc")))

@@ -16,9 +16,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from conftest import examples
 
-from interception import batch, generated as G, scenarios, simulation
-from interception.controller import ControllerConfig, InterceptionController
-from interception.scenarios import ROBOT_LIMITS
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception import generated as G
+from interception.control.controller import ControllerConfig, InterceptionController
+from interception.simulation.scenarios import ROBOT_LIMITS
 
 from test_batch import assert_same_episode, assert_same_metrics, reference
 

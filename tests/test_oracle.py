@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from interception import interceptors, oracle, scenarios, simulation
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.comparison import oracle
+from interception import interceptors
 
 
 @pytest.fixture(autouse=True)

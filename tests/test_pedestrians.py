@@ -12,7 +12,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from interception import experiments, pedestrians, scenarios, simulation
+from interception.people import pedestrians
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.comparison import experiments
 from interception.cli import main
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

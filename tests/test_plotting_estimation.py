@@ -3,9 +3,10 @@ reproduces the difference between the two models."""
 
 import numpy as np
 
-from interception import scenarios, simulation
+from interception.simulation import simulation
+from interception.simulation import scenarios
 from interception.plotting_estimation import monte_carlo_nees, plot_estimate, plot_nees
-from interception.sensing import CameraEKF
+from interception.simulation.sensing import CameraEKF
 
 
 def test_plot_estimate_draws_band_and_truth(tmp_path):

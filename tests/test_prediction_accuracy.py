@@ -5,10 +5,10 @@ known answers, and the recorded scenes (the table of the book)."""
 import numpy as np
 import pytest
 
-from interception import pedestrians
-from interception import prediction_accuracy as pa
-from interception.pedestrians import Track
-from interception.walkers import CircleWalker, StraightWalker
+from interception.people import pedestrians
+from interception.estimation import prediction_accuracy as pa
+from interception.people.pedestrians import Track
+from interception.people.walkers import CircleWalker, StraightWalker
 
 def data_file(name):
     """A shipped recording, by its file name."""

@@ -11,9 +11,12 @@ from hypothesis import strategies as st
 from conftest import examples
 from scipy.integrate import quad
 
-from interception import metrics, scenarios, simulation, walkers
-from interception.controller import ControllerConfig
-from interception.sensing import EstimationConfig
+from interception.people import walkers
+from interception.simulation import metrics
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.control.controller import ControllerConfig
+from interception.simulation.sensing import EstimationConfig
 
 REQUIRED = ("straight", "sine-low", "sine-high", "circle", "stationary", "stop-and-go", "u-turn", "recorded")
 NAMES = list(scenarios.SCENARIOS)

@@ -5,9 +5,10 @@ import json
 
 import pytest
 
-from interception import scenarios, simulation
+from interception.simulation import simulation
+from interception.simulation import scenarios
 from interception.cli import main
-from interception.sensing import CameraEKF
+from interception.simulation.sensing import CameraEKF
 
 ESTIMATION_KEYS = ("rms_position_error", "rms_velocity_error", "mean_nees", "mean_nis", "nis_outside_gate",
                    "rejected", "rejected_outliers", "detections_used", "detections_missed")

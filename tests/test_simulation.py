@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from interception import generated as G
-from interception import scenarios, simulation
-from interception.simulation import PerfectSensing
-from interception.walkers import StraightWalker
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.simulation.simulation import PerfectSensing
+from interception.people.walkers import StraightWalker
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from interception import batch, scenarios, simulation, sweep
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception.comparison import sweep
 from interception.cli import main
 
 

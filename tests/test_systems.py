@@ -19,9 +19,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from conftest import examples
 
-from interception import batch, policy, scenarios, simulation, systems
+from interception.control import policy
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception.batch import systems
 from interception import generated as G
-from interception.sensing import CameraEKF
+from interception.simulation.sensing import CameraEKF
 
 TOLERANCE = 1e-9
 

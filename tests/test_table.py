@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from interception import experiments
+from interception.comparison import experiments
 from interception.cli import main
 
 SEEDS = 20

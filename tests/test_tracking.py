@@ -19,12 +19,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import interception
-from interception import batch, build, metrics, scenarios, simulation
-from interception.camera import Camera, CameraConfig, pan_target
-from interception.controller import ControllerConfig, InterceptionController
-from interception.ekf import NO_TRACK, FilterConfig, TargetEKF
-from interception.sensing import CameraEKF, EstimationConfig
-from interception.walkers import StopAndGoWalker
+from interception.simulation import metrics
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception import build
+from interception.simulation.camera import Camera, CameraConfig, pan_target
+from interception.control.controller import ControllerConfig, InterceptionController
+from interception.estimation.ekf import NO_TRACK, FilterConfig, TargetEKF
+from interception.simulation.sensing import CameraEKF, EstimationConfig
+from interception.people.walkers import StopAndGoWalker
 
 SAFE = 0.05  # the closest approach by the robot's own motion may fall this far below d_stop, m
 
@@ -341,7 +345,7 @@ def test_occlusion_windows_hide_everything_and_are_checked():
 def test_the_view_limit_is_the_cameras():
     """Pan limit + half the field of view, less one frame period's turn at omega_max:
     a still person at the limit is in the next frame; pi for a camera that sees all round."""
-    from interception import camera
+    from interception.simulation import camera
 
     fixed = CameraConfig(pan_limit=0.0)
     assert camera.view_limit(fixed, 1.5) == pytest.approx(math.radians(30.0) - 1.5 / 15.0, abs=1e-15)
@@ -453,7 +457,7 @@ def test_every_recorded_person_is_approached_safely(name, engine):
     """Every person of both recorded scenes (the recorded-person start): the robot's
     own motion never brings it within d_stop - 0.05 m, it never drives on a stale
     or unconfirmed track, and no confirmed track is a phantom."""
-    from interception import pedestrians
+    from interception.people import pedestrians
 
     path = pedestrians.recording(name)
     tasks = [(scenarios.recorded(path, p, seed=p, min_duration=12.0), None, False)

@@ -16,8 +16,8 @@ from derivations import kinematics as kin
 from derivations import turning as tr
 from derivations.symbols import T, omega, tau, unsinc, v, v_max
 from interception import generated as G
-from interception import turning as tn
-from interception.walkers import CircleWalker
+from interception.estimation import turning as tn
+from interception.people.walkers import CircleWalker
 
 RNG = np.random.default_rng(11)
 
@@ -231,8 +231,8 @@ def test_meeting_residual_is_its_definition():
 
 
 # ---------------------------------------------------------------- the policy's goal along the arc
-from interception import policy as pol  # noqa: E402
-from interception.controller import ControllerConfig, InterceptionController  # noqa: E402
+from interception.control import policy as pol  # noqa: E402
+from interception.control.controller import ControllerConfig, InterceptionController  # noqa: E402
 
 
 def _inputs(config, xi, track=(0.0, 1.0, 0.0)):
@@ -321,7 +321,7 @@ class _KnownTurn:
     """Perfect sensing that also gives the person's true turn rate (the circle walker's)."""
 
     def __init__(self, rate):
-        from interception.simulation import PerfectSensing
+        from interception.simulation.simulation import PerfectSensing
 
         self._perfect, self.rate = PerfectSensing(), rate
 
@@ -342,7 +342,8 @@ def test_the_arc_goal_meets_the_circle_walker_at_the_right_angle():
     """Table I's circle walker (10 m radius at 1.2 m/s, turning right) with exact sensing: given its
     turn rate, the robot arrives facing the person from the specified angle (beta = 0) to within a
     degree, where the straight prediction misses by several."""
-    from interception import scenarios, simulation
+    from interception.simulation import simulation
+    from interception.simulation import scenarios
 
     s = scenarios.get("circle")
     rate = s.walker.turn * s.walker.speed / s.walker.radius

@@ -22,7 +22,7 @@ from interception import cli
 from derivations.certify import boxes as B
 from derivations.certify import claims as C
 from derivations.certify import report
-from interception.controller import ControllerConfig, InterceptionController
+from interception.control.controller import ControllerConfig, InterceptionController
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 METHODS = {"proof", "certificate", "test"}

@@ -47,7 +47,7 @@ def claim(id, statement, method, status, **figures):
 
 def defaults():
     """The shipped controller's parameters, read by name from its configuration."""
-    from interception.controller import ControllerConfig
+    from interception.control.controller import ControllerConfig
 
     c = ControllerConfig()
     names = ("k1", "k2", "v_max", "omega_max", "T", "d_stop", "stop_margin", "e_switch", "brake")
@@ -318,8 +318,8 @@ def policy_rule(n, seed=3):
     """Falsify the two properties of the policy the proof uses, on the shipped casadi policy:
     v = 0 when the estimated distance is at most the stop threshold (or when latched), and
     |v| <= min(v_max, brake (d_hat - d_stop)) otherwise. Inputs are passed by name."""
-    from interception import policy as P
-    from interception.controller import ControllerConfig
+    from interception.control import policy as P
+    from interception.control.controller import ControllerConfig
 
     fn = P.policy()
     cfg = ControllerConfig()
@@ -358,7 +358,7 @@ def policy_rule(n, seed=3):
 
 # ------------------------------------------------------------------ claim 4: motion limits
 def motion_limits():
-    from interception import policy as P
+    from interception.control import policy as P
 
     names = [p for p in P.PARAMETERS if "accel" in p or p in ("a_max", "alpha_max", "dv_max", "domega_max")]
     return [claim(
@@ -381,9 +381,9 @@ def motion_limits_tested(n=200, seed=5):
     (perfect sensing), the largest one-step increase of V (eq. 17) on the steps
     where a limit changed the command and on those where none did."""
     from interception import generated as G
-    from interception import scenarios
-    from interception.controller import ControllerConfig, InterceptionController
-    from interception.simulation import simulate
+    from interception.simulation import scenarios
+    from interception.control.controller import ControllerConfig, InterceptionController
+    from interception.simulation.simulation import simulate
 
     rng = np.random.default_rng(seed)
     violations, closest = 0, math.inf

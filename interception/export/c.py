@@ -1,13 +1,13 @@
 """The controller and the estimator as a C99 library: ``interception export c DIR``.
 
 One control step of a robot loop is one casadi Function, :func:`step_function`:
-the filter's step of :func:`~interception.episode_step.filter_function` (predict
+the filter's step of :func:`~interception.batch.episode_step.filter_function` (predict
 over the last period with the odometry's (v, omega), then initialise, or gate
 and update, with the latest detection) followed by the controller of
-:func:`~interception.episode_step.control_function` (the policy of
-:mod:`~interception.policy`, eqs. 8-14, with the latched stop). They are the
+:func:`~interception.batch.episode_step.control_function` (the policy of
+:mod:`~interception.control.policy`, eqs. 8-14, with the latched stop). They are the
 Functions the batch engine runs and the tests hold equal to the readable
-:class:`~interception.sensing.CameraEKF` + :class:`~interception.InterceptionController`.
+:class:`~interception.simulation.sensing.CameraEKF` + :class:`~interception.InterceptionController`.
 The camera itself (pointing, frames) is the robot's: the library takes the
 detections the robot's detector reports.
 
@@ -46,9 +46,11 @@ import tempfile
 import casadi as ca
 import numpy as np
 
-from .. import batch, episode_step, scenarios
-from .. import policy as _policy
-from ..episode_step import CONTROL_PARAMETERS, FILTER_PARAMETERS, FILTER_STATE, Layout
+from interception.simulation import scenarios
+from interception.batch import episode_step
+from interception.batch import batch
+from interception.control import policy as _policy
+from interception.batch.episode_step import CONTROL_PARAMETERS, FILTER_PARAMETERS, FILTER_STATE, Layout
 
 #: The casadi Function's (and its C symbol's) name.
 NAME = "interception_casadi_step"

@@ -1,7 +1,7 @@
 """An episode of the simulation with what the robot's sensors gave its loop.
 
-:func:`record` runs :func:`~interception.simulation.simulate` with the
-scenario's :class:`~interception.sensing.CameraEKF` and keeps, per control
+:func:`record` runs :func:`~interception.simulation.simulation.simulate` with the
+scenario's :class:`~interception.simulation.sensing.CameraEKF` and keeps, per control
 step, the detections the filter was given: with the poses and commands of the
 episode, everything a robot would have logged (a detector's output and the
 odometry), which the C library's example and the ROS 2 bags replay.
@@ -9,12 +9,12 @@ odometry), which the C library's example and the ROS 2 bags replay.
 
 from typing import NamedTuple
 
-from ..sensing import CameraEKF
-from ..simulation import simulate
+from interception.simulation.sensing import CameraEKF
+from interception.simulation.simulation import simulate
 
 
 class RecordingCameraEKF(CameraEKF):
-    """:class:`~interception.sensing.CameraEKF` that keeps the detections it uses, per step."""
+    """:class:`~interception.simulation.sensing.CameraEKF` that keeps the detections it uses, per step."""
 
     def reset(self, seed=None):
         super().reset(seed)
@@ -33,8 +33,8 @@ class RecordingCameraEKF(CameraEKF):
 
 
 class Recording(NamedTuple):
-    episode: object  #: the :class:`~interception.simulation.Episode`
-    detections: list  #: per control step, the :class:`~interception.camera.Detection` the filter was given
+    episode: object  #: the :class:`~interception.simulation.simulation.Episode`
+    detections: list  #: per control step, the :class:`~interception.simulation.camera.Detection` the filter was given
     covariances: list  #: per control step, the filter's 4 x 4 covariance after the step
 
 

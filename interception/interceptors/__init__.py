@@ -4,9 +4,11 @@ Every interceptor is a casadi Function with the policy's named inputs and the
 outputs (v, omega, mode, ...), inside the same safety stop, brake and
 saturation (:mod:`~interception.interceptors.interface`); the MPC is a solver
 in Python behind the same envelope. Use :func:`controller` for a robot loop or
-:func:`interception.simulation.simulate`::
+:func:`interception.simulation.simulation.simulate`::
 
-    from interception import interceptors, scenarios, simulation
+    from interception.simulation import simulation
+    from interception.simulation import scenarios
+    from interception import interceptors
     s = scenarios.get("straight")
     episode = simulation.simulate(s, controller=interceptors.controller("png", s.controller))
 

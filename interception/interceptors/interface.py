@@ -1,7 +1,7 @@
 """The one interface of every interceptor, and the envelope they all share.
 
 An interceptor is a casadi Function with the named inputs of
-:func:`interception.policy.policy` (the relative estimate xi1, xi2, vtx_R,
+:func:`interception.control.policy.policy` (the relative estimate xi1, xi2, vtx_R,
 vty_R in F_R, the previous command v_prev, omega_prev, the latched ``stopped``,
 then ``policy.PARAMETERS``, and whatever the policy gains later: inputs are
 matched by name) and the outputs ``OUTPUTS``: at least (v, omega, mode).
@@ -20,7 +20,7 @@ its own facing turn), with the error coordinates of the point it aims at
   to |v| <= v_max, |omega| <= omega_max;
 * track gate: no motion on a stale, unconfirmed or uncertain track.
 
-It is :func:`interception.policy.envelope`, the policy's own: the policy is
+It is :func:`interception.control.policy.envelope`, the policy's own: the policy is
 wrapped as it is, and on a fresh track the envelope applied once more changes
 nothing (the tests check it). Interceptors that are not closed-form (the MPC) compute the
 raw command in Python and pass it through the same envelope
@@ -32,9 +32,9 @@ import functools
 import casadi as ca
 import numpy as np
 
-from .. import generated as G
-from .. import policy as _policy
-from ..controller import NO_BEARING, Command, InterceptionController
+from interception import generated as G
+from interception.control import policy as _policy
+from interception.control.controller import NO_BEARING, Command, InterceptionController
 
 #: What every interceptor returns.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "lambda")
@@ -54,7 +54,7 @@ def _symbols():
 
 
 def _envelope(x, v, omega, mode):
-    """The policy's envelope (:func:`interception.policy.envelope`) on symbols ``x``,
+    """The policy's envelope (:func:`interception.control.policy.envelope`) on symbols ``x``,
     for a law whose command is ``v, omega`` in ``mode``: a law that stops
     (``policy.STOP``) stands with its own turn; otherwise the robot faces the
     person by the generated switch law when it halts."""

@@ -37,8 +37,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from .. import generated as G
-from .. import policy as _policy
+from interception import generated as G
+from interception.control import policy as _policy
 from .interface import Controller, envelope_function
 
 #: Horizon: intervals and their length, s.

@@ -1,17 +1,17 @@
-"""Ours and the paper's design, as interceptors: :func:`interception.policy.policy` wrapped.
+"""Ours and the paper's design, as interceptors: :func:`interception.control.policy.policy` wrapped.
 
 * ``ours``: the default policy (aimed at the stand-off point d_stop in front
   of the person, predicted over the time to go);
 * ``paper``: the paper's design (He, Fang, Zhang), aimed at the predicted
   person with the fixed horizon n T, n = 50 (1 s at 50 Hz; the paper does not
-  give its n), as :data:`interception.experiments.DESIGNS` defines it.
+  give its n), as :data:`interception.comparison.experiments.DESIGNS` defines it.
 
 Without prediction (``predict=False``) both aim at where the person is now.
 """
 
 import functools
 
-from .. import policy as _policy
+from interception.control import policy as _policy
 from .interface import interceptor
 
 

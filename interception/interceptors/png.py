@@ -18,8 +18,8 @@ import functools
 
 import casadi as ca
 
-from .. import generated as G
-from .. import policy as _policy
+from interception import generated as G
+from interception.control import policy as _policy
 from .interface import interceptor
 
 #: N of ``omega = N lambda_dot``.

@@ -5,22 +5,22 @@ Each part is a ``control.nlsys`` with named signals, so that
 for a model of their own, and use python-control's tools
 (``input_output_response``, ``linearize``, ``find_eqpt``). Their update and
 output functions call the generated casadi functions (or the casadi Functions
-composed from them: :func:`~interception.episode_step.filter_function`,
-:func:`~interception.episode_step.control_function`); no formula is written here. Output
+composed from them: :func:`~interception.batch.episode_step.filter_function`,
+:func:`~interception.batch.episode_step.control_function`); no formula is written here. Output
 functions are pure (python-control calls them many times per step).
 
 Signals:
 
 * :func:`robot`: inputs ``v, omega``; states and outputs ``x, y, theta``.
   Eq. (9) in continuous time, or sampled exactly over ``dt`` with the command
-  held (the generated ``unicycle_step``, as :func:`~interception.simulation.simulate` moves it).
+  held (the generated ``unicycle_step``, as :func:`~interception.simulation.simulation.simulate` moves it).
 * :func:`person`: a walker; outputs ``x_t, y_t, v_tx, v_ty``; with ``halt``,
   input ``stop`` latches the person where they are (intercepted, they stand).
 * :func:`sensing`: perfect sensing, static: pose and person -> ``xi1, xi2,
   vtx_R, vty_R`` (eqs. 3, 5).
 * :func:`camera`: a noise-free detector, static: pose and person -> ``depth,
   bearing``.
-* :func:`estimator`: the EKF of :class:`~interception.sensing.CameraEKF`, sampled:
+* :func:`estimator`: the EKF of :class:`~interception.simulation.sensing.CameraEKF`, sampled:
   ``depth, bearing, detected, v, omega`` -> the estimate ``xi1, xi2, vtx_R,
   vty_R`` and ``tracked``.
 * :func:`controller`: the policy with the stop latched after arrival,
@@ -37,12 +37,12 @@ import casadi as ca
 import control as ct
 import numpy as np
 
-from . import episode_step
-from . import generated as G
-from . import policy as _policy
-from .controller import ControllerConfig, InterceptionController
-from .ekf import FilterConfig
-from .ekf_step import NumpyFunction
+from interception.batch import episode_step
+from interception import generated as G
+from interception.control import policy as _policy
+from interception.control.controller import ControllerConfig, InterceptionController
+from interception.estimation.ekf import FilterConfig
+from interception.estimation.ekf_step import NumpyFunction
 
 POSE = ("x", "y", "theta")
 COMMAND = ("v", "omega")
@@ -134,7 +134,7 @@ def camera(name="camera"):
 
 
 def estimator(config=None, dt=0.02, name="estimator"):
-    """The EKF of :class:`~interception.sensing.CameraEKF`, sampled at ``dt``.
+    """The EKF of :class:`~interception.simulation.sensing.CameraEKF`, sampled at ``dt``.
 
     Inputs ``depth, bearing`` (a detection, used when ``detected`` is nonzero)
     and ``v, omega`` (the command of this step, applied until the next).
@@ -275,7 +275,7 @@ def local_poles(k1=1.5, k2=6.0, vt_norm=1.2, sigma=0.0):
     direction, so sigma = 0 there; other values show how the poles move with
     the gain factor k1 (1 + |v_t^R| cos^2 sigma).
     """
-    from . import validation as check
+    from interception import validation as check
 
     for name, value in (("k1", k1), ("k2", k2)):
         check.positive(name, value)

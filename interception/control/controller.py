@@ -12,9 +12,9 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import policy as _policy
-from . import validation as check
-from .evaluate import evaluate
+from interception.control import policy as _policy
+from interception import validation as check
+from interception.evaluate import evaluate
 
 
 def control_law(e, alpha, theta_e, sigma, vt_norm, k1, k2):
@@ -232,7 +232,7 @@ class InterceptionController:
     ``max_track_age`` old, whose position is known to ``max_sigma_pos`` and
     whose bearing is within ``view_limit``; otherwise it stands and turns
     towards the estimated bearing (mode ``"reacquire"``). See
-    :func:`~interception.policy.policy`.
+    :func:`~interception.control.policy.policy`.
 
     Examples
     --------
@@ -277,7 +277,7 @@ class InterceptionController:
         ``sigma_pos`` (m, >= 0) and ``reacquire_bearing`` (rad in F_R, where the
         re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
         beyond +-pi: none, the estimate's) describe the track, as
-        :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
+        :meth:`~interception.estimation.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
         ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
         a turning walker's filter gives it (``imm.TrackedIMM``); 0, the default,
         predicts straight (eq. 8).

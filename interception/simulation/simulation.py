@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import generated as G
-from . import metrics
-from .controller import ControllerConfig, InterceptionController
+from interception import generated as G
+from interception.simulation import metrics
+from interception.control.controller import ControllerConfig, InterceptionController
 
 #: How long the robot may take to face the person after arriving, s.
 FINAL_TURN_TIMEOUT = 5.0
@@ -94,7 +94,7 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
         ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
         ``InterceptionController`` of ``config`` by default, whose ``view_limit``
         is narrowed to what the sensing's camera can see (``sensing.view_limit``, if
-        it has one; :func:`interception.camera.view_limit`).
+        it has one; :func:`interception.simulation.camera.view_limit`).
 
     Returns
     -------

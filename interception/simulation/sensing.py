@@ -24,11 +24,11 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from . import generated as G
-from . import validation as check
-from .camera import Camera, CameraConfig, view_limit
-from .ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
-from .imm import SENSING_MODELS, IMMConfig, TrackedIMM
+from interception import generated as G
+from interception import validation as check
+from interception.simulation.camera import Camera, CameraConfig, view_limit
+from interception.estimation.ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
+from interception.estimation.imm import SENSING_MODELS, IMMConfig, TrackedIMM
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ class EstimationConfig:
 
 def _tracker(config, fast=False):
     """The filter of ``config.model``, with TargetEKF's interface (``fast``: the
-    constant-velocity EKF through the generated steps, :class:`~interception.ekf.FastTargetEKF`)."""
+    constant-velocity EKF through the generated steps, :class:`~interception.estimation.ekf.FastTargetEKF`)."""
     if config.model == "cv":
         return (FastTargetEKF if fast else TargetEKF)(config.filter_config())
     return TrackedIMM(IMMConfig(filter=config.filter_config(), models=("ct",) if config.model == "ct" else ("cv", "ct")))
@@ -98,8 +98,8 @@ class CameraEKF:
     def __init__(self, config=None, seed=None, fast=False):
         self.config = config or EstimationConfig()
         self.seed = seed
-        #: the filter's steps through the generated functions (:class:`~interception.ekf.FastTargetEKF`)
-        #: instead of filterpy (:class:`~interception.ekf.TargetEKF`, the reference); the same numbers
+        #: the filter's steps through the generated functions (:class:`~interception.estimation.ekf.FastTargetEKF`)
+        #: instead of filterpy (:class:`~interception.estimation.ekf.TargetEKF`, the reference); the same numbers
         self.fast = bool(fast)
         self.reset(seed)
 
@@ -153,13 +153,13 @@ class CameraEKF:
         return ekf.estimate()
 
     def track(self):
-        """The track's state for the controller (:meth:`~interception.ekf.TargetEKF.track`):
+        """The track's state for the controller (:meth:`~interception.estimation.ekf.TargetEKF.track`):
         ``{"track_age", "track_confirmed", "sigma_pos", "reacquire_bearing"}``."""
         return self.ekf.track()
 
     def view_limit(self, omega_max):
         """The bearing up to which a controller turning at ``omega_max`` keeps the
-        person in this camera's view (:func:`~interception.camera.view_limit`), rad."""
+        person in this camera's view (:func:`~interception.simulation.camera.view_limit`), rad."""
         return view_limit(self.config.camera, omega_max)
 
     def _use(self, detection):

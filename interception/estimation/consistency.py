@@ -9,7 +9,7 @@ chi2(n R) / R when the filter is consistent.
 
 The runs: a robot driving and turning (v = 0.4 m/s, omega = 0.25 sin(0.3 t)
 rad/s) watches a person through the camera's range-bearing noise model (the
-default :class:`~interception.ekf.FilterConfig`) at 15 Hz for ``duration``
+default :class:`~interception.estimation.ekf.FilterConfig`) at 15 Hz for ``duration``
 seconds, from 6 m ahead of the person and 3 m to their left. The truth is the
 walker in the world frame seen through the generated eq. (3); each run draws
 its own detection noise. The NEES is taken on the four states all the filters
@@ -20,10 +20,10 @@ its NEES is the usual approximate test), from ``settle`` seconds on.
 import numpy as np
 from scipy.stats import chi2
 
-from . import generated as G
-from .ekf import FilterConfig, TargetEKF
-from .imm import IMMConfig, TurningIMM
-from .walkers import CircleWalker, SineWalker, UTurnWalker
+from interception import generated as G
+from interception.estimation.ekf import FilterConfig, TargetEKF
+from interception.estimation.imm import IMMConfig, TurningIMM
+from interception.people.walkers import CircleWalker, SineWalker, UTurnWalker
 
 FILTERS = ("cv-ekf", "ct", "imm")
 RATE = 15.0

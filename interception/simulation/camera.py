@@ -23,7 +23,7 @@ send the pan the long way round through 0. Otherwise the pan turns to the
 limit nearer to the bearing. Scanning (:meth:`Camera.scan`) starts from where the pan
 is, in the direction in which the person was last seen moving relative to the pan
 (updated only while the pan follows a fresh track). Which bearing the pan is
-given is the sensing's choice (:class:`~interception.sensing.CameraEKF`): a
+given is the sensing's choice (:class:`~interception.simulation.sensing.CameraEKF`): a
 fresh track's estimate, else the last confirmed bearing, never a coasting
 prediction. :func:`view_limit` is the bearing up to which a controller keeps
 the person in view.
@@ -39,9 +39,9 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from . import draws as _draws
-from . import generated as G
-from . import validation as check
+from interception.simulation import draws as _draws
+from interception import generated as G
+from interception import validation as check
 
 #: Random numbers drawn per frame: miss, outlier, depth noise, bearing noise, clutter depth, clutter bearing.
 DRAWS_PER_FRAME = 6
@@ -70,7 +70,7 @@ def episode_draws(seed, frames, native=True):
     """Every draw of an episode, drawn up front: the same numbers, in the same
     order, as a ``Camera(seed=seed)`` that locks on and then takes ``frames`` frames.
     With ``native`` (and a C compiler), numpy's generator functions are called in
-    C, one call for the episode (:mod:`~interception.draws`): the same numbers.
+    C, one call for the episode (:mod:`~interception.simulation.draws`): the same numbers.
 
     Returns an array (frames + 1, DRAWS_PER_FRAME): row 0 the lock-on's, row j the
     j-th frame's (columns as in :func:`frame_draws`).

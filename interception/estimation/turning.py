@@ -13,8 +13,8 @@ import functools
 
 import casadi as ca
 
-from . import ekf_step
-from . import generated as G
+from interception.estimation import ekf_step
+from interception import generated as G
 
 #: The models of the person's motion on the turning walker's state.
 MODELS = ("cv", "ct")

@@ -5,7 +5,7 @@ An ``obsmat`` file has one row of eight whitespace-separated numbers per
 metres and m/s on the ground plane (``pos_z`` and ``vel_z`` are the vertical
 axis, always 0, and are ignored). A person's rows need not be contiguous:
 they are grouped by id and sorted by frame. Each track becomes a
-:class:`~interception.walkers.RecordedWalker`: a cubic spline through the
+:class:`~interception.people.walkers.RecordedWalker`: a cubic spline through the
 samples, its velocity the spline's derivative, at any simulation rate.
 
 The clock (:func:`clock`). The files are annotated every
@@ -43,8 +43,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import validation as check
-from .walkers import RecordedWalker
+from interception import validation as check
+from interception.people.walkers import RecordedWalker
 
 #: Time between two annotations of a person in the ETH/UCY recordings, s (2.5 Hz).
 ANNOTATION_INTERVAL = 0.4

@@ -52,9 +52,9 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from . import ekf_step
-from . import generated as G
-from . import validation as check
+from interception.estimation import ekf_step
+from interception import generated as G
+from interception import validation as check
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2")
 #: The track age (s) and position uncertainty (m) reported when there is no track.
@@ -535,8 +535,8 @@ class _Call:
 
 class FastTargetEKF(TargetEKF):
     """:class:`TargetEKF` with its predict and update through the generated EKF
-    steps (:func:`~interception.ekf_step.covariance_predict_function`,
-    :func:`~interception.ekf_step.update_function`: filterpy's algebra, operation
+    steps (:func:`~interception.estimation.ekf_step.covariance_predict_function`,
+    :func:`~interception.estimation.ekf_step.update_function`: filterpy's algebra, operation
     for operation) evaluated on preallocated buffers: a few microseconds a step
     instead of filterpy's hundred or more. Everything else (gating, clutter test,
     confirmation, loss, checks) is TargetEKF's; the numbers equal its filterpy

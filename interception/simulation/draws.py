@@ -1,6 +1,6 @@
 """The camera's random numbers of a whole episode, drawn in C.
 
-:func:`~interception.camera.episode_draws` takes two numpy calls per frame,
+:func:`~interception.simulation.camera.episode_draws` takes two numpy calls per frame,
 which for a 20 s episode (300 frames) costs several times the episode's own
 evaluation in the batch engine. Here the same draws are taken by one C call
 per episode that runs numpy's own generator functions
@@ -24,7 +24,7 @@ import tempfile
 
 import numpy as np
 
-from . import build
+from interception import build
 
 #: One episode's draws, in the order the camera takes them (camera.lock_on_draws, camera.frame_draws).
 SOURCE = r"""

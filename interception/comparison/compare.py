@@ -4,10 +4,10 @@ Rows are interceptors (:mod:`interception.interceptors`), one per scenario:
 a synthetic walker over seeds 0 .. seeds-1 (camera + EKF; the same seeds for
 every interceptor, so the comparison is paired), or a recorded file over its
 people whose tracks last ``min_duration`` s or more (seed = person id). Per
-row: the success rate (an interception as :mod:`interception.metrics` defines
+row: the success rate (an interception as :mod:`interception.simulation.metrics` defines
 it) with its 95 % Wilson interval; the mean arrival time with its 95 %
 confidence interval and, for a synthetic walker, its ratio to the oracle's
-minimum arrival time (:mod:`interception.oracle`, mode ``"pose"``; for a
+minimum arrival time (:mod:`interception.comparison.oracle`, mode ``"pose"``; for a
 recorded file the mean of each person's ratio, over the people it reaches); the mean
 |approach-angle error| at arrival with its interval; the closest true distance
 over all episodes; the control effort (the integral of omega^2 over the
@@ -20,9 +20,9 @@ solver). Where it does find one, the solution is certified by simulation.
 
 Every closed-form interceptor (ours and the paper's design with and without
 prediction, pursuit, PNG, impact-angle) runs on the batch engine
-(:mod:`interception.batch`, the interceptor's casadi Function in the step;
+(:mod:`interception.batch.batch`, the interceptor's casadi Function in the step;
 equal to ``simulate(controller=...)`` to 1e-9); the MPC, a solver in Python,
-runs through :func:`interception.simulation.simulate` with its controller
+runs through :func:`interception.simulation.simulation.simulate` with its controller
 object, one episode at a time, and is by far the slowest row.
 """
 
@@ -33,7 +33,13 @@ import pathlib
 
 import numpy as np
 
-from . import batch, interceptors, metrics, oracle, pedestrians, scenarios, simulation
+from interception.people import pedestrians
+from interception.simulation import metrics
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception.comparison import oracle
+from interception import interceptors
 
 #: The recorded files compared by default: the shipped recordings, by name.
 RECORDINGS = tuple(pedestrians.RECORDINGS)
@@ -46,7 +52,7 @@ Z95 = 1.959963984540054
 
 
 def recordings():
-    """The paths of the default recorded files (:data:`interception.pedestrians.RECORDINGS`)."""
+    """The paths of the default recorded files (:data:`interception.people.pedestrians.RECORDINGS`)."""
     return [pedestrians.recording(name) for name in RECORDINGS]
 
 
@@ -139,7 +145,7 @@ def _run(name, tasks, perfect, processes):
 
 
 def oracles(scenario_list, processes=1):
-    """:func:`interception.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
+    """:func:`interception.comparison.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
     scenario_list = list(scenario_list)
     processes = max(1, min(int(processes), len(scenario_list)))
     if processes == 1:
@@ -190,7 +196,7 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     Parameters
     ----------
     names : sequence of str
-        Synthetic scenarios (:data:`interception.scenarios.SCENARIOS`).
+        Synthetic scenarios (:data:`interception.simulation.scenarios.SCENARIOS`).
     tracks : sequence of path, optional
         Recorded files (ETH/UCY obsmat); :func:`recordings` by default.
     interceptor_names : sequence of str
@@ -249,8 +255,8 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
 
 def figure_paths(scenario, paths, result):
     """The paths of the interceptors (``{name: (M, 2) array or None}``) and of the
-    oracle (an :class:`~interception.oracle.OracleResult`) with the person's, on one figure."""
-    from .plotting import plt
+    oracle (an :class:`~interception.comparison.oracle.OracleResult`) with the person's, on one figure."""
+    from interception.plotting import plt
 
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
     longest = max((len(xy) for xy in paths.values() if xy is not None), default=0) * scenario.controller.T
@@ -274,7 +280,7 @@ def figure_paths(scenario, paths, result):
 
 
 def _plot(directory, label, scenario, paths, result):
-    from .plotting import plt
+    from interception.plotting import plt
 
     directory.mkdir(parents=True, exist_ok=True)
     fig = figure_paths(scenario, paths, result)

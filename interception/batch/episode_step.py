@@ -1,9 +1,9 @@
 """One control step of a closed-loop episode as one casadi Function.
 
-This is :func:`~interception.simulation.simulate` with :class:`~interception.sensing.CameraEKF` (or
+This is :func:`~interception.simulation.simulation.simulate` with :class:`~interception.simulation.sensing.CameraEKF` (or
 ``PerfectSensing``), one loop iteration, written as a pure function of the
 episode's state so that whole episodes run inside casadi
-(:mod:`interception.batch`). Step order, as in the reference:
+(:mod:`interception.batch.batch`). Step order, as in the reference:
 
 1. the person: the walker's state at t, or standing where they were at the
    arrival;
@@ -11,38 +11,38 @@ episode's state so that whole episodes run inside casadi
    point the camera at the estimated bearing while the track is fresh, else
    at the last confirmed bearing (sweep it while there is no track); take the
    frame if one is due, from its pre-drawn random numbers
-   (:func:`~interception.camera.frame_draws`), unless the camera is occluded; gate (and
+   (:func:`~interception.simulation.camera.frame_draws`), unless the camera is occluded; gate (and
    test against clutter) and update the filter, or start a tentative track
    (the first detection, and after a loss); the track's age, confirmation
    (M of N) and position uncertainty;
-3. the policy (:func:`~interception.policy.policy`) on the estimate and the track, with the
+3. the policy (:func:`~interception.control.policy.policy`) on the estimate and the track, with the
    stop latched after arrival;
 4. metrics of the row (true distance and bearing, path, arrival, the tracking figures);
 5. the end of the episode after the final turn; the robot's exact step (9).
 
 Every formula is a generated function or a casadi Function of
-:mod:`~interception.policy` / :mod:`~interception.ekf_step`; what is written here is the camera's and the
+:mod:`~interception.control.policy` / :mod:`~interception.estimation.ekf_step`; what is written here is the camera's and the
 episode's logic (pointing, visibility, misses, latching), mirrored from
-:mod:`~interception.camera`, :mod:`~interception.sensing` and :mod:`~interception.simulation`, and checked against them
+:mod:`~interception.simulation.camera`, :mod:`~interception.simulation.sensing` and :mod:`~interception.simulation.simulation`, and checked against them
 to 1e-9 by the tests. Once the episode has ended, the state is frozen and the
 rows are marked inactive: a fixed-length rollout masks the loop's ``break``.
 
 Not covered: camera latency > 0 (the reference replays late detections;
-:mod:`~interception.batch` refuses such a camera).
+:mod:`~interception.batch.batch` refuses such a camera).
 
 The filter's part and the controller's part are also casadi Functions of
 their own (:func:`filter_function`, :func:`control_function`), which the
-python-control systems of :mod:`~interception.systems` call.
+python-control systems of :mod:`~interception.batch.systems` call.
 """
 
 import functools
 
 import casadi as ca
 
-from . import ekf_step
-from . import generated as G
-from . import metrics as _metrics
-from . import policy as _policy
+from interception.estimation import ekf_step
+from interception import generated as G
+from interception.simulation import metrics as _metrics
+from interception.control import policy as _policy
 
 
 class Layout:
@@ -85,7 +85,7 @@ STATE = Layout(
     ("meeting", 3),  # the meeting quadratic of metrics.catchable at the last row
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
-#: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
+#: due, its random numbers (:func:`~interception.simulation.camera.frame_draws`), and whether the step is
 #: within the episode's time limit.
 INPUTS = Layout(("t", 1), ("person", 2), ("person_velocity", 2), ("frame", 1), ("draws", 6), ("live", 1),
                 ("occluded", 1))
@@ -96,7 +96,7 @@ FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "fil
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
                     ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2))
-#: One row of the episode, as :class:`~interception.simulation.Episode` stores it, and whether the row exists.
+#: One row of the episode, as :class:`~interception.simulation.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
              ("tracked", 1), ("active", 1), ("track", 3))

@@ -15,7 +15,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from . import generated as G
+from interception import generated as G
 
 PROCESS_MODELS = ("derived", "paper")
 MEASUREMENT_MODELS = ("range-bearing", "cartesian")
@@ -153,7 +153,7 @@ def step_function(process="derived", measurement="range-bearing"):
     (1: a measurement is given, 0: predict only), ``v``, ``omega`` (the
     command during the step), ``T``, ``q``, ``gate`` (the NIS threshold),
     ``clutter`` (the bound of the clutter test ``NIS + ln det S <= clutter``,
-    :func:`~interception.ekf.clutter_bound`, per m rad; for cartesian
+    :func:`~interception.estimation.ekf.clutter_bound`, per m rad; for cartesian
     measurements it is raised by 2 ln |z|, the density per m^2 being lower by
     the depth; inf: no test).
     Outputs: ``x_next``, ``P_next``, ``nis`` (of the innovation, also when it

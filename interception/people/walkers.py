@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import validation as check
+from interception import validation as check
 
 #: The range of walking speeds the named scenarios use, m/s.
 WALKING_SPEEDS = (1.0, 1.4)

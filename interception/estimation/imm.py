@@ -24,7 +24,7 @@ measurement model. Three things are added around it:
 * a step without an accepted detection keeps the predicted mode
   probabilities (filterpy would reuse the last posterior ones);
 * the gate, track loss and initialisation are ``TargetEKF``'s (the
-  :class:`~interception.ekf.FilterConfig`), applied to the mixture: the NIS
+  :class:`~interception.estimation.ekf.FilterConfig`), applied to the mixture: the NIS
   of the detection against the combined prediction.
 
 With the single model ``("ct",)`` it is the turning walker's EKF alone, with
@@ -41,10 +41,11 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, IMMEstimator
 
-from . import ekf_step, turning
-from . import generated as G
-from . import validation as check
-from .ekf import NO_TRACK, FilterConfig, TrackMemory, Update, covariance, detected_position, matrix
+from interception.estimation import ekf_step
+from interception.estimation import turning
+from interception import generated as G
+from interception import validation as check
+from interception.estimation.ekf import NO_TRACK, FilterConfig, TrackMemory, Update, covariance, detected_position, matrix
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
 
@@ -133,8 +134,8 @@ class _ModelFilter(ExtendedKalmanFilter):
 class TurningIMM:
     """The IMM of the constant-velocity and the turning walker, in F_R.
 
-    The interface is :class:`~interception.ekf.TargetEKF`'s: ``predict(v,
-    omega, T)``, ``update(z)`` returning an :class:`~interception.ekf.Update`,
+    The interface is :class:`~interception.estimation.ekf.TargetEKF`'s: ``predict(v,
+    omega, T)``, ``update(z)`` returning an :class:`~interception.estimation.ekf.Update`,
     ``x``, ``P``, ``estimate()``, ``lost``; and ``mu``, the model
     probabilities, and :meth:`predict_position`, the prediction along each
     model mixed by them.
@@ -310,11 +311,11 @@ SENSING_MODELS = ("cv", "ct", "imm")
 
 
 class TrackedIMM(TrackMemory):
-    """:class:`TurningIMM` with :class:`~interception.ekf.TargetEKF`'s interface
+    """:class:`TurningIMM` with :class:`~interception.estimation.ekf.TargetEKF`'s interface
     and track management, for the closed loop's sensing.
 
     The gate, the clutter test, track loss and confirmation are exactly
-    ``TargetEKF``'s (the :class:`~interception.ekf.FilterConfig`), applied to
+    ``TargetEKF``'s (the :class:`~interception.estimation.ekf.FilterConfig`), applied to
     the combined prediction; ``x`` and ``P`` are the combined estimate's first
     four states, eq. (7)'s order. :meth:`track` adds ``omega_t``, the turn rate
     the policy predicts with: that of the turning model weighted by its
@@ -323,7 +324,7 @@ class TrackedIMM(TrackMemory):
 
     Examples
     --------
-    >>> from interception.ekf import FilterConfig
+    >>> from interception.estimation.ekf import FilterConfig
     >>> t = TrackedIMM(IMMConfig(filter=FilterConfig(measurement="cartesian")))
     >>> t.update([4.0, 1.0]).status, t.confirmed
     ('initialised', False)
@@ -435,7 +436,7 @@ class TrackedIMM(TrackMemory):
         self._move_confirmed(v, omega, T)
 
     def update(self, z, R=None):
-        """One detection, as :meth:`~interception.ekf.TargetEKF.update`: the gate and the
+        """One detection, as :meth:`~interception.estimation.ekf.TargetEKF.update`: the gate and the
         clutter test on the combined prediction, then the IMM's update."""
         if z is None:
             return Update("missed", float("nan"))

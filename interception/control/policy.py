@@ -11,8 +11,8 @@ import functools
 
 import casadi as ca
 
-from . import generated as G
-from . import turning
+from interception import generated as G
+from interception.estimation import turning
 
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",

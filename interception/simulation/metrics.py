@@ -30,7 +30,7 @@
 
 import numpy as np
 
-from .evaluate import evaluate
+from interception.evaluate import evaluate
 
 #: Largest approach-angle error that still counts as arriving from the specified angle,
 #: and largest heading error that counts as facing the person after the final turn.

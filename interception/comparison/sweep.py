@@ -3,11 +3,11 @@
 A sweep varies some of ``PARAMETERS`` (gains, horizon, approach angle, speeds,
 camera noise, the filter's q) over one or more scenarios, runs every
 combination with seeds 0 .. N-1 (the same seeds for every combination, so
-comparisons are paired) through :func:`~interception.batch.run`, and returns one row per
+comparisons are paired) through :func:`~interception.batch.batch.run`, and returns one row per
 episode: the scenario, the seed, the parameter values and the episode's
 metrics. The rows go to a CSV file (or Parquet, when pyarrow is installed and
 the file name ends in ``.parquet``); :func:`summary` aggregates them overall
-and per combination, with :func:`~interception.metrics.aggregate`.
+and per combination, with :func:`~interception.simulation.metrics.aggregate`.
 
 Values of a parameter (``NAME=VALUES``):
 
@@ -23,7 +23,9 @@ import time
 
 import numpy as np
 
-from . import batch, metrics, scenarios
+from interception.simulation import metrics
+from interception.simulation import scenarios
+from interception.batch import batch
 
 #: What a sweep can vary: name -> (part, attribute, description). Parts: the
 #: controller (ControllerConfig), the walker (its speed), the camera
@@ -229,7 +231,7 @@ def write(rows, path):
 
 
 def summary(rows, parameters):
-    """Figures over all rows (:func:`~interception.metrics.aggregate`) and per target and
+    """Figures over all rows (:func:`~interception.simulation.metrics.aggregate`) and per target and
     combination: episodes, success rate, mean and std of arrival time and of
     |approach-angle error| (degrees)."""
     def stats(group):

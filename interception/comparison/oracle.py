@@ -11,7 +11,7 @@ the arrival pose at the final time Tf:
   than v_walk_min, who has no walking direction, anywhere at D, facing them);
 * ``"bound"``: the robot is within D of the person at an approach-angle error
   of at most ``metrics.ANGLE_TOLERANCE``, heading free. This is what counts as
-  an interception (:mod:`~interception.metrics`), so no controller that
+  an interception (:mod:`~interception.simulation.metrics`), so no controller that
   intercepts can arrive earlier than this time (up to the oracle's own grid
   error, below 1 %).
 
@@ -45,8 +45,8 @@ from dataclasses import asdict, dataclass, field
 import casadi as ca
 import numpy as np
 
-from . import generated as G
-from . import metrics
+from interception import generated as G
+from interception.simulation import metrics
 
 #: Spacing of the walker's samples for the interpolant, s.
 SAMPLE = 0.02

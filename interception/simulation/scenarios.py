@@ -14,7 +14,7 @@ and 8 m to the left (12 m away, within the camera's 15 m), heading -125 deg
 on average; the robot starts at the origin facing +x; beta = 0 (head-on).
 
 Common settings (the :class:`~interception.ControllerConfig` and
-:class:`~interception.sensing.EstimationConfig` defaults, stated in every
+:class:`~interception.simulation.sensing.EstimationConfig` defaults, stated in every
 scenario): the robot is an indoor service base of the
 Pioneer / TurtleBot class, v_max = 1.0 m/s (a brisk walk; faster is unsafe
 among people) and omega_max = 1.5 rad/s; control at 50 Hz (T = 0.02 s);
@@ -39,9 +39,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .controller import ControllerConfig
-from .sensing import EstimationConfig
-from .walkers import (CircleWalker, RecordedWalker, SineWalker, StandingPerson, StopAndGoWalker, StraightWalker,
+from interception.control.controller import ControllerConfig
+from interception.simulation.sensing import EstimationConfig
+from interception.people.walkers import (CircleWalker, RecordedWalker, SineWalker, StandingPerson, StopAndGoWalker, StraightWalker,
                       UTurnWalker)
 
 
@@ -64,8 +64,8 @@ class Scenario:
     def sensing(self, perfect=False):
         """The scenario's camera + EKF (seeded with ``seed`` at each episode's
         reset), or the true state with ``perfect``."""
-        from .sensing import CameraEKF
-        from .simulation import PerfectSensing
+        from interception.simulation.sensing import CameraEKF
+        from interception.simulation.simulation import PerfectSensing
 
         return PerfectSensing() if perfect else CameraEKF(self.estimation, seed=self.seed)
 
@@ -162,12 +162,12 @@ def recorded(path, person, robot_start=None, seed=0, min_duration=None, frame_pe
     """A recorded person of an ETH/UCY ``obsmat`` file (or of a shipped
     recording, by name: ``"eth_hotel"``, ``"ucy_zara01"``) as a scenario.
 
-    The person walks their track (see :mod:`interception.pedestrians`), timed
-    by the file's clock (:func:`~interception.pedestrians.clock`, or
+    The person walks their track (see :mod:`interception.people.pedestrians`), timed
+    by the file's clock (:func:`~interception.people.pedestrians.clock`, or
     ``frame_period`` s per frame if given); the episode lasts as long as the
     track (then they have left the scene). The robot starts at
     ``robot_start`` (x, y, theta), or by the documented rule
-    :func:`~interception.pedestrians.robot_start` (ahead of the person and to
+    :func:`~interception.people.pedestrians.robot_start` (ahead of the person and to
     their left, facing across their path). Controller and camera: the common settings.
 
     Raises
@@ -176,8 +176,8 @@ def recorded(path, person, robot_start=None, seed=0, min_duration=None, frame_pe
         Invalid file (or an inconsistent clock), unknown person, a track too
         short to intercept, or a robot start that is not three finite numbers.
     """
-    from . import pedestrians
-    from . import validation as check
+    from interception.people import pedestrians
+    from interception import validation as check
 
     tr = pedestrians.track(path, person, pedestrians.MIN_TRACK_DURATION if min_duration is None else min_duration,
                            frame_period)
@@ -198,7 +198,7 @@ def recorded(path, person, robot_start=None, seed=0, min_duration=None, frame_pe
 
 
 def _shipped_recorded():
-    from . import pedestrians
+    from interception.people import pedestrians
 
     s = recorded(pedestrians.RECORDED_TRACK, pedestrians.RECORDED_PERSON, seed=7)
     return s.replace(

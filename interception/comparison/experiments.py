@@ -1,10 +1,10 @@
 """Many episodes: the paper's Table I, the recorded pedestrians, the figures.
 
-Episodes run on the batch engine (:mod:`interception.batch`, equal to the
-readable path :func:`~interception.simulation.simulate` to 1e-9), in worker
+Episodes run on the batch engine (:mod:`interception.batch.batch`, equal to the
+readable path :func:`~interception.simulation.simulation.simulate` to 1e-9), in worker
 processes (two by default, the cores of the target machine); a camera with
 latency, which the batch engine does not model, runs the readable path. Each
-episode returns its metrics (:mod:`interception.metrics`) with the failure
+episode returns its metrics (:mod:`interception.simulation.metrics`) with the failure
 reason. Every episode is seeded, so a run is reproducible whatever the number
 of processes.
 
@@ -21,9 +21,12 @@ over the runs that arrived; the arrival time over the same runs.
 import multiprocessing
 import os
 
-from . import batch, metrics, scenarios, simulation
-from .compare import mean_ci, wilson
-from .progress import Bar
+from interception.simulation import metrics
+from interception.simulation import simulation
+from interception.simulation import scenarios
+from interception.batch import batch
+from interception.comparison.compare import mean_ci, wilson
+from interception.progress import Bar
 
 #: Worker processes by default: the two cores of the target machine.
 PROCESSES = 2
@@ -234,7 +237,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     "failures": [{"person", "reason"}, ...], "failure_counts", "min_duration_s",
     "sensing", "people": [per-person results]}``.
     """
-    from . import pedestrians
+    from interception.people import pedestrians
 
     clock = pedestrians.clock(path, frame_period)
     ids = pedestrians.people(path, min_duration, frame_period)
@@ -311,7 +314,7 @@ def write_figures(directory, seed=0):
     """Fig. 4 and Figs. 6-8 equivalents as PNG and SVG in ``directory``; returns the paths."""
     import pathlib
 
-    from . import plotting
+    from interception import plotting
 
     directory = pathlib.Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

@@ -11,20 +11,20 @@ averaged over all windows. The distance at the horizons the controller uses
 
 The observer stands still at the origin, so F_R is the recording's frame, and
 the filters see each observed position as a Cartesian detection with the
-default noise of :class:`~interception.ekf.FilterConfig`. Predictors:
+default noise of :class:`~interception.estimation.ekf.FilterConfig`. Predictors:
 
 * ``"cv-last"``: the constant-velocity model of Schöller et al.: the last
   observed position and the velocity of the last observed step, no filter;
-* ``"cv-ekf"``: :class:`~interception.ekf.TargetEKF` (eq. 7), then eq. (8);
+* ``"cv-ekf"``: :class:`~interception.estimation.ekf.TargetEKF` (eq. 7), then eq. (8);
 * ``"ct"``: the turning walker's EKF alone, then the prediction along the arc;
-* ``"imm"``: :class:`~interception.imm.TurningIMM`, its models' predictions mixed.
+* ``"imm"``: :class:`~interception.estimation.imm.TurningIMM`, its models' predictions mixed.
 """
 
 import numpy as np
 
-from . import generated as G
-from .ekf import FilterConfig, TargetEKF
-from .imm import IMMConfig, TurningIMM
+from interception import generated as G
+from interception.estimation.ekf import FilterConfig, TargetEKF
+from interception.estimation.imm import IMMConfig, TurningIMM
 
 PREDICTORS = ("cv-last", "cv-ekf", "ct", "imm")
 OBSERVED, PREDICTED, PERIOD = 8, 12, 0.4
@@ -94,14 +94,14 @@ def table(tracks_by_file, predictors=PREDICTORS, **kwargs):
 
 
 def main(argv=None):
-    """``python -m interception.prediction_accuracy FILE...``: the table for obsmat files, as JSON."""
+    """``python -m interception.estimation.prediction_accuracy FILE...``: the table for obsmat files, as JSON."""
     import argparse
     import json
     import pathlib
 
-    from . import pedestrians
+    from interception.people import pedestrians
 
-    parser = argparse.ArgumentParser(prog="python -m interception.prediction_accuracy", description=main.__doc__)
+    parser = argparse.ArgumentParser(prog="python -m interception.estimation.prediction_accuracy", description=main.__doc__)
     parser.add_argument("files", nargs="+", help="ETH/UCY obsmat files")
     parser.add_argument("--predictors", nargs="+", default=list(PREDICTORS), choices=PREDICTORS)
     args = parser.parse_args(argv)

@@ -1,6 +1,6 @@
 """The batch engine: many closed-loop episodes evaluated inside casadi.
 
-One episode is the step of :mod:`~interception.episode_step` rolled out over time
+One episode is the step of :mod:`~interception.batch.episode_step` rolled out over time
 (``mapaccum``, in chunks of ``CHUNK`` steps; the steps after the episode's end
 are skipped by a casadi conditional), and a batch is that rollout mapped over
 episodes (``map``). The chunk is compiled to C when a compiler is present
@@ -11,18 +11,18 @@ What casadi gets per episode, prepared here in numpy: the walker's state on
 the time grid (``walker.states``), the camera's frame schedule (the camera's
 own float arithmetic: a frame when t >= next - 1e-9, next += 1 / rate) and the
 episode's random numbers drawn up front from its seed
-(:func:`~interception.camera.episode_draws`, the numbers :class:`~interception.camera.Camera` draws), and
-the scenario's parameters. The result equals :func:`~interception.simulation.simulate` with
-the scenario's :class:`~interception.sensing.CameraEKF` (or perfect sensing) to rounding:
+(:func:`~interception.simulation.camera.episode_draws`, the numbers :class:`~interception.simulation.camera.Camera` draws), and
+the scenario's parameters. The result equals :func:`~interception.simulation.simulation.simulate` with
+the scenario's :class:`~interception.simulation.sensing.CameraEKF` (or perfect sensing) to rounding:
 the tests hold it to 1e-9.
 
 Usage::
 
     results = batch.run([(scenario, config, perfect), ...], processes=2)
 
-Each result is the episode's metrics (:func:`~interception.metrics.summarize`'s keys) with
-``failure`` (:func:`~interception.metrics.failure`), ``seed`` and ``tracked_fraction``, as
-:func:`~interception.experiments.run_episode` returns them.
+Each result is the episode's metrics (:func:`~interception.simulation.metrics.summarize`'s keys) with
+``failure`` (:func:`~interception.simulation.metrics.failure`), ``seed`` and ``tracked_fraction``, as
+:func:`~interception.comparison.experiments.run_episode` returns them.
 """
 
 import collections
@@ -36,10 +36,14 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import build, camera, episode_step, metrics, simulation
-from . import policy as _policy
-from .controller import InterceptionController
-from .episode_step import INPUTS, PARAMETERS, ROW, STATE
+from interception.simulation import metrics
+from interception.simulation import camera
+from interception.simulation import simulation
+from interception.batch import episode_step
+from interception import build
+from interception.control import policy as _policy
+from interception.control.controller import InterceptionController
+from interception.batch.episode_step import INPUTS, PARAMETERS, ROW, STATE
 
 #: Steps per compiled chunk of a rollout (2 s at 50 Hz): one compiled Function
 #: serves every episode length, padded to whole chunks.
@@ -73,7 +77,7 @@ def _task(task):
 
 
 def _interceptor(name):
-    from . import interceptors
+    from interception import interceptors
 
     spec = interceptors.get(name)
     if spec.function is None:
@@ -317,7 +321,7 @@ class _Buffered:
 # ---------------------------------------------------------------- running
 def run_batch(tasks, engine="auto", rows=False):
     """Run episodes in this process: results (see the module docstring), and
-    with ``rows`` the :class:`~interception.simulation.Episode` of each instead."""
+    with ``rows`` the :class:`~interception.simulation.simulation.Episode` of each instead."""
     tasks = [_task(t) for t in tasks]
     out = [None] * len(tasks)
     groups = {}
@@ -357,7 +361,7 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
         client, own = _dask_client(scheduler)
     bar = None
     if progress:
-        from .progress import Bar
+        from interception.progress import Bar
         bar = Bar(len(tasks), label)
     results = [None] * len(batches)
     if client is not None:
@@ -434,8 +438,8 @@ def _check_acquired(task, final):
 
 # ---------------------------------------------------------------- results
 def summarize(task, final):
-    """The metrics of an episode from its final state: :func:`~interception.metrics.outcome`
-    and :func:`~interception.metrics.failure_reason` of the figures accumulated in the rollout."""
+    """The metrics of an episode from its final state: :func:`~interception.simulation.metrics.outcome`
+    and :func:`~interception.simulation.metrics.failure_reason` of the figures accumulated in the rollout."""
     s = {name: final[block] for name, block in _ST.items()}
     c = task.config
     arrived = bool(s["arrived"][0])
@@ -459,7 +463,7 @@ def summarize(task, final):
 
 
 def episode(task, rows):
-    """The :class:`~interception.simulation.Episode` of a rollout's rows (n x ROW.size)."""
+    """The :class:`~interception.simulation.simulation.Episode` of a rollout's rows (n x ROW.size)."""
     rows = rows[rows[:, ROW.slice("active")][:, 0] > 0]
 
     def col(name):
