@@ -60,7 +60,7 @@ MIN_TRACK_DURATION = 8.0
 #: The robot start rule: m ahead of the person, m to their left, s of walking that set "ahead".
 AHEAD, SIDE, LOOK = 9.0, 3.0, 2.0
 #: The folder of the shipped recordings.
-DATA = pathlib.Path(__file__).parent / "data" / "pedestrians"
+DATA = pathlib.Path(__file__).parent.parent / "data" / "pedestrians"
 #: The shipped recordings by name.
 RECORDINGS = {"eth_hotel": DATA / "eth_hotel.obsmat.txt", "ucy_zara01": DATA / "ucy_zara01.obsmat.txt"}
 #: The ``recorded`` scenario's person: 14.4 s of UCY Zara01 on a path that bends by about 40 deg.
