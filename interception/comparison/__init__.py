@@ -2,11 +2,9 @@
 
 :mod:`~interception.comparison.experiments` measures the paper's Table I, the
 recorded pedestrians and the figures; :mod:`~interception.comparison.sweep`
-varies parameters over many seeds; :mod:`~interception.comparison.oracle`
-bounds how early any controller could arrive; and
-:mod:`~interception.comparison.compare` puts the interceptors
-(:mod:`interception.interceptors`) side by side against it. All run many
-episodes on the batch engine.
+varies parameters over many seeds; ``oracle`` bounds how early any controller
+could arrive; and ``compare`` puts the interceptors (``interception.interceptors``)
+side by side against it. All run many episodes on the batch engine.
 """
 
 from .compare import mean_ci, wilson

@@ -2,10 +2,10 @@
 
 :mod:`~interception.control.policy` is the policy as casadi expressions: the
 predicted goal (eq. 8), the control law (eqs. 10-14), the switch law, the
-saturation and the safety stop; :mod:`~interception.control.controller` runs it
-step by step for a robot loop (:class:`InterceptionController`, with
-:func:`control_law`, eq. 14, for single calls). It uses the estimation's
-prediction of a turning person, never the simulator.
+saturation and the safety stop; ``controller`` runs it step by step for a
+robot loop (:class:`~interception.InterceptionController`, with
+:func:`~interception.control_law`, eq. 14, for single calls). It imports the
+estimation's prediction of a turning person, never the simulator.
 """
 
 from .controller import Command, ControllerConfig, InterceptionController, control_law

@@ -3,12 +3,10 @@
 The constant-velocity EKF of eq. (7) with its track management
 (:mod:`~interception.estimation.ekf`, its steps as casadi Functions in
 :mod:`~interception.estimation.ekf_step`), the turning walker's filter pieces
-(:mod:`~interception.estimation.turning`) and the interacting-multiple-model
-filter that mixes the two (:mod:`~interception.estimation.imm`), with their
-checks: NEES/NIS consistency (:mod:`~interception.estimation.consistency`) and
-prediction accuracy on recorded people
-(:mod:`~interception.estimation.prediction_accuracy`). It depends on the
-generated functions and on :mod:`interception.people` only.
+(``turning``) and the interacting-multiple-model filter that mixes the two
+(``imm``), with their checks: NEES/NIS consistency (``consistency``) and
+prediction accuracy on recorded people (``prediction_accuracy``). It imports
+the generated functions, the input checks and :mod:`interception.people` only.
 """
 
 from .ekf import FastTargetEKF, FilterConfig, TargetEKF, TrackMemory, Update
