@@ -12,7 +12,8 @@ the time grid (``walker.states``), the camera's frame schedule (the camera's
 own float arithmetic: a frame when t >= next - 1e-9, next += 1 / rate) and the
 episode's random numbers drawn up front from its seed
 (:func:`~interception.camera.episode_draws`, the numbers :class:`~interception.camera.Camera` draws), and
-the scenario's parameters. The result equals :func:`~interception.simulation.simulate` with
+the scenario's parameters (with a camera's latency, the delay in control
+steps: :func:`latency_steps`). The result equals :func:`~interception.simulation.simulate` with
 the scenario's :class:`~interception.sensing.CameraEKF` (or perfect sensing) to rounding:
 the tests hold it to 1e-9.
 
@@ -97,16 +98,46 @@ def variant(task):
     """The structural choices of an episode, which select the compiled Function;
     the last is the interceptor (None: the policy)."""
     c, e = task.config, task.scenario.estimation
-    if not task.perfect and e.camera.latency != 0:
-        raise ValueError(f"camera latency must be 0 for the batch engine (it does not replay late detections), "
-                         f"got {e.camera.latency!r}")
     if not task.perfect and e.model != "cv":
         raise ValueError(f"the sensing's model must be 'cv' for the batch engine (it runs the constant-velocity "
                          f"EKF), got {e.model!r}; run the episode with simulation.simulate")
     f = e.filter_config()
     name = task.interceptor if interceptor_function(task.interceptor) is not None else None
-    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement,
-            "perfect" if task.perfect else "camera-ekf", name)
+    sensing = "perfect" if task.perfect else "camera-ekf"
+    if not task.perfect and e.camera.latency != 0 and latency_steps(c.T, e.camera.latency, steps(task)) > 0:
+        sensing = "camera-ekf-latency"
+    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
+
+
+@functools.lru_cache(maxsize=256)
+def latency_steps(T, latency, n):
+    """The control steps from a frame to the step at which its detection reaches
+    the filter (the camera's test, frame time + latency <= t + 1e-9, on simulate's
+    times k T), for the frames of an episode of ``n`` steps: 0 without latency,
+    at most ``episode_step.LAG``.
+
+    Raises
+    ------
+    ValueError
+        A latency of more than LAG steps, or one so close to a whole number of
+        steps that rounding gives its frames different delays."""
+    if latency == 0:
+        return 0
+    lag_max = episode_step.LAG
+    t = np.arange(n + lag_max + 2) * T
+    k = np.arange(1, n + 1)
+    lags = np.full(n, -1)
+    for d in range(lag_max + 1, -1, -1):  # the smallest delay that passes the test
+        lags[t[k] + latency <= t[k + d] + 1e-9] = d
+    if lags.min() < 0 or lags.max() > lag_max:
+        raise ValueError(f"camera latency must be at most {lag_max} control steps ({lag_max * T:g} s at "
+                         f"T = {T:g} s) for the batch engine, got {latency!r} s; run the episode with "
+                         f"simulation.simulate")
+    if lags.min() != lags.max():
+        raise ValueError(f"camera latency must not lie within rounding of a whole number of control steps "
+                         f"for the batch engine (its frames would reach the filter after {lags.min()} or "
+                         f"{lags.max()} steps of T = {T:g} s), got {latency!r} s; change it by more than 1e-9 s")
+    return int(lags[0])
 
 
 def _variants(tasks):
@@ -148,6 +179,7 @@ def parameters(task):
     if not task.perfect:
         i = PARAMETERS.slice("view_limit").start
         p[i] = min(p[i], camera.view_limit(task.scenario.estimation.camera, task.config.omega_max))
+        p[_LAG] = latency_steps(task.config.T, task.scenario.estimation.camera.latency, steps(task))
     return p
 
 
@@ -161,7 +193,7 @@ def _parameters(c, e, start_xy):
              filter_depth_fraction=f.depth_fraction, filter_sigma_bearing=f.sigma_bearing,
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
-             start_xy=start_xy)
+             start_xy=start_xy, lag=0)
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
 
 
@@ -176,8 +208,9 @@ def initial_state(task):
 @functools.cache
 def _initial_state():
     s = np.zeros(STATE.size)
-    s[STATE.slice("x")] = (0.0, 0.0, 1.0, 0.0)
-    s[STATE.slice("P")] = np.eye(4).ravel()
+    for x, P in (("x", "P"), ("late_x", "late_P")):
+        s[STATE.slice(x)] = (0.0, 0.0, 1.0, 0.0)
+        s[STATE.slice(P)] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
     s.setflags(write=False)
@@ -185,6 +218,7 @@ def _initial_state():
 
 
 _IN = {name: INPUTS.slice(name) for name in INPUTS.names}
+_LAG = PARAMETERS.slice("lag").start
 _ST = {name: STATE.slice(name) for name in STATE.names}
 
 

@@ -27,8 +27,13 @@ episode's logic (pointing, visibility, misses, latching), mirrored from
 to 1e-9 by the tests. Once the episode has ended, the state is frozen and the
 rows are marked inactive: a fixed-length rollout masks the loop's ``break``.
 
-Not covered: camera latency > 0 (the reference replays late detections;
-:mod:`~interception.batch` refuses such a camera).
+Camera latency (sensing ``"camera-ekf-latency"``): a frame's detection reaches
+the filter ``lag`` steps after its frame, where the reference restores the
+filter at the frame's step, applies it and predicts again up to now
+(:class:`~interception.sensing.CameraEKF`); here the filter at the frame's
+step is carried along, and the current one is it predicted over the last
+``lag`` steps' commands (:func:`_late_filter`), the same operations in the
+same order. Up to ``LAG`` steps.
 
 The filter's part and the controller's part are also casadi Functions of
 their own (:func:`filter_function`, :func:`control_function`), which the
@@ -70,6 +75,9 @@ class Layout:
         return slice(a, b)
 
 
+#: The longest camera latency the batch engine replays, in control steps: the length of its ring of
+#: lagged frames and commands (:func:`_late_filter`).
+LAG = 16
 #: The episode's state, carried from step to step. P is column-major.
 STATE = Layout(
     ("pose", 3), ("applied", 2), ("last", 2),  # robot; command applied last step; the policy's previous output
@@ -83,6 +91,10 @@ STATE = Layout(
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
     ("confirmed_xy", 2),  # EKF: the last confirmed position in F_R (TargetEKF.confirmed_position)
     ("meeting", 3),  # the meeting quadratic of metrics.catchable at the last row
+    # camera latency (sensing "camera-ekf-latency"): the filter at the step of the frame that arrives now,
+    # and the last LAG steps' applied commands and frames (detected, depth, bearing), newest first
+    ("late_x", 4), ("late_P", 16), ("late_since", 1), ("late_rejections", 1), ("late_hits", 1),
+    ("late_confirmed_xy", 2), ("ring_applied", 2 * LAG), ("ring_frames", 3 * LAG),
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
@@ -95,12 +107,13 @@ FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "fil
           "filter_depth_fraction", "filter_sigma_bearing", "confirm_hits", "confirm_window", "clutter")
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
-                    ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2))
+                    ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2),
+                    ("lag", 1))  # camera latency in control steps (1 to LAG; "camera-ekf-latency" only)
 #: One row of the episode, as :class:`~interception.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
              ("tracked", 1), ("active", 1), ("track", 3))
-SENSING = ("camera-ekf", "perfect")
+SENSING = ("camera-ekf", "perfect", "camera-ekf-latency")
 
 
 def _clip(x, low, high):
@@ -276,8 +289,83 @@ def filter_function(process="derived", measurement="range-bearing"):
                        ["filter_state_next", "estimate", "tracked", "track", "reacquire_bearing"])
 
 
-def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement):
-    """CameraEKF.estimate: point the camera, take the detection, run the filter."""
+def _track_outputs(f, p):
+    """The estimate, tracked, track (age, confirmed, sigma_pos) and re-acquire
+    bearing of a filter state, as TargetEKF.track gives them (the tail of :func:`_filter`)."""
+    acquired, since, hits, x = f["acquired"], f["since"], f["hits"], f["x"]
+    P = ca.reshape(f["P"], 4, 4)
+    tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, f["rejections"], hits, p)))
+    confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
+    sigma_pos = _where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), NO_TRACK)
+    track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
+    held = _where(acquired, G.measure_range_bearing(0, 0, f["confirmed_xy"][0], f["confirmed_xy"][1])[1], NO_TRACK)
+    recent = ca.logic_and(tracked, since <= p["confirm_window"])
+    aim = _where(recent, G.measure_range_bearing(*ca.vertsplit(x))[1], held)
+    return ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track, aim
+
+
+_LATE = ("x", "P", "since", "rejections", "hits", "confirmed_xy")
+
+
+def _coast(f, applied, p, process):
+    """TargetEKF.predict of an initialised filter: x and P over T, the time since
+    the last accepted detection, the last confirmed position moved with the robot."""
+    x, P = ekf_step.covariance_predict_function(process)(f["x"], ca.reshape(f["P"], 4, 4), applied[0], applied[1],
+                                                         p["T"], p["q"])
+    moved = ca.vertcat(*G.relative_step(0, 0, f["confirmed_xy"][0], f["confirmed_xy"][1], applied[0], applied[1],
+                                        p["T"])[2:])
+    return dict(f, x=x, P=ca.reshape(P, 16, 1), since=f["since"] + p["T"], confirmed_xy=moved)
+
+
+def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measurement):
+    """:func:`_filter` for a camera whose detections reach the filter ``lag``
+    steps after their frame (CameraEKF with latency, which replays them).
+
+    The filter at step k = j - lag (``late_*``) takes the step of the frame that
+    arrives now (its command and detection from the rings, or the lock-on at
+    step 0, which is used at once); the current filter is it predicted over the
+    commands of steps k + 1 .. j, as the reference predicts again after
+    applying a late detection (and, between arrivals, one predict a step: the
+    same operations). The frame taken now joins the ring."""
+    lag, j, acquired = p["lag"], s["rows"], s["acquired"]
+    commands, frames = ca.reshape(s["ring_applied"], 2, LAG), ca.reshape(s["ring_frames"], 3, LAG)
+
+    def slot(ring, i):  # ring[:, i] for a symbolic i in 0 .. LAG - 1
+        out = ring[:, 0]
+        for n in range(1, LAG):
+            out = _where(i == n, ring[:, n], out)
+        return out
+
+    arriving, command = slot(frames, lag - 1), slot(commands, lag - 1)  # step k's
+    late = {n: s["late_" + n] for n in _LATE}
+    late["acquired"] = acquired
+    # the lock-on at step 0; then, from k = 1, step k's frame (the filter stays at step 0 until then)
+    use_z = [_where(acquired, arriving[1], z_depth), _where(acquired, arriving[2], z_bearing)]
+    stepped, _, _, _, _ = _filter(late, use_z[0], use_z[1], _where(acquired, arriving[0], detected),
+                                  _where(acquired, command, applied), p, process, measurement)
+    advance = ca.logic_or(ca.logic_not(acquired), j >= lag + 1)
+    late = {n: _where(advance, stepped[n], late[n]) for n in _LATE}
+    # the current filter: predicted over steps max(k, 0) + 1 .. j
+    current = dict(late)
+    for i in range(LAG - 2, -1, -1):  # slot i is step j - 1 - i
+        coasted = _coast(current, commands[:, i], p, process)
+        use = ca.logic_and(i <= lag - 2, j - 1 - i >= 1)
+        current = {n: _where(use, coasted[n], current[n]) for n in _LATE}
+    coasted = _coast(current, applied, p, process)
+    current = {n: _where(acquired, coasted[n], current[n]) for n in _LATE}
+    current["acquired"] = stepped["acquired"]
+    estimate, tracked, track, aim = _track_outputs(current, p)
+    frame = ca.vertcat(ca.logic_and(acquired, detected), z_depth, z_bearing)
+    state = dict(current)
+    state.update({"late_" + n: late[n] for n in _LATE})
+    state["ring_applied"] = ca.vec(ca.horzcat(applied, commands[:, :LAG - 1]))
+    state["ring_frames"] = ca.vec(ca.horzcat(frame, frames[:, :LAG - 1]))
+    return state, estimate, tracked, track, aim
+
+
+def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False):
+    """CameraEKF.estimate: point the camera, take the detection, run the filter
+    (``late``: the filter of a camera with latency, :func:`_late_filter`)."""
     acquired = s["acquired"]
     # Pointing (before the frame): at the predicted bearing of a fresh track, else
     # at the last confirmed bearing (keeping the scan's side), or sweeping while lost.
@@ -302,8 +390,8 @@ def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measure
     pan = _where(acquired, pan, lock_pan)
     direction = _where(acquired, direction, s["scan"])
 
-    state, estimate, tracked, track, aim = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
-                                                   measurement)
+    state, estimate, tracked, track, aim = (_late_filter if late else _filter)(
+        s, z_depth, z_bearing, detected, s["applied"], p, process, measurement)
     state.update(pan=pan, scan=direction)
     return estimate, state, tracked, track, aim, _where(acquired, 0, invalid)
 
@@ -390,9 +478,10 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
 
     # 2. Sensing.
     new = dict(s)
-    if sensing == "camera-ekf":
+    if sensing != "perfect":
         estimate, sensed, tracked, track, aim, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
-                                                                     u["occluded"], p, process, measurement)
+                                                                     u["occluded"], p, process, measurement,
+                                                                     late=sensing == "camera-ekf-latency")
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:

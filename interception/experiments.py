@@ -3,7 +3,7 @@
 Episodes run on the batch engine (:mod:`interception.batch`, equal to the
 readable path :func:`~interception.simulation.simulate` to 1e-9), in worker
 processes (two by default, the cores of the target machine); a camera with
-latency, which the batch engine does not model, runs the readable path. Each
+more latency than the batch engine replays, or the IMM, runs the readable path. Each
 episode returns its metrics (:mod:`interception.metrics`) with the failure
 reason. Every episode is seeded, so a run is reproducible whatever the number
 of processes.
@@ -76,12 +76,27 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order: on the batch
     engine (the same figures), or with :func:`run_many` where a camera has
-    latency or a sensing model other than ``cv`` (the batch engine neither replays
-    late detections nor runs the IMM)."""
+    latency longer than the batch engine replays (``batch.latency_steps``) or a
+    sensing model other than ``cv`` (the batch engine does not run the IMM)."""
     tasks = list(tasks)
-    if all(perfect or (s.estimation.camera.latency == 0 and s.estimation.model == "cv") for s, _, perfect in tasks):
+    if all(_on_batch(*task) for task in tasks):
         return batch.run(tasks, processes=processes, progress=progress, label=label)
     return run_many(tasks, processes, label, progress)
+
+
+def _on_batch(scenario, config, perfect):
+    """Whether the batch engine runs the episode: perfect sensing, or the
+    constant-velocity EKF with a latency it replays (``batch.latency_steps``)."""
+    if perfect:
+        return True
+    if scenario.estimation.model != "cv":
+        return False
+    task = batch._task((scenario, config, perfect))
+    try:
+        batch.latency_steps(task.config.T, scenario.estimation.camera.latency, batch.steps(task))
+    except ValueError:
+        return False
+    return True
 
 
 # ---------------------------------------------------------------- Table I

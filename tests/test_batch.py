@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from interception import batch, build, camera, metrics, scenarios, simulation
+from interception import batch, build, camera, episode_step, metrics, scenarios, simulation
 from interception.camera import Camera, CameraConfig
 from interception.sensing import CameraEKF
 
@@ -121,6 +121,46 @@ def test_worker_processes_give_the_same_results(engine, monkeypatch):
     assert batch.run(tasks, engine, processes=2) == batch.run(tasks, engine, processes=1)
 
 
+# ---------------------------------------------------------------- camera latency
+def _late(scenario, latency):
+    return scenario.replace(estimation=scenario.estimation.replace(
+        camera=scenario.estimation.camera.replace(latency=latency)))
+
+
+def test_batch_equals_the_python_path_with_camera_latency(engine):
+    """Late detections, which CameraEKF applies at their frame's step and then
+    predicts again: delays of 1, 3 (a latency between steps), 5 and LAG steps,
+    at two periods, with occlusions, misses and outliers, in one batch (one
+    compiled Function): every row and every metric."""
+    T = scenarios.get("straight").controller.T
+    noisy = scenarios.get("straight").estimation.camera.replace(p_miss=0.3, p_outlier=0.1,
+                                                                occlusions=((2.0, 2.6),))
+    cases = [
+        (_late(scenarios.get("straight").replace(seed=51), 0.1), None),
+        (_late(scenarios.get("sine-high").replace(seed=52), 0.05), None),
+        (_late(scenarios.get("circle").replace(seed=53), T), None),
+        (_late(scenarios.get("straight").replace(seed=54), episode_step.LAG * T), None),
+        (scenarios.get("straight").replace(seed=55, estimation=scenarios.get("straight").estimation.replace(
+            camera=noisy.replace(latency=0.12))), None),
+        (_late(scenarios.get("sine-low").replace(seed=56), 0.2), scenarios.get("sine-low").controller.replace(T=0.04)),
+    ]
+    tasks = [(scenario, config, False) for scenario, config in cases]
+    assert {batch.variant(batch._task(t))[6] for t in tasks} == {"camera-ekf-latency"}
+    lags = {batch.parameters(batch._task(t))[batch._LAG] for t in tasks}
+    assert lags == {1, 3, 5, 6, episode_step.LAG}
+    episodes = batch.run_batch(tasks, engine, rows=True)
+    results = batch.run(tasks, engine)
+    for (scenario, config), got, result in zip(cases, episodes, results):
+        want, failure = reference(scenario, config)
+        assert want.sensing["late"] == 0  # every detection replayed, none dropped
+        assert_same_episode(got, want)
+        assert_same_metrics(result, want.metrics, failure, want.sensing["tracked_fraction"])
+    # the latency did make a difference to the estimate
+    prompt = simulation.simulate(_late(cases[0][0], 0.0), sensing=_late(cases[0][0], 0.0).sensing())
+    n = min(len(prompt.t), len(episodes[0].t))
+    assert np.max(np.abs(prompt.estimate[:n] - episodes[0].estimate[:n])) > 0.01
+
+
 # ---------------------------------------------------------------- the shared random numbers
 def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):
     """Record every draw the camera takes in a closed-loop episode: they are the
@@ -172,12 +212,18 @@ def test_frame_schedule_is_the_cameras():
 
 
 # ---------------------------------------------------------------- refusals
-def test_latency_is_refused_with_a_reason():
+def test_latency_beyond_the_ring_is_refused_with_a_reason():
     s = scenarios.get("straight")
-    late = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=0.1)))
-    with pytest.raises(ValueError, match="latency must be 0"):
-        batch.run([(late, None, False)], "vm")
-    batch.run([(late, None, True)], "vm")  # no camera, no latency
+    T = s.controller.T
+
+    def late(latency):
+        return s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=latency)))
+    with pytest.raises(ValueError, match=f"latency must be at most {episode_step.LAG} control steps"):
+        batch.run([(late((episode_step.LAG + 0.5) * T), None, False)], "vm")
+    # 5 T + 1e-9 s: the camera's test (frame + latency <= t + 1e-9) passes after 5 or 6 steps by rounding
+    with pytest.raises(ValueError, match="latency must not lie within rounding"):
+        batch.run([(late(0.1 + 1e-9), None, False)], "vm")
+    batch.run([(late(10 * episode_step.LAG * T), None, True)], "vm")  # no camera, no latency
 
 
 def test_a_person_the_camera_cannot_see_is_refused_as_by_the_camera():

@@ -145,12 +145,20 @@ def test_table_and_pedestrians_run_on_the_batch_engine(monkeypatch):
     assert "95 % Wilson interval" in experiments.pedestrian_text(report)
 
 
-def test_a_camera_with_latency_runs_the_readable_path(monkeypatch):
-    """The batch engine does not replay late detections: such episodes run simulate."""
-    from interception import batch, experiments
+def test_a_camera_with_latency_runs_on_the_batch_engine_up_to_its_ring(monkeypatch):
+    """The batch engine replays late detections up to episode_step.LAG control
+    steps: such episodes run there; a longer latency runs simulate."""
+    from interception import batch, episode_step, experiments
 
-    s = scenarios.get("straight")
-    late = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=0.1)), duration=3.0)
+    s = scenarios.get("straight").replace(duration=3.0)
+
+    def late(latency):
+        return s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(latency=latency)))
+    replayed, beyond = late(0.1), late((episode_step.LAG + 1) * s.controller.T)
+    with monkeypatch.context() as m:
+        m.setattr(experiments, "run_many", lambda *a, **k: pytest.fail("the readable path ran"))
+        [result] = experiments.run_tasks([(replayed, replayed.controller, False)], 1, progress=False)
+    assert result["seed"] == replayed.seed
     monkeypatch.setattr(batch, "run", lambda *a, **k: pytest.fail("the batch engine ran"))
-    [result] = experiments.run_tasks([(late, late.controller, False)], 1, progress=False)
-    assert result["seed"] == late.seed
+    [result] = experiments.run_tasks([(beyond, beyond.controller, False)], 1, progress=False)
+    assert result["seed"] == beyond.seed
