@@ -197,20 +197,21 @@ def _parameters(c, e, start_xy):
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
 
 
-def initial_state(task):
-    """The episode's ``STATE`` at step 0: the robot at its start, nothing sensed yet.
-    The filter's x and P are placeholders (finite), replaced at the lock-on."""
-    s = _initial_state().copy()
+def initial_state(task, sensing="camera-ekf"):
+    """The episode's ``STATE`` (``episode_step.state_layout(sensing)``) at step 0: the
+    robot at its start, nothing sensed yet. The filter's x and P are placeholders
+    (finite), replaced at the lock-on."""
+    s = _initial_state(episode_step.state_layout(sensing).size).copy()
     s[_ST["pose"]] = task.scenario.robot_start
     return s
 
 
 @functools.cache
-def _initial_state():
-    s = np.zeros(STATE.size)
-    for x, P in (("x", "P"), ("late_x", "late_P")):
-        s[STATE.slice(x)] = (0.0, 0.0, 1.0, 0.0)
-        s[STATE.slice(P)] = np.eye(4).ravel()
+def _initial_state(size):
+    s = np.zeros(size)
+    for x, P in (("x", "P"), ("late_x", "late_P"))[:1 + (size > STATE.size)]:
+        s[episode_step.LATE_STATE.slice(x)] = (0.0, 0.0, 1.0, 0.0)
+        s[episode_step.LATE_STATE.slice(P)] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
     s.setflags(write=False)
@@ -295,15 +296,16 @@ def chunk_function(variant, rows=False):
     parameters) -> state`` (and the rows ``ROW x CHUNK`` with ``rows``).
     Once the episode has ended, the steps are skipped."""
     step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
-    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", STATE), ("u", INPUTS), ("p", PARAMETERS)))
+    layout = episode_step.state_layout(variant[6])
+    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", INPUTS), ("p", PARAMETERS)))
     state_next, row = step(s, u, p)
     name = step.name().replace("episode_step", "rows" if rows else "chunk")
     live = ca.Function(f"{name}_live", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
     skip = ca.Function.conditional(f"{name}_skip", [live], idle)  # index 0: live, else idle
-    S, U, P = ca.MX.sym("s", STATE.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
+    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
     one = ca.Function(f"{name}_one", [S, U, P], skip.call([S[STATE.slice("done")], S, U, P]))
-    S0, UU = ca.MX.sym("state", STATE.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
+    S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
     out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
     return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
@@ -321,7 +323,7 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     """Whole episodes: ``chunks`` chunks (``mapaccum``) mapped over ``episodes``
     (``map``), called through preallocated buffers."""
     c = chunk(variant, rows, engine)
-    S0, U, P = ca.MX.sym("s", STATE.size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), \
+    S0, U, P = ca.MX.sym("s", episode_step.state_layout(variant[6]).size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), \
         ca.MX.sym("p", PARAMETERS.size)
     out = c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
@@ -364,11 +366,11 @@ def run_batch(tasks, engine="auto", rows=False):
             n = chunks * CHUNK
             states, inputs, params = (a.reshape(len(part), -1) for a in f.args)
             for j, i in enumerate(part):
-                states[j] = initial_state(tasks[i])
+                states[j] = initial_state(tasks[i], key[6])
                 f.written[j] = fill_inputs(tasks[i], inputs[j].reshape(n, INPUTS.size), f.written[j])
                 params[j] = parameters(tasks[i])
             f()
-            final = f.res[0].reshape(len(part), STATE.size)
+            final = f.res[0].reshape(len(part), -1)
             trajectory = f.res[1].reshape(len(part), n, ROW.size) if rows else None
             for j, i in enumerate(part):
                 _check_acquired(tasks[i], final[j])

@@ -91,11 +91,19 @@ STATE = Layout(
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
     ("confirmed_xy", 2),  # EKF: the last confirmed position in F_R (TargetEKF.confirmed_position)
     ("meeting", 3),  # the meeting quadratic of metrics.catchable at the last row
-    # camera latency (sensing "camera-ekf-latency"): the filter at the step of the frame that arrives now,
-    # and the last LAG steps' applied commands and frames (detected, depth, bearing), newest first
-    ("late_x", 4), ("late_P", 16), ("late_since", 1), ("late_rejections", 1), ("late_hits", 1),
-    ("late_confirmed_xy", 2), ("ring_applied", 2 * LAG), ("ring_frames", 3 * LAG),
 )
+#: The state of the step with camera latency (sensing ``"camera-ekf-latency"``): ``STATE``, then the
+#: filter at the step of the frame that arrives now and the last LAG steps' applied commands and
+#: frames (detected, depth, bearing), newest first. Kept apart so that the other steps carry none of it.
+LATE_STATE = Layout(*STATE.fields, ("late_x", 4), ("late_P", 16), ("late_since", 1), ("late_rejections", 1),
+                    ("late_hits", 1), ("late_confirmed_xy", 2), ("ring_applied", 2 * LAG), ("ring_frames", 3 * LAG))
+
+
+def state_layout(sensing):
+    """The state's layout of the step with ``sensing``: ``LATE_STATE`` with camera latency, else ``STATE``."""
+    return LATE_STATE if sensing == "camera-ekf-latency" else STATE
+
+
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
 #: within the episode's time limit.
@@ -458,7 +466,8 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
 
     The structural choices (the policy's, the filter's models, the sensing)
     select the Function; everything numeric is an input (``PARAMETERS``), so
-    one compiled Function serves a whole sweep. Layouts: ``STATE``,
+    one compiled Function serves a whole sweep. Layouts: ``STATE`` (``LATE_STATE``
+    for ``"camera-ekf-latency"``, :func:`state_layout`),
     ``INPUTS``, ``PARAMETERS``, ``ROW``. ``controller``: a closed-form
     interceptor's casadi Function (``interception.interceptors``) in place
     of the policy, the episode of ``simulate(controller=...)`` with its
@@ -466,9 +475,10 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     """
     if sensing not in SENSING:
         raise ValueError(f"sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
-    state, inputs, parameters = ca.SX.sym("state", STATE.size), ca.SX.sym("inputs", INPUTS.size), \
+    layout = state_layout(sensing)
+    state, inputs, parameters = ca.SX.sym("state", layout.size), ca.SX.sym("inputs", INPUTS.size), \
         ca.SX.sym("parameters", PARAMETERS.size)
-    s, u, p = STATE.split(state), INPUTS.split(inputs), PARAMETERS.split(parameters)
+    s, u, p = layout.split(state), INPUTS.split(inputs), PARAMETERS.split(parameters)
     t, arrived = u["t"], s["arrived"]
     active = ca.logic_and(u["live"], ca.logic_not(s["done"]))
 
@@ -530,7 +540,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     new["applied"] = ca.vertcat(v, omega)
     new["pose"] = ca.vertcat(*G.unicycle_step(pose[0], pose[1], pose[2], v, omega, p["T"]))
 
-    state_next = _where(active, STATE.join(new), state)
+    state_next = _where(active, layout.join(new), state)
     row = ROW.join({"t": t, "pose": pose, "person": person, "person_velocity": velocity, "estimate": estimate,
                     "command": ca.vertcat(v, omega), "mode": mode,
                     "errors": ca.vertcat(out["e"], out["alpha"], out["theta_e"], out["sigma"]), "V": V,
