@@ -9,8 +9,12 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
   steps on casadi buffers), and its casadi step (``ekf_step.step_function``)
   through buffers;
 * a robot loop's step in Python on a running filter: the filter's predict +
-  update and the controller call, with filterpy and with the fast filter (the
-  EKF rows above restore the filter's state before each step);
+  update, its estimate and track, and the controller call on them, with
+  filterpy, with the fast filter as it was (the track's bearings, sigma_pos
+  and the last confirmed position's move as plain casadi calls, the policy in
+  casadi's virtual machine), and as it is (those from the filter's buffers,
+  the policy compiled to C: ``InterceptionController(engine="compiled")``);
+  the EKF rows above restore the filter's state before each step;
 * both in one step: the C library's step from Python
   (``interception.export.c.Step``, casadi's virtual machine through a buffer),
   and in C (``interception export c``, built with the Makefile's flags, timed
@@ -28,9 +32,20 @@ import tempfile
 import numpy as np
 from timing import best
 
-from interception import ControllerConfig, InterceptionController, ekf_step
-from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF
+from interception import ControllerConfig, InterceptionController, build, ekf_step
+from interception.ekf import FastTargetEKF, FilterConfig, TargetEKF, TrackMemory
 from interception.export import c
+
+
+class FastTargetEKFBefore(FastTargetEKF):
+    """FastTargetEKF as it was: its track's bearings and sigma_pos, and the move of
+    the last confirmed position in each predict, as plain casadi calls."""
+
+    track = TargetEKF.track
+    bearing = TrackMemory.bearing
+    confirmed_bearing = TrackMemory.confirmed_bearing
+    sigma_pos = TargetEKF.sigma_pos
+    _move_confirmed = TrackMemory._move_confirmed
 
 TIMER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -97,13 +112,14 @@ def c_step_time(directory):
 def main():
     controller = InterceptionController(ControllerConfig())
     policy = controller._function
-    head = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # estimate, last, stopped, track
-    args = (*head, *controller.parameters)
+    # estimate, last, stopped, track; then (after the parameters) the re-acquire bearing and the turn rate
+    head, after = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0), (0.46, 0.0)
+    args = (*head, *controller.parameters, *after)
 
     def plain_call():  # the call as it was: casadi converts every scalar argument
         return [float(o) for o in policy(*args)]
 
-    assert plain_call() == controller._fast(*head)  # the same numbers
+    assert plain_call() == controller._fast(*head, *after)  # the same numbers
 
     ekf = TargetEKF(FilterConfig())
     ekf.update([6.0, 0.4])
@@ -127,14 +143,36 @@ def main():
     fast_step()
     assert np.allclose(ekf.x, fast_ekf.x, rtol=0, atol=1e-12)  # the same numbers
 
-    def loop_step(f):
-        """A robot loop's step on a running filter (no restore): predict, update, control."""
+    def loop_step(f, control=controller):
+        """A robot loop's step on a running filter (no restore): predict, update, control on the track."""
         f.restore(start)
 
         def step():
             f.predict(0.5, 0.2, 0.02)
             f.update([6.05, 0.41])
-            return controller(6.0, 3.0, 0.0, -1.2)
+            return control(*f.estimate(), **f.track())
+        return step
+
+    engine = "compiled" if build.compiler() else "vm"
+    compiled = InterceptionController(ControllerConfig(), engine=engine)
+    assert np.allclose(compiled._fast(*head, *after), controller._fast(*head, *after), rtol=0, atol=1e-12)
+    before, now = FastTargetEKFBefore(FilterConfig()), FastTargetEKF(FilterConfig())
+    for f in (before, now):
+        f.restore(start)
+    for _ in range(20):  # the same numbers, to rounding
+        want, got = loop_step(before)(), loop_step(now, compiled)()
+        assert want.mode == got.mode and np.allclose(want[:2], got[:2], rtol=0, atol=1e-12)
+        assert np.allclose(list(before.track().values()), list(now.track().values()), rtol=0, atol=1e-12)
+
+    def track_step(cls):
+        """The filter's part of a loop's step, from the same state: predict, update, estimate, track."""
+        f = cls(FilterConfig())
+
+        def step():
+            f.restore(start)
+            f.predict(0.5, 0.2, 0.02)
+            f.update([6.05, 0.41])
+            return f.estimate(), f.track()
         return step
 
     config = FilterConfig()
@@ -163,8 +201,16 @@ def main():
                                               repeat=7, number=2000)),
         ("loop step: controller + TargetEKF (filterpy)", best(loop_step(TargetEKF(FilterConfig())), repeat=7,
                                                               number=500)),
-        ("loop step: controller + FastTargetEKF", best(loop_step(FastTargetEKF(FilterConfig())), repeat=7,
-                                                       number=2000)),
+        ("loop step: controller + FastTargetEKF, before", best(loop_step(FastTargetEKFBefore(FilterConfig())),
+                                                               repeat=7, number=2000)),
+        ("loop step: controller + FastTargetEKF, now", best(loop_step(FastTargetEKF(FilterConfig()), compiled),
+                                                            repeat=7, number=2000)),
+        (f"controller: InterceptionController call, {engine}", best(lambda: compiled(6.0, 3.0, 0.0, -1.2),
+                                                                    repeat=7, number=2000)),
+        ("EKF: FastTargetEKF predict + update + track, before", best(track_step(FastTargetEKFBefore), repeat=7,
+                                                                     number=2000)),
+        ("EKF: FastTargetEKF predict + update + track, now", best(track_step(FastTargetEKF), repeat=7,
+                                                                  number=2000)),
     ]
     per_step = best(episode_steps, repeat=7)
     rows.append(("EKF + controller: export.c.Step from Python", (per_step[0] / len(log), per_step[1] / len(log))))
@@ -181,8 +227,15 @@ def main():
     print(f"EKF, filterpy / casadi buffers:             {rows[2][1][0] / rows[4][1][0]:.1f}x")
     ekf_ratio = times["EKF: TargetEKF predict + update (filterpy)"] / times["EKF: FastTargetEKF predict + update"]
     print(f"EKF, TargetEKF / FastTargetEKF:             {ekf_ratio:.1f}x")
-    print(f"loop step, filterpy / fast filter:          "
-          f"{times['loop step: controller + TargetEKF (filterpy)'] / times['loop step: controller + FastTargetEKF']:.1f}x")
+    loop_now = times["loop step: controller + FastTargetEKF, now"]
+    print(f"loop step, filterpy / fast filter now:      "
+          f"{times['loop step: controller + TargetEKF (filterpy)'] / loop_now:.1f}x")
+    print(f"loop step, fast filter before / now:        "
+          f"{times['loop step: controller + FastTargetEKF, before'] / loop_now:.1f}x")
+    print(f"controller, virtual machine / {engine}:      "
+          f"{times['controller: InterceptionController call'] / times[f'controller: InterceptionController call, {engine}']:.1f}x")
+    print(f"EKF + track, before / now:                  "
+          f"{times['EKF: FastTargetEKF predict + update + track, before'] / times['EKF: FastTargetEKF predict + update + track, now']:.1f}x")
     if seconds is not None:
         python_step = times["EKF + controller: export.c.Step from Python"]
         print(f"EKF + controller, Python buffer / C:        {python_step / seconds:.1f}x")

@@ -248,6 +248,10 @@ class InterceptionController:
     config: ControllerConfig = field(default_factory=ControllerConfig)
     _last: tuple = (0.0, 0.0)
     _stopped: bool = False
+    #: where the policy is evaluated: ``"vm"``, casadi's virtual machine; ``"compiled"`` (or
+    #: ``"auto"``: when a C compiler works), compiled to C once and cached on disk
+    #: (:func:`~interception.build.compiled`), the same operations, several times faster
+    engine: str = "vm"
 
     def __post_init__(self):
         c = self.config
@@ -256,7 +260,8 @@ class InterceptionController:
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
                             float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after]
-        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN))
+        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN),
+                               engine=self.engine)
 
     @property
     def parameters(self):
@@ -338,8 +343,8 @@ class _Buffered:
     last inputs (the parameters), set once; ``after``: how many inputs follow
     them (given with each call, after the head)."""
 
-    def __init__(self, function, tail=(), after=0):
-        vector = _vector(function)
+    def __init__(self, function, tail=(), after=0, engine="vm"):
+        vector = _compiled_vector(function, engine)
         self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
         self._head = function.n_in() - len(tail) - after
         self._args[self._head:self._head + len(tail)] = tail
@@ -353,3 +358,11 @@ class _Buffered:
         self._args[self._free] = free
         self._evaluate()
         return self._res.tolist()
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_vector(function, engine):
+    """:func:`_vector` of ``function``, evaluated by ``engine`` (:func:`~interception.build.compiled`)."""
+    from . import build
+
+    return build.compiled(_vector(function), engine)

@@ -214,6 +214,11 @@ class TrackMemory:
         return self.has_track and self._since() <= self.config.confirm_window
 
     @property
+    def bearing(self):
+        """The estimate's bearing in F_R, rad (generated ``measure_range_bearing``)."""
+        return float(G.measure_range_bearing(*np.ravel(self.x)[:4])[1])
+
+    @property
     def confirmed_bearing(self):
         """The bearing in F_R of ``confirmed_position``, rad; ``NO_TRACK`` before
         any track was confirmed."""
@@ -227,7 +232,7 @@ class TrackMemory:
         estimate's bearing while the track is :attr:`fresh`, else (stale, or
         lost) :attr:`confirmed_bearing`, never a coasting prediction's."""
         if self.fresh or (self.initialised and self.confirmed_position is None):
-            return float(G.measure_range_bearing(*np.ravel(self.x)[:4])[1])
+            return self.bearing
         return self.confirmed_bearing
 
     def _keep_confirmed(self):
@@ -490,12 +495,14 @@ class TargetEKF(TrackMemory):
 
 class _Moments:
     """x (4 x 1) and P (4 x 4) as filterpy's filter has them, kept in the flat
-    column-major arrays ``flat_x``, ``flat_P`` that the generated steps read in place."""
+    column-major arrays ``flat_x``, ``flat_P`` that the generated steps read in
+    place; ``held``, the last confirmed position (TrackMemory), and whether there is one."""
 
-    __slots__ = ("flat_x", "flat_P")
+    __slots__ = ("flat_x", "flat_P", "held", "holding")
 
     def __init__(self):
         self.flat_x, self.flat_P = np.zeros(4), np.eye(4).ravel(order="F")
+        self.held, self.holding = np.zeros(2), False
 
     @property
     def x(self):
@@ -556,19 +563,76 @@ class FastTargetEKF(TargetEKF):
     def __init__(self, config=None):
         super().__init__(config)
         c = self.config
-        state = {"x": self._kf.flat_x, "P": self._kf.flat_P}  # read in place
-        self._fast_predict = _Call(ekf_step.covariance_predict_function(c.process), **state)
+        m = self._moments
+        state = {"x": m.flat_x, "P": m.flat_P, "held": m.held}  # read in place
+        # the predict moves the last confirmed position in the same call (TrackMemory._move_confirmed)
+        self._fast_predict = _Call(ekf_step.coast_function(c.process), **state)
         self._fast_update = _Call(ekf_step.update_function(c.measurement), **state)
+        self._fast_track = _Call(ekf_step.track_function(), **state)
         self._fast_predict.args[5][0] = c.q
         if c.measurement == "range-bearing":
             self._fast_update.args[3][:] = c.noise
 
     def reset(self):
-        super().reset()
         if not hasattr(self, "_moments"):
             self._moments = _Moments()
+        super().reset()
         self._kf = self._moments  # the same arrays, which the buffers read
         self._kf.x, self._kf.P = np.zeros((4, 1)), np.eye(4)
+
+    @property
+    def confirmed_position(self):
+        m = self._moments
+        return (float(m.held[0]), float(m.held[1])) if m.holding else None
+
+    @confirmed_position.setter
+    def confirmed_position(self, value):
+        if not hasattr(self, "_moments"):
+            self._moments = _Moments()
+        m = self._moments
+        m.holding = value is not None
+        if m.holding:
+            m.held[:] = value
+
+    def _move_confirmed(self, v, omega, T):
+        """The point moved by :meth:`_propagate`'s call (the same step of the robot)."""
+        m = self._moments
+        if m.holding:
+            m.held[:] = self._fast_predict.res[2]
+
+    def _track_call(self):
+        f = self._fast_track
+        f()
+        return f.res[0][0], f.res[1][0], f.res[2][0]
+
+    @property
+    def bearing(self):
+        return float(self._track_call()[0])
+
+    @property
+    def confirmed_bearing(self):
+        return float(self._track_call()[1]) if self._moments.holding else NO_TRACK
+
+    @property
+    def sigma_pos(self):
+        return float(self._track_call()[2]) if self.initialised else NO_TRACK
+
+    def track(self):
+        """:meth:`TargetEKF.track`, the bearings and sigma_pos from one call."""
+        bearing, held_bearing, sigma = self._track_call()
+        has_track = self.has_track
+        since = self.since_accepted
+        window = self.config.confirm_window
+        holding = self._moments.holding
+        if (has_track and since <= window) or (self.initialised and not holding):  # reacquire_bearing
+            aim = float(bearing)
+        else:
+            aim = float(held_bearing) if holding else NO_TRACK
+        if not self.initialised:
+            sigma = NO_TRACK
+        confirmed = has_track and self.hits >= self.config.confirm_hits and since <= window
+        return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
+                "sigma_pos": float(sigma), "reacquire_bearing": aim}
 
     def _checked_z(self, z):
         """z as a pair of floats when it plainly is one (two finite numbers, a positive

@@ -109,6 +109,34 @@ def covariance_predict_function(process="derived"):
                      ["x", "P", "v", "omega", "T", "q"], ["x_next", "P_next"])
 
 
+@functools.cache
+def coast_function(process="derived"):
+    """:func:`covariance_predict_function` and, in the same call, a point at rest
+    in F_W seen from the robot over the step (the generated ``relative_step`` of
+    zero velocity; the last confirmed position that TargetEKF.predict moves):
+    (x, P, v, omega, T, q, held) -> (x_next, P_next, held_next)."""
+    x, P, held = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("held", 2)
+    v, omega, T, q = (ca.SX.sym(n) for n in ("v", "omega", "T", "q"))
+    x_prior, P_prior = covariance_predict_function(process)(x, P, v, omega, T, q)
+    held_next = ca.vertcat(*G.relative_step(0, 0, held[0], held[1], v, omega, T)[2:])
+    return _function(f"ekf_coast_{process}", [x, P, v, omega, T, q, held], [x_prior, P_prior, held_next],
+                     ["x", "P", "v", "omega", "T", "q", "held"], ["x_next", "P_next", "held_next"])
+
+
+@functools.cache
+def track_function():
+    """What the controller's track inputs need of a filter, in one call:
+    (x, P, held) -> (bearing, held_bearing, sigma_pos): the estimate's bearing
+    and that of the point ``held`` (the generated ``measure_range_bearing``),
+    and the position's deviation along its worst direction (``position_deviation``)."""
+    x, P, held = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("held", 2)
+    bearing = G.measure_range_bearing(*ca.vertsplit(x))[1]
+    held_bearing = G.measure_range_bearing(0, 0, held[0], held[1])[1]
+    sigma_pos = G.position_deviation(P[2, 2], P[2, 3], P[3, 3])
+    return _function("ekf_track", [x, P, held], [bearing, held_bearing, sigma_pos], ["x", "P", "held"],
+                     ["bearing", "held_bearing", "sigma_pos"])
+
+
 def _leading_minors_positive(M):
     """Sylvester's criterion: M (symmetric) is positive definite iff its leading principal minors are > 0."""
     n = M.shape[0]

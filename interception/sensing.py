@@ -140,7 +140,7 @@ class CameraEKF:
             if not ekf.has_track:
                 camera.scan(T)
             elif ekf.fresh or ekf.confirmed_position is None:
-                camera.point(float(G.measure_range_bearing(*ekf.x)[1]), T)
+                camera.point(ekf.bearing, T)
             else:  # stale: hold the last confirmed bearing, do not chase the coasting prediction
                 camera.point(ekf.confirmed_bearing, T, follow=False)
             detections = camera.capture(t, pose, person_position, person_velocity)
