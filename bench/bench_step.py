@@ -13,7 +13,8 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
   filterpy, with the fast filter as it was (the track's bearings, sigma_pos
   and the last confirmed position's move as plain casadi calls, the policy in
   casadi's virtual machine), and as it is (those from the filter's buffers,
-  the policy compiled to C: ``InterceptionController(engine="compiled")``);
+  the filter's steps and the policy compiled to C: ``FastTargetEKF(config,
+  "compiled")``, ``InterceptionController(config, engine="compiled")``);
   the EKF rows above restore the filter's state before each step;
 * both in one step: the C library's step from Python
   (``interception.export.c.Step``, casadi's virtual machine through a buffer),
@@ -156,7 +157,7 @@ def main():
     engine = "compiled" if build.compiler() else "vm"
     compiled = InterceptionController(ControllerConfig(), engine=engine)
     assert np.allclose(compiled._fast(*head, *after), controller._fast(*head, *after), rtol=0, atol=1e-12)
-    before, now = FastTargetEKFBefore(FilterConfig()), FastTargetEKF(FilterConfig())
+    before, now = FastTargetEKFBefore(FilterConfig()), FastTargetEKF(FilterConfig(), engine)
     for f in (before, now):
         f.restore(start)
     for _ in range(20):  # the same numbers, to rounding
@@ -164,9 +165,9 @@ def main():
         assert want.mode == got.mode and np.allclose(want[:2], got[:2], rtol=0, atol=1e-12)
         assert np.allclose(list(before.track().values()), list(now.track().values()), rtol=0, atol=1e-12)
 
-    def track_step(cls):
+    def track_step(cls, *engine):
         """The filter's part of a loop's step, from the same state: predict, update, estimate, track."""
-        f = cls(FilterConfig())
+        f = cls(FilterConfig(), *engine)
 
         def step():
             f.restore(start)
@@ -203,13 +204,13 @@ def main():
                                                               number=500)),
         ("loop step: controller + FastTargetEKF, before", best(loop_step(FastTargetEKFBefore(FilterConfig())),
                                                                repeat=7, number=2000)),
-        ("loop step: controller + FastTargetEKF, now", best(loop_step(FastTargetEKF(FilterConfig()), compiled),
+        ("loop step: controller + FastTargetEKF, now", best(loop_step(FastTargetEKF(FilterConfig(), engine), compiled),
                                                             repeat=7, number=2000)),
         (f"controller: InterceptionController call, {engine}", best(lambda: compiled(6.0, 3.0, 0.0, -1.2),
                                                                     repeat=7, number=2000)),
         ("EKF: FastTargetEKF predict + update + track, before", best(track_step(FastTargetEKFBefore), repeat=7,
                                                                      number=2000)),
-        ("EKF: FastTargetEKF predict + update + track, now", best(track_step(FastTargetEKF), repeat=7,
+        ("EKF: FastTargetEKF predict + update + track, now", best(track_step(FastTargetEKF, engine), repeat=7,
                                                                   number=2000)),
     ]
     per_step = best(episode_steps, repeat=7)

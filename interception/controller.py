@@ -6,6 +6,7 @@ and y to the left, commands as (v, omega).
 """
 
 import functools
+import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
@@ -294,18 +295,32 @@ class InterceptionController:
             (1e4 m) and ``|vtx_R|, |vty_R| <= MAX_SPEED`` (20 m/s), each finite.
             Within them the command is finite.
         """
-        state = [_bounded(n, x, b, unit) for n, x, b, unit in (
-            ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
-            ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
-        track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
-                 check.number("sigma_pos", sigma_pos, low=0.0))
-        aim = check.number("reacquire_bearing", reacquire_bearing)
-        turn = _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s")
-        out = self._fast(*state, *self._last, float(self._stopped), *track, aim, turn)  # the parameters are set once
+        try:  # the plain case in one test; anything else through the checks that name it
+            x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
+                 float(reacquire_bearing), float(omega_t))
+        except (TypeError, ValueError):
+            x = None
+        if x is None or not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
+                             and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
+                             and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
+            x = self._checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t)
+        last = self._last
+        out = self._fast(x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
+                         float(bool(track_confirmed)), x[5], x[6], x[7])  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
         return cmd
+
+    @staticmethod
+    def _checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t):
+        """The inputs as floats, or the ValueError that names the first one out of its range."""
+        state = [_bounded(n, x, b, unit) for n, x, b, unit in (
+            ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
+            ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
+        age, sigma = check.number("track_age", track_age, low=0.0), check.number("sigma_pos", sigma_pos, low=0.0)
+        aim = check.number("reacquire_bearing", reacquire_bearing)
+        return (*state, age, sigma, aim, _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s"))
 
 
 #: An acceleration limit of inf (none) as the policy's finite input, m/s^2 or rad/s^2: it changes

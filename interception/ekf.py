@@ -52,7 +52,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from . import ekf_step
+from . import build, ekf_step
 from . import generated as G
 from . import validation as check
 
@@ -548,7 +548,9 @@ class FastTargetEKF(TargetEKF):
     instead of filterpy's hundred or more. Everything else (gating, clutter test,
     confirmation, loss, checks) is TargetEKF's; the numbers equal its filterpy
     path to rounding (the tests hold them to 1e-12). ``TargetEKF`` stays the
-    readable reference.
+    readable reference. ``engine``: where the steps are evaluated, casadi's
+    virtual machine (``"vm"``) or compiled to C (``"compiled"``, ``"auto"``:
+    :func:`~interception.build.compiled`).
 
     Examples
     --------
@@ -560,15 +562,18 @@ class FastTargetEKF(TargetEKF):
     'accepted'
     """
 
-    def __init__(self, config=None):
+    def __init__(self, config=None, engine="vm"):
         super().__init__(config)
         c = self.config
         m = self._moments
         state = {"x": m.flat_x, "P": m.flat_P, "held": m.held}  # read in place
+
+        def call(function):
+            return _Call(build.compiled(function, engine), **state)
         # the predict moves the last confirmed position in the same call (TrackMemory._move_confirmed)
-        self._fast_predict = _Call(ekf_step.coast_function(c.process), **state)
-        self._fast_update = _Call(ekf_step.update_function(c.measurement), **state)
-        self._fast_track = _Call(ekf_step.track_function(), **state)
+        self._fast_predict = call(ekf_step.coast_function(c.process))
+        self._fast_update = call(ekf_step.update_function(c.measurement))
+        self._fast_track = call(ekf_step.track_function())
         self._fast_predict.args[5][0] = c.q
         if c.measurement == "range-bearing":
             self._fast_update.args[3][:] = c.noise

@@ -67,11 +67,12 @@ class EstimationConfig:
         return asdict(self)
 
 
-def _tracker(config, fast=False):
+def _tracker(config, fast=False, engine="vm"):
     """The filter of ``config.model``, with TargetEKF's interface (``fast``: the
-    constant-velocity EKF through the generated steps, :class:`~interception.ekf.FastTargetEKF`)."""
+    constant-velocity EKF through the generated steps, :class:`~interception.ekf.FastTargetEKF`,
+    evaluated by ``engine``)."""
     if config.model == "cv":
-        return (FastTargetEKF if fast else TargetEKF)(config.filter_config())
+        return FastTargetEKF(config.filter_config(), engine) if fast else TargetEKF(config.filter_config())
     return TrackedIMM(IMMConfig(filter=config.filter_config(), models=("ct",) if config.model == "ct" else ("cv", "ct")))
 
 
@@ -95,18 +96,20 @@ class CameraEKF:
     [6.1, 2.0, 0.0, 0.0]
     """
 
-    def __init__(self, config=None, seed=None, fast=False):
+    def __init__(self, config=None, seed=None, fast=False, engine="vm"):
         self.config = config or EstimationConfig()
         self.seed = seed
         #: the filter's steps through the generated functions (:class:`~interception.ekf.FastTargetEKF`)
         #: instead of filterpy (:class:`~interception.ekf.TargetEKF`, the reference); the same numbers
         self.fast = bool(fast)
+        #: with ``fast``: where its steps are evaluated (:class:`~interception.ekf.FastTargetEKF`'s ``engine``)
+        self.engine = engine
         self.reset(seed)
 
     def reset(self, seed=None):
         """Start a new episode (the camera's Generator seeded with ``seed``, or the constructor's)."""
         seed = self.seed if seed is None else seed
-        self.ekf = _tracker(self.config, self.fast)
+        self.ekf = _tracker(self.config, self.fast, self.engine)
         self.camera = Camera(self.config.camera, seed)
         self._acquired = False
         self._steps = deque()

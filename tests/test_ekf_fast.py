@@ -51,6 +51,34 @@ def test_fast_filter_equals_filterpy_over_closed_loop_episodes(name, seed, measu
             assert value == fast.sensing[key], key
 
 
+def test_compiled_loop_equals_the_readable_one_over_an_episode():
+    """A robot loop at its fastest (the fast filter's steps and the policy compiled
+    to C) against filterpy and the policy in casadi's virtual machine: the same
+    closed loop to 1e-12, through misses, outliers, track losses and re-acquisitions."""
+    from interception import InterceptionController, build
+
+    if build.compiler() is None:
+        pytest.skip("no C compiler here")
+    s = scenarios.get("sine-high").replace(seed=4)
+    s = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(
+        p_miss=0.3, p_outlier=0.3, occlusions=((2.0, 5.5),))))
+    runs = []
+    for fast, engine in ((False, "vm"), (True, "compiled")):
+        sensing = CameraEKF(s.estimation, seed=s.seed, fast=fast, engine=engine)
+        config = s.controller.replace(view_limit=min(s.controller.view_limit, sensing.view_limit(s.controller.omega_max)))
+        controller = InterceptionController(config, engine=engine)
+        runs.append((simulation.simulate(s, config, sensing=sensing, controller=controller), sensing))
+    (slow, slow_sensing), (fast, fast_sensing) = runs
+    assert isinstance(fast_sensing.ekf, FastTargetEKF)
+    assert len(slow.t) == len(fast.t)
+    for field in ("estimate", "command", "pose", "track", "errors"):
+        assert np.max(np.abs(getattr(slow, field) - getattr(fast, field))) <= TOLERANCE, field
+    assert list(slow.mode) == list(fast.mode)
+    events = list(slow_sensing.history["event"])
+    assert list(fast_sensing.history["event"]) == events
+    assert "rejected" in events and "reinitialised" in events and "reacquire" in list(slow.mode)
+
+
 def test_fast_filter_with_gaps_rejections_and_reinitialisation():
     """Step by step, both filters through the same detections: an outlier burst that
     loses the track, a long gap, the re-initialisation; every status, NIS, x and P."""
