@@ -92,12 +92,18 @@ def native():
     return function
 
 
+_POINTER = ctypes.pythonapi.PyCapsule_GetPointer
+_POINTER.restype, _POINTER.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+
+
 def episode_draws(rng, frames, out):
     """Fill ``out`` (C-contiguous, (frames + 1) x 6) from the Generator ``rng`` in C;
     False (nothing drawn) when the C library is not available."""
     function = native()
     if function is None:
         return False
-    with rng.bit_generator.lock:
-        function(rng.bit_generator.ctypes.bit_generator.value, int(frames), out.ctypes.data)
+    generator = rng.bit_generator
+    with generator.lock:
+        # the bitgen_t from the generator's capsule (its .ctypes builds five ctypes objects a call)
+        function(_POINTER(generator.capsule, b"BitGenerator"), int(frames), out.ctypes.data)
     return True

@@ -308,3 +308,34 @@ def test_control_law_derivative_at_alpha_zero():
     # It is not zero: omega' = k2 + k1 (1 + |v| cos^2 sigma) (1 + 0) at alpha = 0.
     assert float(jac(*(1.0, 0.0, 0.7, 0.0, 0.0, 0.5, 2.0))[1]) == pytest.approx(2.5, rel=1e-15)
 
+
+
+# ------------------------------------------------- scalar calls through buffers
+def test_scalar_calls_through_buffers_are_the_plain_calls():
+    """evaluate's scalar path (casadi's FunctionBuffer, one per function and
+    thread) gives the numbers of a plain casadi call, bit for bit, for every
+    generated function of scalars; threads calling at once get their own."""
+    import threading
+
+    import numpy as np
+
+    from interception import evaluate
+
+    rng = np.random.default_rng(5)
+    for spec in catalog.BY_NAME.values():
+        fn = G.load(spec.name)
+        args = tuple(float(a) for a in rng.uniform(0.1, 2.0, fn.n_in()))
+        plain = fn.call(list(args))
+        assert evaluate.evaluate(spec.name, *args) == tuple(float(o) for o in plain), spec.name
+    fn, results = G.load("relative_step"), {}
+
+    def work(k):
+        args = (0.1 * k, 1.0, 2.0 + k, -1.0, 0.5, 0.3 * k, 0.02)
+        want = tuple(float(o) for o in fn.call(list(args)))
+        results[k] = all(evaluate.evaluate("relative_step", *args) == want for _ in range(300))
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == {k: True for k in range(4)}
