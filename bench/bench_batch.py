@@ -2,12 +2,15 @@
 run (by hand: `.venv/bin/python bench/bench_batch.py [--quick]`).
 
 Episodes of 20 s at 50 Hz (1001 control steps at most) with the camera (15 Hz)
-and the EKF in the loop, on two workloads:
+and the EKF in the loop, on three workloads:
 
 * ``straight``, the default scenario with a 20 s limit: the episode ends when
   the robot has arrived and turned to face the person (about 7 s);
 * ``chase``: a person 6 m ahead walking away at 1.4 m/s, faster than the
-  robot's 1.0 m/s, never reached: every episode runs all 1001 steps.
+  robot's 1.0 m/s, never reached: every episode runs all 1001 steps;
+* ``straight, latency``: ``straight`` with a camera latency of 0.1 s, whose
+  late detections both paths replay (the engine's step carries the filter at
+  the arriving frame's step and predicts it over the last five steps).
 
 Engines: the Python path (:func:`simulation.simulate` with CameraEKF), and the
 batch engine in casadi's virtual machine, compiled, and compiled in 2 worker
@@ -29,6 +32,7 @@ These machines are shared and noisy: each figure is the best of a few repeats.
 """
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -37,12 +41,14 @@ from interception import batch, build, scenarios, simulation
 from interception.walkers import StraightWalker
 
 DURATION = 20.0
+#: The camera latency of the last workload, s (5 control steps, replayed by both paths).
+LATENCY = 0.1
 
 
 def workloads():
     straight = scenarios.get("straight").replace(duration=DURATION)
     chase = straight.replace(name="chase", walker=StraightWalker(start=(6.0, 1.0), heading=0.2, speed=1.4))
-    return {"straight": straight, "chase": chase}
+    return {"straight": straight, "chase": chase, "straight, latency": with_latency(straight)}
 
 
 def best(fn, repeat):
@@ -52,6 +58,12 @@ def best(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def with_latency(scenario, latency=LATENCY):
+    camera = scenario.estimation.camera.replace(latency=latency)
+    return scenario.replace(name=f"{scenario.name}, latency {latency:g} s",
+                            estimation=scenario.estimation.replace(camera=camera))
 
 
 def python_rate(scenario, episodes, repeat):
@@ -155,6 +167,14 @@ def breakdown(scenario, episodes=batch.BATCH, repeat=5):
     return {k: 1e3 * v / episodes for k, v in per.items()}
 
 
+class Recorded(dict):
+    """Rates, with the 1-minute load average when each was measured (in ``loads``)."""
+
+    def __setitem__(self, key, value):
+        self.loads[key] = os.getloadavg()[0]
+        super().__setitem__(key, value)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer episodes and repeats")
@@ -162,23 +182,26 @@ def main(argv=None):
     quick = args.quick
     compiled = build.compiler() is not None
     print(f"{DURATION:g} s episodes at 50 Hz, camera + EKF; C compiler: {build.compiler() or 'none'}; "
-          f"cores: {batch.cpu_count()}")
+          f"cores: {batch.cpu_count()}; load average {os.getloadavg()[0]:.1f} (1 min)")
     for name, scenario in workloads().items():
         s = scenario.replace(seed=0)
         steps = len(simulation.simulate(s, sensing=s.sensing()).t)
         print(f"\n{name}: {steps} control steps (seed 0)")
-        rates = {"python": python_rate(scenario, 4 if quick else 10, 1 if quick else 3)}
+        rates, loads = Recorded(), {}
+        rates.loads = loads
+        rates["python"] = python_rate(scenario, 4 if quick else 10, 1 if quick else 3)
         rates["batch, casadi VM"] = batch_rate(scenario, 128 if quick else 512, "vm", 1, 1 if quick else 3)
         if compiled:
             n = 512 if quick else 2048
             rates["batch, compiled"] = batch_rate(scenario, n, "compiled", 1, 2 if quick else 3)
             rates["batch, compiled, 2 processes"] = batch_rate(scenario, 2 * n, "compiled", 2, 2 if quick else 3)
-            rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2, 2 if quick else 3,
-                                                                sweep=True)
+            if scenario.estimation.camera.latency == 0:
+                rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2,
+                                                                    2 if quick else 3, sweep=True)
         for label, rate in rates.items():
             ratio = rate / rates["python"]
-            print(f"  {label:32s} {rate:9.1f} episodes/s   {ratio:7.1f} x python")
-        if compiled:
+            print(f"  {label:32s} {rate:9.1f} episodes/s   {ratio:7.1f} x python   (load {loads[label]:.1f})")
+        if compiled and scenario.estimation.camera.latency == 0:
             print("  compiled, per episode in one process (ms; ratio to the casadi evaluation):")
             parts = breakdown(scenario)
             for label, ms in parts.items():
