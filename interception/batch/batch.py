@@ -12,7 +12,8 @@ the time grid (``walker.states``), the camera's frame schedule (the camera's
 own float arithmetic: a frame when t >= next - 1e-9, next += 1 / rate) and the
 episode's random numbers drawn up front from its seed
 (:func:`~interception.simulation.camera.episode_draws`, the numbers :class:`~interception.simulation.camera.Camera` draws), and
-the scenario's parameters. The result equals :func:`~interception.simulation.simulation.simulate` with
+the scenario's parameters (with a camera's latency, the delay in control
+steps: :func:`latency_steps`). The result equals :func:`~interception.simulation.simulation.simulate` with
 the scenario's :class:`~interception.simulation.sensing.CameraEKF` (or perfect sensing) to rounding:
 the tests hold it to 1e-9.
 
@@ -101,16 +102,46 @@ def variant(task):
     """The structural choices of an episode, which select the compiled Function;
     the last is the interceptor (None: the policy)."""
     c, e = task.config, task.scenario.estimation
-    if not task.perfect and e.camera.latency != 0:
-        raise ValueError(f"camera latency must be 0 for the batch engine (it does not replay late detections), "
-                         f"got {e.camera.latency!r}")
     if not task.perfect and e.model != "cv":
         raise ValueError(f"the sensing's model must be 'cv' for the batch engine (it runs the constant-velocity "
                          f"EKF), got {e.model!r}; run the episode with simulation.simulate")
     f = e.filter_config()
     name = task.interceptor if interceptor_function(task.interceptor) is not None else None
-    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement,
-            "perfect" if task.perfect else "camera-ekf", name)
+    sensing = "perfect" if task.perfect else "camera-ekf"
+    if not task.perfect and e.camera.latency != 0 and latency_steps(c.T, e.camera.latency, steps(task)) > 0:
+        sensing = "camera-ekf-latency"
+    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
+
+
+@functools.lru_cache(maxsize=256)
+def latency_steps(T, latency, n):
+    """The control steps from a frame to the step at which its detection reaches
+    the filter (the camera's test, frame time + latency <= t + 1e-9, on simulate's
+    times k T), for the frames of an episode of ``n`` steps: 0 without latency,
+    at most ``episode_step.LAG``.
+
+    Raises
+    ------
+    ValueError
+        A latency of more than LAG steps, or one so close to a whole number of
+        steps that rounding gives its frames different delays."""
+    if latency == 0:
+        return 0
+    lag_max = episode_step.LAG
+    t = np.arange(n + lag_max + 2) * T
+    k = np.arange(1, n + 1)
+    lags = np.full(n, -1)
+    for d in range(lag_max + 1, -1, -1):  # the smallest delay that passes the test
+        lags[t[k] + latency <= t[k + d] + 1e-9] = d
+    if lags.min() < 0 or lags.max() > lag_max:
+        raise ValueError(f"camera latency must be at most {lag_max} control steps ({lag_max * T:g} s at "
+                         f"T = {T:g} s) for the batch engine, got {latency!r} s; run the episode with "
+                         f"simulation.simulate")
+    if lags.min() != lags.max():
+        raise ValueError(f"camera latency must not lie within rounding of a whole number of control steps "
+                         f"for the batch engine (its frames would reach the filter after {lags.min()} or "
+                         f"{lags.max()} steps of T = {T:g} s), got {latency!r} s; change it by more than 1e-9 s")
+    return int(lags[0])
 
 
 def _variants(tasks):
@@ -152,6 +183,7 @@ def parameters(task):
     if not task.perfect:
         i = PARAMETERS.slice("view_limit").start
         p[i] = min(p[i], camera.view_limit(task.scenario.estimation.camera, task.config.omega_max))
+        p[_LAG] = latency_steps(task.config.T, task.scenario.estimation.camera.latency, steps(task))
     return p
 
 
@@ -165,23 +197,25 @@ def _parameters(c, e, start_xy):
              filter_depth_fraction=f.depth_fraction, filter_sigma_bearing=f.sigma_bearing,
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
-             start_xy=start_xy)
+             start_xy=start_xy, lag=0)
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
 
 
-def initial_state(task):
-    """The episode's ``STATE`` at step 0: the robot at its start, nothing sensed yet.
-    The filter's x and P are placeholders (finite), replaced at the lock-on."""
-    s = _initial_state().copy()
+def initial_state(task, sensing="camera-ekf"):
+    """The episode's ``STATE`` (``episode_step.state_layout(sensing)``) at step 0: the
+    robot at its start, nothing sensed yet. The filter's x and P are placeholders
+    (finite), replaced at the lock-on."""
+    s = _initial_state(episode_step.state_layout(sensing).size).copy()
     s[_ST["pose"]] = task.scenario.robot_start
     return s
 
 
 @functools.cache
-def _initial_state():
-    s = np.zeros(STATE.size)
-    s[STATE.slice("x")] = (0.0, 0.0, 1.0, 0.0)
-    s[STATE.slice("P")] = np.eye(4).ravel()
+def _initial_state(size):
+    s = np.zeros(size)
+    for x, P in (("x", "P"), ("late_x", "late_P"))[:1 + (size > STATE.size)]:
+        s[episode_step.LATE_STATE.slice(x)] = (0.0, 0.0, 1.0, 0.0)
+        s[episode_step.LATE_STATE.slice(P)] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
     s.setflags(write=False)
@@ -189,6 +223,7 @@ def _initial_state():
 
 
 _IN = {name: INPUTS.slice(name) for name in INPUTS.names}
+_LAG = PARAMETERS.slice("lag").start
 _ST = {name: STATE.slice(name) for name in STATE.names}
 
 
@@ -265,15 +300,16 @@ def chunk_function(variant, rows=False):
     parameters) -> state`` (and the rows ``ROW x CHUNK`` with ``rows``).
     Once the episode has ended, the steps are skipped."""
     step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
-    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", STATE), ("u", INPUTS), ("p", PARAMETERS)))
+    layout = episode_step.state_layout(variant[6])
+    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", INPUTS), ("p", PARAMETERS)))
     state_next, row = step(s, u, p)
     name = step.name().replace("episode_step", "rows" if rows else "chunk")
     live = ca.Function(f"{name}_live", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
     skip = ca.Function.conditional(f"{name}_skip", [live], idle)  # index 0: live, else idle
-    S, U, P = ca.MX.sym("s", STATE.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
+    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
     one = ca.Function(f"{name}_one", [S, U, P], skip.call([S[STATE.slice("done")], S, U, P]))
-    S0, UU = ca.MX.sym("state", STATE.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
+    S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
     out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
     return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
@@ -291,7 +327,7 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     """Whole episodes: ``chunks`` chunks (``mapaccum``) mapped over ``episodes``
     (``map``), called through preallocated buffers."""
     c = chunk(variant, rows, engine)
-    S0, U, P = ca.MX.sym("s", STATE.size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), \
+    S0, U, P = ca.MX.sym("s", episode_step.state_layout(variant[6]).size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), \
         ca.MX.sym("p", PARAMETERS.size)
     out = c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
@@ -334,11 +370,11 @@ def run_batch(tasks, engine="auto", rows=False):
             n = chunks * CHUNK
             states, inputs, params = (a.reshape(len(part), -1) for a in f.args)
             for j, i in enumerate(part):
-                states[j] = initial_state(tasks[i])
+                states[j] = initial_state(tasks[i], key[6])
                 f.written[j] = fill_inputs(tasks[i], inputs[j].reshape(n, INPUTS.size), f.written[j])
                 params[j] = parameters(tasks[i])
             f()
-            final = f.res[0].reshape(len(part), STATE.size)
+            final = f.res[0].reshape(len(part), -1)
             trajectory = f.res[1].reshape(len(part), n, ROW.size) if rows else None
             for j, i in enumerate(part):
                 _check_acquired(tasks[i], final[j])
