@@ -36,7 +36,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import build, camera, episode_step, metrics, simulation
+from . import build, camera, episode_step, imm, metrics, simulation
 from . import policy as _policy
 from .controller import InterceptionController
 from .episode_step import INPUTS, PARAMETERS, ROW, STATE
@@ -100,13 +100,11 @@ def variant(task):
     if not task.perfect and e.camera.latency != 0:
         raise ValueError(f"camera latency must be 0 for the batch engine (it does not replay late detections), "
                          f"got {e.camera.latency!r}")
-    if not task.perfect and e.model != "cv":
-        raise ValueError(f"the sensing's model must be 'cv' for the batch engine (it runs the constant-velocity "
-                         f"EKF), got {e.model!r}; run the episode with simulation.simulate")
     f = e.filter_config()
     name = task.interceptor if interceptor_function(task.interceptor) is not None else None
-    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement,
-            "perfect" if task.perfect else "camera-ekf", name)
+    # the models "imm" and "ct" share one Function (imm_step: the parameter turn_only)
+    sensing = "perfect" if task.perfect else ("camera-ekf" if e.model == "cv" else "camera-imm")
+    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
 
 
 def _variants(tasks):
@@ -161,8 +159,16 @@ def _parameters(c, e, start_xy):
              filter_depth_fraction=f.depth_fraction, filter_sigma_bearing=f.sigma_bearing,
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
-             start_xy=start_xy)
+             start_xy=start_xy, **_imm_parameters(e))
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+
+
+def _imm_parameters(e):
+    """The tracked IMM's parameters (``episode_step.IMM``) of the sensing ``e``: its
+    :class:`~interception.imm.IMMConfig`, and turn_only for the model "ct"."""
+    c = imm.IMMConfig(filter=e.filter_config())
+    return dict(q_cv=c.q_cv, q_ct=c.q_ct, q_turn=c.q_turn, sojourn_cv=c.sojourn_cv, sojourn_ct=c.sojourn_ct,
+                mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"))
 
 
 def initial_state(task):
@@ -180,6 +186,9 @@ def _initial_state():
     s[STATE.slice("P")] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
+    s[STATE.slice("imm_x")] = np.tile((0.0, 0.0, 1.0, 0.0, 0.0), 2)
+    s[STATE.slice("imm_P")] = np.tile(np.eye(5).ravel(), 2)
+    s[STATE.slice("imm_mu")] = (0.5, 0.5)
     s.setflags(write=False)
     return s
 

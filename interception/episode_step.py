@@ -27,6 +27,10 @@ episode's logic (pointing, visibility, misses, latching), mirrored from
 to 1e-9 by the tests. Once the episode has ended, the state is frozen and the
 rows are marked inactive: a fixed-length rollout masks the loop's ``break``.
 
+With the sensing models "imm" and "ct" the filter is the tracked IMM
+(:class:`~interception.imm.TrackedIMM`, :mod:`~interception.imm_step`), whose
+turn rate the policy predicts with (``omega_t``).
+
 Not covered: camera latency > 0 (the reference replays late detections;
 :mod:`~interception.batch` refuses such a camera).
 
@@ -83,6 +87,8 @@ STATE = Layout(
     ("min_moving", 1), ("blind_rows", 1), ("unconfirmed_rows", 1), ("phantom_rows", 1),  # tracking metrics
     ("confirmed_xy", 2),  # EKF: the last confirmed position in F_R (TargetEKF.confirmed_position)
     ("meeting", 3),  # the meeting quadratic of metrics.catchable at the last row
+    # the tracked IMM (sensing "camera-imm", imm_step.FIELDS): each model's x and P, the mode probabilities
+    ("imm_x", 10), ("imm_P", 50), ("imm_mu", 2),
 )
 #: What changes from step to step: time, the walker's state, whether a frame is
 #: due, its random numbers (:func:`~interception.camera.frame_draws`), and whether the step is
@@ -93,14 +99,18 @@ CAMERA = ("fov", "pan_limit", "pan_rate", "min_range", "max_range", "sigma_depth
           "sigma_bearing", "p_miss", "p_outlier")
 FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "filter_sigma_depth0",
           "filter_depth_fraction", "filter_sigma_bearing", "confirm_hits", "confirm_window", "clutter")
+#: The tracked IMM's parameters (imm_step.PARAMETERS).
+IMM = ("q_cv", "q_ct", "q_turn", "sojourn_cv", "sojourn_ct", "mu_ct", "sigma_turn0", "turn_only")
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
-                    ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2))
+                    ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2),
+                    *((n, 1) for n in IMM))
 #: One row of the episode, as :class:`~interception.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
              ("tracked", 1), ("active", 1), ("track", 3))
-SENSING = ("camera-ekf", "perfect")
+#: "camera-imm": the camera with the tracked IMM (:mod:`~interception.imm_step`) of the sensing models "imm" and "ct".
+SENSING = ("camera-ekf", "perfect", "camera-imm")
 
 
 def _clip(x, low, high):
@@ -314,7 +324,8 @@ def _perfect(s, person, velocity):
 
 
 # ---------------------------------------------------------------- control
-def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None, aim=NO_TRACK):
+def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None, aim=NO_TRACK,
+             omega_t=0):
     """InterceptionController on the estimate and the track (age, confirmed,
     sigma_pos; the last confirmed bearing ``aim``): the policy's outputs, its
     stop latched once the episode has arrived.
@@ -325,7 +336,7 @@ def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizo
     policy = _policy.policy(labels, prediction, goal, horizon) if controller is None else controller
     x = dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), ca.vertsplit(estimate)))
     x.update(v_prev=last[0], omega_prev=last[1], stopped=arrived, **dict(zip(_policy.TRACK, ca.vertsplit(track))),
-             reacquire_bearing=aim, omega_t=0)  # omega_t: the constant-velocity EKF, straight
+             reacquire_bearing=aim, omega_t=omega_t)  # omega_t: 0 with the constant-velocity EKF, straight
     x.update({n: p[n] for n in _policy.PARAMETERS})
     unknown = set(policy.name_in()) - set(x)
     if unknown:
@@ -395,11 +406,19 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
                                                                      u["occluded"], p, process, measurement)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
+    elif sensing == "camera-imm":
+        from . import imm_step
+
+        estimate, sensed, tracked, track, aim, invalid, omega_t = imm_step.camera_imm(
+            s, person, velocity, u["draws"], u["frame"], u["occluded"], p, measurement)
+        new.update(sensed)
+        new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:
         estimate, tracked, track, aim = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0), NO_TRACK
 
     # 3. The policy; after the arrival its stop is latched.
-    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim)
+    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim,
+                   omega_t if sensing == "camera-imm" else 0)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 

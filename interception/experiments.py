@@ -2,7 +2,8 @@
 
 Episodes run on the batch engine (:mod:`interception.batch`, equal to the
 readable path :func:`~interception.simulation.simulate` to 1e-9), in worker
-processes (two by default, the cores of the target machine); a camera with
+processes (two by default, the cores of the target machine), with any of the
+sensing's models of the person (``cv``, ``ct``, ``imm``); a camera with
 latency, which the batch engine does not model, runs the readable path. Each
 episode returns its metrics (:mod:`interception.metrics`) with the failure
 reason. Every episode is seeded, so a run is reproducible whatever the number
@@ -75,11 +76,11 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
 
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order: on the batch
-    engine (the same figures), or with :func:`run_many` where a camera has
-    latency or a sensing model other than ``cv`` (the batch engine neither replays
-    late detections nor runs the IMM)."""
+    engine (the same figures, with any sensing model: cv, ct, imm), or with
+    :func:`run_many` where a camera has latency (the batch engine does not replay
+    late detections)."""
     tasks = list(tasks)
-    if all(perfect or (s.estimation.camera.latency == 0 and s.estimation.model == "cv") for s, _, perfect in tasks):
+    if all(perfect or s.estimation.camera.latency == 0 for s, _, perfect in tasks):
         return batch.run(tasks, processes=processes, progress=progress, label=label)
     return run_many(tasks, processes, label, progress)
 

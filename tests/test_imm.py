@@ -271,12 +271,3 @@ def test_bad_sensing_model():
     with pytest.raises(ValueError, match="model must be one of cv, ct, imm"):
         EstimationConfig(model="kalman")
 
-
-def test_batch_engine_refuses_the_imm_with_a_reason():
-    """The batch engine runs the constant-velocity EKF only: another model is refused, not run as cv."""
-    from interception import batch, scenarios
-
-    s = scenarios.get("straight")
-    imm = s.replace(estimation=s.estimation.replace(model="imm"))
-    with pytest.raises(ValueError, match="model must be 'cv' for the batch engine"):
-        batch.run([(imm, None, False)], "vm")
