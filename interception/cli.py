@@ -260,6 +260,9 @@ def build_parser():
     cmp_.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     cmp_.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     cmp_.add_argument("--plots", metavar="DIR", help="write the paths of every scenario here (PNG)")
+    cmp_.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                      help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                           "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
     out_ = cmp_.add_mutually_exclusive_group()
     out_.add_argument("--json", action="store_true", help="print a JSON list, one object per (interceptor, scenario)")
     out_.add_argument("--markdown", action="store_true", help="print Markdown tables")
@@ -342,7 +345,8 @@ def _compare(args):
     tracks = args.track or ([] if given else None)
     kwargs = {} if args.interceptors is None else {"interceptor_names": args.interceptors}
     rows = compare.compare(names, tracks, seeds=args.seeds, min_duration=args.min_duration,
-                           perfect=args.perfect_sensing, processes=args.processes, plots=args.plots, **kwargs)
+                           perfect=args.perfect_sensing, processes=args.processes, plots=args.plots,
+                           model=_prediction_model(args), **kwargs)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -184,7 +184,7 @@ def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
 
 
 def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTERCEPTORS, seeds=20,
-            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None):
+            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None, model="cv"):
     """The comparison (module docstring): a list of rows, one per (interceptor, scenario).
 
     Parameters
@@ -206,6 +206,10 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     plots : path, optional
         Write one figure per scenario here: the paths of all interceptors
         (seed 0; a file's first person) and the oracle's.
+    model : str
+        The sensing's model of the person's motion (``EstimationConfig.model``:
+        cv, ct, imm), whose turn rate the interceptors that take it predict with;
+        the oracle knows the person's path.
 
     Returns
     -------
@@ -236,6 +240,8 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         for label, tasks, bound, rate, _, bounds in groups:
             if not tasks:
                 continue
+            if model != "cv":
+                tasks = [(s.replace(estimation=s.estimation.replace(model=model)), keep) for s, keep in tasks]
             runs = _run(name, tasks, perfect, processes)
             rows.append(_row(name, label, runs, bound, rate, bounds))
             paths[(name, label)] = runs[0].get("path")

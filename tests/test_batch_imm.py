@@ -167,3 +167,20 @@ def test_run_tasks_sends_the_imm_to_the_batch_engine(monkeypatch):
     late = s.replace(estimation=s.estimation.replace(model="imm", camera=s.estimation.camera.replace(latency=0.1)))
     experiments.run_tasks([(late, s.controller, False)], progress=False)
     assert calls == [("batch", 3), ("readable", 1)]
+
+
+def test_compare_runs_the_imm_on_the_batch_engine():
+    """``compare(model="imm")``: our interceptor's figures are those of the readable
+    episodes with the IMM (``compare._python_episode``), not the constant-velocity EKF's."""
+    from interception import compare
+    from interception.cli import main
+
+    rows = {m: compare.compare(["circle"], tracks=[], interceptor_names=["ours"], seeds=2, model=m)[0]
+            for m in ("imm", "cv")}
+    s = scenarios.get("circle")
+    runs = [compare._python_episode(("ours", with_model(s, "imm", k), False, False)) for k in range(2)]
+    arrivals = [r["arrival_time_s"] for r in runs if r["arrived"]]
+    assert rows["imm"]["arrival_time_s"] == pytest.approx(np.mean(arrivals), abs=1e-9)
+    assert rows["imm"]["success_rate"] == np.mean([r["intercepted"] for r in runs])
+    assert rows["imm"]["arrival_time_s"] != pytest.approx(rows["cv"]["arrival_time_s"], abs=1e-3)
+    assert main(["compare", "--scenarios", "circle", "--prediction-model", "imm", "--perfect-sensing"]) == 2
