@@ -14,7 +14,9 @@ episode's random numbers drawn up front from its seed
 (:func:`~interception.camera.episode_draws`, the numbers :class:`~interception.camera.Camera` draws), and
 the scenario's parameters. The result equals :func:`~interception.simulation.simulate` with
 the scenario's :class:`~interception.sensing.CameraEKF` (or perfect sensing) to rounding:
-the tests hold it to 1e-9.
+the tests hold it to 1e-9. The sensing's model of the person (``EstimationConfig.model``)
+is the constant-velocity EKF (``cv``) or the tracked IMM (``imm``, and ``ct``, the
+turning walker's EKF alone: :mod:`~interception.imm_step`).
 
 Usage::
 
