@@ -26,7 +26,10 @@ import time
 
 import numpy as np
 
-from interception import batch, experiments, metrics, pedestrians, scenarios
+from interception.batch import batch
+from interception.comparison import experiments
+from interception.people import pedestrians
+from interception.simulation import metrics, scenarios
 
 
 def with_model(scenario, model):

@@ -1,6 +1,6 @@
 """The batch engine with the tracked IMM (the sensing models "imm" and "ct")
 equals the readable path, :func:`simulation.simulate` with ``CameraEKF`` and
-its :class:`~interception.imm.TrackedIMM` on filterpy's ``IMMEstimator``: every
+its :class:`~interception.estimation.imm.TrackedIMM` on filterpy's ``IMMEstimator``: every
 row (states, estimates, commands, the track) and every metric to 1e-9.
 
 One compiled chunk serves every test here (the rows of the default policy
@@ -15,8 +15,11 @@ import numpy as np
 import pytest
 from test_batch import assert_same_episode, assert_same_metrics, reference
 
-from interception import batch, experiments, imm_step, pedestrians, scenarios
-from interception.episode_step import PARAMETERS, STATE
+from interception.batch import batch, imm_step
+from interception.batch.episode_step import PARAMETERS, STATE
+from interception.comparison import experiments
+from interception.people import pedestrians
+from interception.simulation import scenarios
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +98,7 @@ def test_other_settings_and_the_metrics_of_the_final_state():
 def test_the_turning_walker_alone_is_the_graph_with_turn_only():
     """turn_only is the only parameter that differs between "ct" and "imm", and the
     IMM's parameters are IMMConfig's."""
-    from interception.imm import IMMConfig
+    from interception.estimation.imm import IMMConfig
 
     s = scenarios.get("circle")
     tasks = [batch._task((with_model(s, m, 0), None, False)) for m in ("imm", "ct")]
@@ -117,8 +120,8 @@ def test_the_filter_step_mixes_as_filterpy():
     keeps the mode probabilities at the predicted ones (0 / 0 without it)."""
     import casadi as ca
 
-    from interception.ekf import FilterConfig
-    from interception.imm import IMMConfig, TurningIMM
+    from interception.estimation.ekf import FilterConfig
+    from interception.estimation.imm import IMMConfig, TurningIMM
 
     config = IMMConfig(filter=FilterConfig(measurement="cartesian", sigma_position=0.05))
     ref = TurningIMM(config)
@@ -172,7 +175,7 @@ def test_run_tasks_sends_the_imm_to_the_batch_engine(monkeypatch):
 def test_compare_runs_the_imm_on_the_batch_engine():
     """``compare(model="imm")``: our interceptor's figures are those of the readable
     episodes with the IMM (``compare._python_episode``), not the constant-velocity EKF's."""
-    from interception import compare
+    from interception.comparison import compare
     from interception.cli import main
 
     rows = {m: compare.compare(["circle"], tracks=[], interceptor_names=["ours"], seeds=2, model=m)[0]

@@ -1,6 +1,6 @@
 """The batch engine: many closed-loop episodes evaluated inside casadi.
 
-One episode is the step of :mod:`~interception.episode_step` rolled out over time
+One episode is the step of :mod:`~interception.batch.episode_step` rolled out over time
 (``mapaccum``, in chunks of ``CHUNK`` steps; the steps after the episode's end
 are skipped by a casadi conditional), and a batch is that rollout mapped over
 episodes (``map``). The chunk is compiled to C when a compiler is present
@@ -11,20 +11,20 @@ What casadi gets per episode, prepared here in numpy: the walker's state on
 the time grid (``walker.states``), the camera's frame schedule (the camera's
 own float arithmetic: a frame when t >= next - 1e-9, next += 1 / rate) and the
 episode's random numbers drawn up front from its seed
-(:func:`~interception.camera.episode_draws`, the numbers :class:`~interception.camera.Camera` draws), and
-the scenario's parameters. The result equals :func:`~interception.simulation.simulate` with
-the scenario's :class:`~interception.sensing.CameraEKF` (or perfect sensing) to rounding:
+(:func:`~interception.simulation.camera.episode_draws`, the numbers :class:`~interception.simulation.camera.Camera` draws), and
+the scenario's parameters. The result equals :func:`~interception.simulation.simulation.simulate` with
+the scenario's :class:`~interception.simulation.sensing.CameraEKF` (or perfect sensing) to rounding:
 the tests hold it to 1e-9. The sensing's model of the person (``EstimationConfig.model``)
 is the constant-velocity EKF (``cv``) or the tracked IMM (``imm``, and ``ct``, the
-turning walker's EKF alone: :mod:`~interception.imm_step`).
+turning walker's EKF alone: :mod:`~interception.batch.imm_step`).
 
 Usage::
 
     results = batch.run([(scenario, config, perfect), ...], processes=2)
 
-Each result is the episode's metrics (:func:`~interception.metrics.summarize`'s keys) with
-``failure`` (:func:`~interception.metrics.failure`), ``seed`` and ``tracked_fraction``, as
-:func:`~interception.experiments.run_episode` returns them.
+Each result is the episode's metrics (:func:`~interception.simulation.metrics.summarize`'s keys) with
+``failure`` (:func:`~interception.simulation.metrics.failure`), ``seed`` and ``tracked_fraction``, as
+:func:`~interception.comparison.experiments.run_episode` returns them.
 """
 
 import collections
@@ -38,10 +38,15 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import build, camera, episode_step, imm, metrics, simulation
-from . import policy as _policy
-from .controller import InterceptionController
-from .episode_step import INPUTS, PARAMETERS, ROW, STATE
+from interception.simulation import metrics
+from interception.estimation import imm
+from interception.simulation import camera
+from interception.simulation import simulation
+from interception.batch import episode_step
+from interception import build
+from interception.control import policy as _policy
+from interception.control.controller import InterceptionController
+from interception.batch.episode_step import INPUTS, PARAMETERS, ROW, STATE
 
 #: Steps per compiled chunk of a rollout (2 s at 50 Hz): one compiled Function
 #: serves every episode length, padded to whole chunks.
@@ -75,7 +80,7 @@ def _task(task):
 
 
 def _interceptor(name):
-    from . import interceptors
+    from interception import interceptors
 
     spec = interceptors.get(name)
     if spec.function is None:
@@ -167,7 +172,7 @@ def _parameters(c, e, start_xy):
 
 def _imm_parameters(e):
     """The tracked IMM's parameters (``episode_step.IMM``) of the sensing ``e``: its
-    :class:`~interception.imm.IMMConfig`, and turn_only for the model "ct"."""
+    :class:`~interception.estimation.imm.IMMConfig`, and turn_only for the model "ct"."""
     c = imm.IMMConfig(filter=e.filter_config())
     return dict(q_cv=c.q_cv, q_ct=c.q_ct, q_turn=c.q_turn, sojourn_cv=c.sojourn_cv, sojourn_ct=c.sojourn_ct,
                 mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"))
@@ -328,7 +333,7 @@ class _Buffered:
 # ---------------------------------------------------------------- running
 def run_batch(tasks, engine="auto", rows=False):
     """Run episodes in this process: results (see the module docstring), and
-    with ``rows`` the :class:`~interception.simulation.Episode` of each instead."""
+    with ``rows`` the :class:`~interception.simulation.simulation.Episode` of each instead."""
     tasks = [_task(t) for t in tasks]
     out = [None] * len(tasks)
     groups = {}
@@ -368,7 +373,7 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
         client, own = _dask_client(scheduler)
     bar = None
     if progress:
-        from .progress import Bar
+        from interception.progress import Bar
         bar = Bar(len(tasks), label)
     results = [None] * len(batches)
     if client is not None:
@@ -445,8 +450,8 @@ def _check_acquired(task, final):
 
 # ---------------------------------------------------------------- results
 def summarize(task, final):
-    """The metrics of an episode from its final state: :func:`~interception.metrics.outcome`
-    and :func:`~interception.metrics.failure_reason` of the figures accumulated in the rollout."""
+    """The metrics of an episode from its final state: :func:`~interception.simulation.metrics.outcome`
+    and :func:`~interception.simulation.metrics.failure_reason` of the figures accumulated in the rollout."""
     s = {name: final[block] for name, block in _ST.items()}
     c = task.config
     arrived = bool(s["arrived"][0])
@@ -470,7 +475,7 @@ def summarize(task, final):
 
 
 def episode(task, rows):
-    """The :class:`~interception.simulation.Episode` of a rollout's rows (n x ROW.size)."""
+    """The :class:`~interception.simulation.simulation.Episode` of a rollout's rows (n x ROW.size)."""
     rows = rows[rows[:, ROW.slice("active")][:, 0] > 0]
 
     def col(name):

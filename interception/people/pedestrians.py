@@ -5,7 +5,7 @@ An ``obsmat`` file has one row of eight whitespace-separated numbers per
 metres and m/s on the ground plane (``pos_z`` and ``vel_z`` are the vertical
 axis, always 0, and are ignored). A person's rows need not be contiguous:
 they are grouped by id and sorted by frame. Each track becomes a
-:class:`~interception.walkers.RecordedWalker`: a cubic spline through the
+:class:`~interception.people.walkers.RecordedWalker`: a cubic spline through the
 samples, its velocity the spline's derivative, at any simulation rate.
 
 The clock (:func:`clock`). The files are annotated every
@@ -43,8 +43,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import validation as check
-from .walkers import RecordedWalker
+from interception import validation as check
+from interception.people.walkers import RecordedWalker
 
 #: Time between two annotations of a person in the ETH/UCY recordings, s (2.5 Hz).
 ANNOTATION_INTERVAL = 0.4
@@ -60,7 +60,7 @@ MIN_TRACK_DURATION = 8.0
 #: The robot start rule: m ahead of the person, m to their left, s of walking that set "ahead".
 AHEAD, SIDE, LOOK = 9.0, 3.0, 2.0
 #: The folder of the shipped recordings.
-DATA = pathlib.Path(__file__).parent / "data" / "pedestrians"
+DATA = pathlib.Path(__file__).parent.parent / "data" / "pedestrians"
 #: The shipped recordings by name.
 RECORDINGS = {"eth_hotel": DATA / "eth_hotel.obsmat.txt", "ucy_zara01": DATA / "ucy_zara01.obsmat.txt"}
 #: The ``recorded`` scenario's person: 14.4 s of UCY Zara01 on a path that bends by about 40 deg.
