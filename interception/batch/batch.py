@@ -172,7 +172,7 @@ def _parameters(c, e, start_xy):
 
 def _imm_parameters(e):
     """The tracked IMM's parameters (``episode_step.IMM``) of the sensing ``e``: its
-    :class:`~interception.estimation.imm.IMMConfig`, and turn_only for the model "ct"."""
+    ``imm.IMMConfig``, and turn_only for the model "ct"."""
     c = imm.IMMConfig(filter=e.filter_config())
     return dict(q_cv=c.q_cv, q_ct=c.q_ct, q_turn=c.q_turn, sojourn_cv=c.sojourn_cv, sojourn_ct=c.sojourn_ct,
                 mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"))

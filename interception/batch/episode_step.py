@@ -28,7 +28,7 @@ to 1e-9 by the tests. Once the episode has ended, the state is frozen and the
 rows are marked inactive: a fixed-length rollout masks the loop's ``break``.
 
 With the sensing models "imm" and "ct" the filter is the tracked IMM
-(:class:`~interception.estimation.imm.TrackedIMM`, :mod:`~interception.batch.imm_step`), whose
+(``imm.TrackedIMM``, :mod:`~interception.batch.imm_step`), whose
 turn rate the policy predicts with (``omega_t``).
 
 Not covered: camera latency > 0 (the reference replays late detections;

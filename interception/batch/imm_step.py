@@ -1,17 +1,17 @@
 """The tracked IMM's step as casadi graphs, for the batch engine.
 
-:class:`~interception.estimation.imm.TrackedIMM` (the sensing models ``"imm"`` and
+``imm.TrackedIMM`` (the sensing models ``"imm"`` and
 ``"ct"``) over one control step, written as a pure function of the episode's
 state, as :mod:`~interception.batch.episode_step` writes ``TargetEKF``'s. Every
 formula of the person's motion is a generated function of the turning walker
-(``turn_*``, through :func:`~interception.estimation.turning.predict_function` and
-:func:`~interception.estimation.turning.innovation_function`); this module composes
+(``turn_*``, through ``turning.predict_function`` and
+``turning.innovation_function``); this module composes
 them with the EKF's algebra on the 5-state, operation for operation as
 filterpy 2.0's ``ExtendedKalmanFilter`` (Joseph form, P symmetrised after each
 step, as ``imm._ModelFilter``), and with filterpy's ``IMMEstimator``:
 
 * the transition matrix of the step, p_stay = exp(-T / sojourn)
-  (:meth:`~interception.estimation.imm.IMMConfig.transition`);
+  (``imm.IMMConfig.transition``);
 * the mixing probabilities omega_ij = M_ij mu_i / cbar_j, cbar = mu M, and
   the mixed state of each model x_0j = sum_i omega_ij x_i, P_0j = sum_i
   omega_ij ((x_i - x_0j)(x_i - x_0j)' + P_i), summed in the models' order;
@@ -34,7 +34,7 @@ probability stays 1, so one compiled Function serves both.
 The model states are the last fields of the episode's state (``STATE``:
 ``imm_x``, ``imm_P``, ``imm_mu``; models in the order cv, ct); the episode's
 ``x`` and ``P`` hold the combined estimate's first four states. The IMM's
-parameters (:class:`~interception.estimation.imm.IMMConfig`) are the last of
+parameters (``imm.IMMConfig``) are the last of
 ``PARAMETERS`` (``IMM_PARAMETERS``).
 """
 
@@ -79,7 +79,7 @@ def covariance_predict_function(model):
 def update_function(measurement="range-bearing"):
     """filterpy's ``update()`` (Joseph form) on the 5-state, symmetrised, at the prior (x, P):
     (x, P, z, noise) -> (x_post, P_post, nis, log_det_S, log_likelihood), noise as in
-    :func:`~interception.estimation.turning.innovation_function`; ``nis`` the NIS y' S^-1 y,
+    ``turning.innovation_function``; ``nis`` the NIS y' S^-1 y,
     ``log_likelihood`` that of N(y; 0, S) (filterpy's ``log_likelihood``)."""
     rb = measurement == "range-bearing"
     x, P, z = ca.SX.sym("x", 5), ca.SX.sym("P", 5, 5), ca.SX.sym("z", 2)
