@@ -15,7 +15,9 @@ episode's random numbers drawn up front from its seed
 the scenario's parameters (with a camera's latency, the delay in control
 steps: :func:`latency_steps`). The result equals :func:`~interception.simulation.simulation.simulate` with
 the scenario's :class:`~interception.simulation.sensing.CameraEKF` (or perfect sensing) to rounding:
-the tests hold it to 1e-9.
+the tests hold it to 1e-9. The sensing's model of the person (``EstimationConfig.model``)
+is the constant-velocity EKF (``cv``) or the tracked IMM (``imm``, and ``ct``, the
+turning walker's EKF alone: :mod:`~interception.batch.imm_step`).
 
 Usage::
 
@@ -38,6 +40,7 @@ import casadi as ca
 import numpy as np
 
 from interception.simulation import metrics
+from interception.estimation import imm
 from interception.simulation import camera
 from interception.simulation import simulation
 from interception.batch import episode_step
@@ -102,13 +105,15 @@ def variant(task):
     """The structural choices of an episode, which select the compiled Function;
     the last is the interceptor (None: the policy)."""
     c, e = task.config, task.scenario.estimation
-    if not task.perfect and e.model != "cv":
-        raise ValueError(f"the sensing's model must be 'cv' for the batch engine (it runs the constant-velocity "
-                         f"EKF), got {e.model!r}; run the episode with simulation.simulate")
     f = e.filter_config()
     name = task.interceptor if interceptor_function(task.interceptor) is not None else None
-    sensing = "perfect" if task.perfect else "camera-ekf"
+    # the models "imm" and "ct" share one Function (imm_step: the parameter turn_only)
+    sensing = "perfect" if task.perfect else ("camera-ekf" if e.model == "cv" else "camera-imm")
     if not task.perfect and e.camera.latency != 0 and latency_steps(c.T, e.camera.latency, steps(task)) > 0:
+        if sensing == "camera-imm":
+            raise ValueError(f"camera latency must be 0 for the batch engine with the sensing model {e.model!r} "
+                             f"(it replays late detections through the constant-velocity EKF only), got "
+                             f"{e.camera.latency!r} s; run the episode with simulation.simulate")
         sensing = "camera-ekf-latency"
     return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
 
@@ -197,27 +202,40 @@ def _parameters(c, e, start_xy):
              filter_depth_fraction=f.depth_fraction, filter_sigma_bearing=f.sigma_bearing,
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
-             start_xy=start_xy, lag=0)
+             start_xy=start_xy, lag=0, **_imm_parameters(e))
     return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+
+
+def _imm_parameters(e):
+    """The tracked IMM's parameters (``episode_step.IMM``) of the sensing ``e``: its
+    ``imm.IMMConfig``, and turn_only for the model "ct"."""
+    c = imm.IMMConfig(filter=e.filter_config())
+    return dict(q_cv=c.q_cv, q_ct=c.q_ct, q_turn=c.q_turn, sojourn_cv=c.sojourn_cv, sojourn_ct=c.sojourn_ct,
+                mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"))
 
 
 def initial_state(task, sensing="camera-ekf"):
     """The episode's ``STATE`` (``episode_step.state_layout(sensing)``) at step 0: the
     robot at its start, nothing sensed yet. The filter's x and P are placeholders
     (finite), replaced at the lock-on."""
-    s = _initial_state(episode_step.state_layout(sensing).size).copy()
+    s = _initial_state(sensing).copy()
     s[_ST["pose"]] = task.scenario.robot_start
     return s
 
 
 @functools.cache
-def _initial_state(size):
-    s = np.zeros(size)
-    for x, P in (("x", "P"), ("late_x", "late_P"))[:1 + (size > STATE.size)]:
-        s[episode_step.LATE_STATE.slice(x)] = (0.0, 0.0, 1.0, 0.0)
-        s[episode_step.LATE_STATE.slice(P)] = np.eye(4).ravel()
+def _initial_state(sensing):
+    layout = episode_step.state_layout(sensing)
+    s = np.zeros(layout.size)
+    for x, P in (("x", "P"), ("late_x", "late_P"))[:1 + (layout is episode_step.LATE_STATE)]:
+        s[layout.slice(x)] = (0.0, 0.0, 1.0, 0.0)
+        s[layout.slice(P)] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
+    if layout is episode_step.IMM_STATE:
+        s[layout.slice("imm_x")] = np.tile((0.0, 0.0, 1.0, 0.0, 0.0), 2)
+        s[layout.slice("imm_P")] = np.tile(np.eye(5).ravel(), 2)
+        s[layout.slice("imm_mu")] = (0.5, 0.5)
     s.setflags(write=False)
     return s
 

@@ -35,6 +35,10 @@ step is carried along, and the current one is it predicted over the last
 ``lag`` steps' commands (:func:`_late_filter`), the same operations in the
 same order. Up to ``LAG`` steps.
 
+With the sensing models "imm" and "ct" the filter is the tracked IMM
+(``imm.TrackedIMM``, :mod:`~interception.batch.imm_step`), whose
+turn rate the policy predicts with (``omega_t``).
+
 The filter's part and the controller's part are also casadi Functions of
 their own (:func:`filter_function`, :func:`control_function`), which the
 python-control systems of :mod:`~interception.batch.systems` call.
@@ -99,9 +103,15 @@ LATE_STATE = Layout(*STATE.fields, ("late_x", 4), ("late_P", 16), ("late_since",
                     ("late_hits", 1), ("late_confirmed_xy", 2), ("ring_applied", 2 * LAG), ("ring_frames", 3 * LAG))
 
 
+#: The state of the step with the tracked IMM (sensing ``"camera-imm"``, ``imm_step.FIELDS``): ``STATE``,
+#: then each model's x and P and the mode probabilities. Kept apart as ``LATE_STATE`` is.
+IMM_STATE = Layout(*STATE.fields, ("imm_x", 10), ("imm_P", 50), ("imm_mu", 2))
+
+
 def state_layout(sensing):
-    """The state's layout of the step with ``sensing``: ``LATE_STATE`` with camera latency, else ``STATE``."""
-    return LATE_STATE if sensing == "camera-ekf-latency" else STATE
+    """The state's layout of the step with ``sensing``: ``LATE_STATE`` with camera latency,
+    ``IMM_STATE`` with the tracked IMM, else ``STATE``."""
+    return {"camera-ekf-latency": LATE_STATE, "camera-imm": IMM_STATE}.get(sensing, STATE)
 
 
 #: What changes from step to step: time, the walker's state, whether a frame is
@@ -113,15 +123,19 @@ CAMERA = ("fov", "pan_limit", "pan_rate", "min_range", "max_range", "sigma_depth
           "sigma_bearing", "p_miss", "p_outlier")
 FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "filter_sigma_depth0",
           "filter_depth_fraction", "filter_sigma_bearing", "confirm_hits", "confirm_window", "clutter")
+#: The tracked IMM's parameters (imm_step.PARAMETERS).
+IMM = ("q_cv", "q_ct", "q_turn", "sojourn_cv", "sojourn_ct", "mu_ct", "sigma_turn0", "turn_only")
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
                     ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2),
-                    ("lag", 1))  # camera latency in control steps (1 to LAG; "camera-ekf-latency" only)
+                    ("lag", 1),  # camera latency in control steps (1 to LAG; "camera-ekf-latency" only)
+                    *((n, 1) for n in IMM))
 #: One row of the episode, as :class:`~interception.simulation.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
              ("tracked", 1), ("active", 1), ("track", 3))
-SENSING = ("camera-ekf", "perfect", "camera-ekf-latency")
+#: "camera-imm": the camera with the tracked IMM (:mod:`~interception.batch.imm_step`) of the sensing models "imm" and "ct".
+SENSING = ("camera-ekf", "perfect", "camera-ekf-latency", "camera-imm")
 
 
 def _clip(x, low, high):
@@ -410,7 +424,8 @@ def _perfect(s, person, velocity):
 
 
 # ---------------------------------------------------------------- control
-def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None, aim=NO_TRACK):
+def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None, aim=NO_TRACK,
+             omega_t=0):
     """InterceptionController on the estimate and the track (age, confirmed,
     sigma_pos; the last confirmed bearing ``aim``): the policy's outputs, its
     stop latched once the episode has arrived.
@@ -421,7 +436,7 @@ def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizo
     policy = _policy.policy(labels, prediction, goal, horizon) if controller is None else controller
     x = dict(zip(("xi1", "xi2", "vtx_R", "vty_R"), ca.vertsplit(estimate)))
     x.update(v_prev=last[0], omega_prev=last[1], stopped=arrived, **dict(zip(_policy.TRACK, ca.vertsplit(track))),
-             reacquire_bearing=aim, omega_t=0)  # omega_t: the constant-velocity EKF, straight
+             reacquire_bearing=aim, omega_t=omega_t)  # omega_t: 0 with the constant-velocity EKF, straight
     x.update({n: p[n] for n in _policy.PARAMETERS})
     unknown = set(policy.name_in()) - set(x)
     if unknown:
@@ -488,17 +503,25 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
 
     # 2. Sensing.
     new = dict(s)
-    if sensing != "perfect":
+    if sensing in ("camera-ekf", "camera-ekf-latency"):
         estimate, sensed, tracked, track, aim, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
                                                                      u["occluded"], p, process, measurement,
                                                                      late=sensing == "camera-ekf-latency")
+        new.update(sensed)
+        new["invalid"] = ca.logic_or(s["invalid"], invalid)
+    elif sensing == "camera-imm":
+        from interception.batch import imm_step
+
+        estimate, sensed, tracked, track, aim, invalid, omega_t = imm_step.camera_imm(
+            s, person, velocity, u["draws"], u["frame"], u["occluded"], p, measurement)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:
         estimate, tracked, track, aim = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0), NO_TRACK
 
     # 3. The policy; after the arrival its stop is latched.
-    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim)
+    out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim,
+                   omega_t if sensing == "camera-imm" else 0)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 

@@ -2,8 +2,10 @@
 
 Episodes run on the batch engine (:mod:`interception.batch.batch`, equal to the
 readable path :func:`~interception.simulation.simulation.simulate` to 1e-9), in worker
-processes (two by default, the cores of the target machine); a camera with
-more latency than the batch engine replays, or the IMM, runs the readable path. Each
+processes (two by default, the cores of the target machine), with any of the
+sensing's models of the person (``cv``, ``ct``, ``imm``); a camera with more
+latency than the batch engine replays, or latency with a model other than
+``cv``, runs the readable path. Each
 episode returns its metrics (:mod:`interception.simulation.metrics`) with the failure
 reason. Every episode is seeded, so a run is reproducible whatever the number
 of processes.
@@ -78,9 +80,9 @@ def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
 
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order: on the batch
-    engine (the same figures), or with :func:`run_many` where a camera has
-    latency longer than the batch engine replays (``batch.latency_steps``) or a
-    sensing model other than ``cv`` (the batch engine does not run the IMM)."""
+    engine (the same figures, with any sensing model: cv, ct, imm), or with
+    :func:`run_many` where a camera has latency longer than the batch engine
+    replays (``batch.latency_steps``) or latency with a model other than ``cv``."""
     tasks = list(tasks)
     if all(_on_batch(*task) for task in tasks):
         return batch.run(tasks, processes=processes, progress=progress, label=label)
@@ -88,9 +90,10 @@ def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
 
 
 def _on_batch(scenario, config, perfect):
-    """Whether the batch engine runs the episode: perfect sensing, or the
-    constant-velocity EKF with a latency it replays (``batch.latency_steps``)."""
-    if perfect:
+    """Whether the batch engine runs the episode: perfect sensing, any sensing
+    model without latency, or the constant-velocity EKF with a latency it
+    replays (``batch.latency_steps``)."""
+    if perfect or scenario.estimation.camera.latency == 0:
         return True
     if scenario.estimation.model != "cv":
         return False
