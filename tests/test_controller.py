@@ -99,11 +99,15 @@ def test_singular_inputs_give_finite_commands(state):
 @given(r=st.floats(0.0, 1.05), b=angles, vx=st.floats(-2, 2), vy=st.floats(-2, 2))
 def test_safety_stop_halts_and_turns_to_face_the_person(r, b, vx, vy):
     config = ControllerConfig()
-    cmd = InterceptionController(config)(r * math.cos(b), r * math.sin(b), vx, vy)
+    x, y = r * math.cos(b), r * math.sin(b)
+    cmd = InterceptionController(config)(x, y, vx, vy)
     assert cmd.mode == "stop"
     assert cmd.v == 0.0
-    if r > 0 and abs(b) > 1e-9:  # d bearing / dt = -omega: the turn reduces |bearing|
-        assert np.sign(cmd.omega) == np.sign(b)
+    # The bearing the controller sees is that of (x, y): for a denormal r one of them
+    # rounds to 0 (r = 5e-324, b = 0.5 gives y = 0, bearing 0, and no turn is right).
+    seen = math.atan2(y, x)
+    if math.hypot(x, y) > 0 and abs(seen) > 1e-9:  # d bearing / dt = -omega: the turn reduces |bearing|
+        assert np.sign(cmd.omega) == np.sign(seen)
 
 
 def test_approach_far_away_drives_at_the_limit():
