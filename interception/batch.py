@@ -26,10 +26,8 @@ Each result is the episode's metrics (:func:`~interception.metrics.summarize`'s 
 """
 
 import collections
-import concurrent.futures
 import functools
 import math
-import multiprocessing
 import os
 from typing import NamedTuple
 
@@ -40,6 +38,7 @@ from . import build, camera, episode_step, metrics, simulation
 from . import policy as _policy
 from .controller import InterceptionController
 from .episode_step import INPUTS, PARAMETERS, ROW, STATE
+from .parallel import parallel_map
 
 #: Steps per compiled chunk of a rollout (2 s at 50 Hz): one compiled Function
 #: serves every episode length, padded to whole chunks.
@@ -355,46 +354,22 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
     client = own = None
     if scheduler is not None:  # connect first: a bad address fails before anything starts
         client, own = _dask_client(scheduler)
+    if client is None:
+        results = parallel_map(functools.partial(run_batch, engine=engine), batches, processes, progress, label,
+                               weight=len)
+        return [r for part in results for r in part]
     bar = None
     if progress:
         from .progress import Bar
         bar = Bar(len(tasks), label)
     results = [None] * len(batches)
-    if client is not None:
-        try:
-            _on_dask(client, batches, engine, results, bar)
-        finally:
-            if own:
-                client.close()
-    elif processes == 1:
-        for b, part in enumerate(batches):
-            results[b] = run_batch(part, engine)
-            bar and bar.update(len(part))
-    else:
-        fork = "fork" in multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if fork else None)
-        token = id(batches)
-        _FORKED[token] = batches  # forked workers inherit the batches: only indices are sent
-        try:
-            with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
-                futures = {(pool.submit(_run_forked, token, b, engine) if fork else
-                            pool.submit(run_batch, part, engine)): b for b, part in enumerate(batches)}
-                for future in concurrent.futures.as_completed(futures):
-                    results[futures[future]] = future.result()
-                    bar and bar.update(len(batches[futures[future]]))
-        finally:
-            del _FORKED[token]
-    bar and bar.close()
+    try:
+        _on_dask(client, batches, engine, results, bar)
+    finally:
+        if own:
+            client.close()
+        bar and bar.close()
     return [r for part in results for r in part]
-
-
-#: The batches of the runs in progress, by token, which forked workers inherit.
-_FORKED = {}
-
-
-def _run_forked(token, b, engine):
-    """run_batch of batch ``b`` of the run ``token``, in a forked worker."""
-    return run_batch(_FORKED[token][b], engine)
 
 
 def _dask_client(scheduler):

@@ -27,13 +27,13 @@ object, one episode at a time, and is by far the slowest row.
 """
 
 import math
-import multiprocessing
 import os
 import pathlib
 
 import numpy as np
 
 from . import batch, interceptors, metrics, oracle, pedestrians, scenarios, simulation
+from .parallel import parallel_map
 
 #: The recorded files compared by default: the shipped recordings, by name.
 RECORDINGS = tuple(pedestrians.RECORDINGS)
@@ -119,10 +119,7 @@ def _batch_episodes(name, tasks, perfect, processes):
     processes = max(1, min(int(processes), len(tasks)))
     size = min(batch.BATCH, math.ceil(len(tasks) / processes))
     jobs = [(name, tasks[i:i + size], perfect) for i in range(0, len(tasks), size)]
-    if processes == 1 or len(jobs) == 1:
-        return [r for job in jobs for r in _batch_part(job)]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return [r for part in pool.map(_batch_part, jobs, chunksize=1) for r in part]
+    return [r for part in parallel_map(_batch_part, jobs, processes) for r in part]
 
 
 def _run(name, tasks, perfect, processes):
@@ -132,20 +129,13 @@ def _run(name, tasks, perfect, processes):
         return _batch_episodes(name, tasks, perfect, processes)
     jobs = [(name, s, perfect, keep) for s, keep in tasks]
     processes = max(1, min(int(processes), len(jobs)))
-    if processes == 1:
-        return [_python_episode(j) for j in jobs]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return pool.map(_python_episode, jobs, chunksize=max(1, len(jobs) // (4 * processes)))
+    return parallel_map(_python_episode, jobs, processes, chunksize=max(1, len(jobs) // (4 * processes)))
 
 
 def oracles(scenario_list, processes=1):
     """:func:`interception.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
     scenario_list = list(scenario_list)
-    processes = max(1, min(int(processes), len(scenario_list)))
-    if processes == 1:
-        return [oracle.solve(s) for s in scenario_list]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return pool.map(oracle.solve, scenario_list, chunksize=1)
+    return parallel_map(oracle.solve, scenario_list, max(1, min(int(processes), len(scenario_list) or 1)))
 
 
 def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):

@@ -18,12 +18,11 @@ design (aimed at the predicted person, fixed horizon n T with n = 50, 1 s at
 over the runs that arrived; the arrival time over the same runs.
 """
 
-import multiprocessing
 import os
 
 from . import batch, metrics, scenarios, simulation
 from .compare import mean_ci, wilson
-from .progress import Bar
+from .parallel import parallel_map
 
 #: Worker processes by default: the two cores of the target machine.
 PROCESSES = 2
@@ -57,20 +56,8 @@ def run_episode(task):
 def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order."""
     tasks = list(tasks)
-    bar = Bar(len(tasks), label) if progress else None
-    results = []
     processes = max(1, min(int(processes), len(tasks) or 1, os.cpu_count() or 1))
-    if processes == 1:
-        for task in tasks:
-            results.append(run_episode(task))
-            bar and bar.update()
-    else:
-        with multiprocessing.get_context("fork").Pool(processes) as pool:
-            for result in pool.imap(run_episode, tasks, chunksize=1):
-                results.append(result)
-                bar and bar.update()
-    bar and bar.close()
-    return results
+    return parallel_map(run_episode, tasks, processes, progress, label)
 
 
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):

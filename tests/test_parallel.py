@@ -1,0 +1,73 @@
+"""parallel_map: the results of a plain loop, in order, from worker processes."""
+
+import io
+import os
+
+import pytest
+
+from interception import parallel
+from interception.parallel import parallel_map
+
+
+def _square_and_pid(x):
+    return x * x, os.getpid()
+
+
+def _fail_on_three(x):
+    if x == 3:
+        raise ArithmeticError(f"item {x}")
+    return x
+
+
+@pytest.mark.parametrize("processes, chunksize", [(1, 1), (2, 1), (2, 3), (5, 2)])
+def test_equals_the_loop_in_order(processes, chunksize):
+    items = list(range(11))
+    out = parallel_map(_square_and_pid, items, processes, chunksize=chunksize)
+    assert [r for r, _ in out] == [x * x for x in items]
+    pids = {pid for _, pid in out}
+    if processes == 1:
+        assert pids == {os.getpid()}  # one process: no worker at all
+    else:
+        assert os.getpid() not in pids  # the items ran in workers
+    assert parallel._FORKED == {}  # nothing left behind
+
+
+def test_forked_workers_take_closures():
+    offset = 7  # a closure cannot be pickled: forked workers inherit it instead
+    assert parallel_map(lambda x: x + offset, range(5), 2) == [7, 8, 9, 10, 11]
+
+
+def test_empty_and_single():
+    assert parallel_map(_square_and_pid, [], 2) == []
+    assert parallel_map(lambda x: -x, [4], 3) == [-4]
+
+
+def test_an_error_in_a_worker_is_raised():
+    with pytest.raises(ArithmeticError, match="item 3"):
+        parallel_map(_fail_on_three, range(6), 2)
+    assert parallel._FORKED == {}
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, None, float("inf"), float("nan"), "2"])
+def test_bad_processes(bad):
+    with pytest.raises(ValueError, match=f"processes must be a whole number >= 1, got {bad!r}"):
+        parallel_map(abs, [1], bad)
+
+
+def test_bad_chunksize():
+    with pytest.raises(ValueError, match="chunksize must be a whole number >= 1, got 0"):
+        parallel_map(abs, [1], 1, chunksize=0)
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_counts_the_weights(monkeypatch):
+    stream = _Terminal()
+    monkeypatch.setattr("sys.stderr", stream)
+    out = parallel_map(sum, [[1, 2], [3], [4, 5, 6]], 2, progress=True, label="batches", weight=len)
+    assert out == [3, 3, 15]
+    text = stream.getvalue()
+    assert "batches" in text and "6/6" in text
