@@ -15,6 +15,7 @@ No ``-ffast-math`` and no ``-march=native``: the compiled code does the
 floating-point operations of the virtual machine, in the same order.
 """
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -82,6 +83,29 @@ def library(function):
     path = cache_dir() / f"{function.name()}-{key}.so"
     if path.exists():
         return path
+    with _locked(path):  # concurrent builders of one library (test or sweep workers): one compiles, the others wait
+        if path.exists():
+            return path
+        return _compile(function, text, cc, path)
+
+
+@contextlib.contextmanager
+def _locked(path):
+    """An exclusive lock on ``path``'s lock file while the block runs (none where flock is missing)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: builders may compile the same library twice, harmlessly
+        yield
+        return
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _compile(function, text, cc, path):
     with tempfile.TemporaryDirectory(dir=path.parent) as work:
         c_file = pathlib.Path(work) / f"{function.name()}.c"
         c_file.write_text(text)
@@ -91,7 +115,7 @@ def library(function):
         if result.returncode != 0:
             lines = (result.stderr or result.stdout).strip().splitlines()
             warnings.warn(f"compiling {function.name()} failed ({lines[0] if lines else result.returncode}); "
-                          "running in casadi's virtual machine", RuntimeWarning, stacklevel=3)
+                          "running in casadi's virtual machine", RuntimeWarning, stacklevel=4)
             return None
         os.replace(built, path)  # atomic: concurrent builders leave one complete library
     return path

@@ -9,6 +9,7 @@ metric. Compilation happens once per session (and is cached on disk).
 """
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -204,6 +205,35 @@ def test_build_cache_is_keyed_by_the_source(tmp_path, monkeypatch):
     g = ca.Function("f", [x], [3 * x + 1])  # same name, another definition
     assert build.library(g) != path
     assert float(build.compiled(g, "compiled")(2.0)) == 7.0
+
+
+def test_concurrent_builders_compile_a_library_once(tmp_path, monkeypatch):
+    """Workers that need the same library at the same time (xdist's, a sweep's) share one compile."""
+    import subprocess
+
+    import casadi as ca
+
+    from interception.parallel import parallel_map
+
+    if build.compiler() is None:
+        pytest.skip("no C compiler here")
+    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    log, run = tmp_path / "compiles.log", subprocess.run
+
+    def slow_compile(command, *args, **kwargs):  # long enough that both workers ask before either is done
+        if "-shared" in command:
+            with open(log, "a") as f:
+                f.write(f"{command[-3]}\n")
+            time.sleep(1.0)
+        return run(command, *args, **kwargs)
+
+    monkeypatch.setattr(build.subprocess, "run", slow_compile)
+    x = ca.SX.sym("x")
+    f = ca.Function("f", [x], [5 * x - 1])
+    paths = parallel_map(lambda _: build.library(f), range(2), 2)
+    assert paths[0] == paths[1] and paths[0].exists()
+    assert len(log.read_text().splitlines()) == 1
+    assert float(build.compiled(f, "compiled")(2.0)) == 9.0
 
 
 def test_without_a_compiler_the_virtual_machine_runs(monkeypatch):
