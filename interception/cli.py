@@ -260,6 +260,9 @@ def build_parser():
     cmp_.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     cmp_.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     cmp_.add_argument("--plots", metavar="DIR", help="write the paths of every scenario here (PNG)")
+    cmp_.add_argument("--recompute", action="store_true",
+                      help="solve the shipped recordings' oracles anew and rewrite their record "
+                           "(interception/data/oracles.json) before comparing")
     out_ = cmp_.add_mutually_exclusive_group()
     out_.add_argument("--json", action="store_true", help="print a JSON list, one object per (interceptor, scenario)")
     out_.add_argument("--markdown", action="store_true", help="print Markdown tables")
@@ -341,6 +344,11 @@ def _compare(args):
     names = args.scenarios or ([] if given else list(scenarios.TABLE_I))
     tracks = args.track or ([] if given else None)
     kwargs = {} if args.interceptors is None else {"interceptor_names": args.interceptors}
+    if args.recompute:
+        from . import oracle_record
+
+        n = oracle_record.recompute(args.processes, progress=True)
+        print(f"{n} oracles recorded in {oracle_record.PATH}", file=sys.stderr)
     rows = compare.compare(names, tracks, seeds=args.seeds, min_duration=args.min_duration,
                            perfect=args.perfect_sensing, processes=args.processes, plots=args.plots, **kwargs)
     if args.json:

@@ -32,7 +32,7 @@ import pathlib
 
 import numpy as np
 
-from . import batch, interceptors, metrics, oracle, pedestrians, scenarios, simulation
+from . import batch, interceptors, metrics, oracle, oracle_record, pedestrians, scenarios, simulation
 from .parallel import parallel_map
 
 #: The recorded files compared by default: the shipped recordings, by name.
@@ -132,10 +132,18 @@ def _run(name, tasks, perfect, processes):
     return parallel_map(_python_episode, jobs, processes, chunksize=max(1, len(jobs) // (4 * processes)))
 
 
-def oracles(scenario_list, processes=1):
-    """:func:`interception.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
+def oracles(scenario_list, processes=1, record=True):
+    """:func:`interception.oracle.solve` of each scenario (cached), in ``processes`` worker processes;
+    with ``record``, the shipped recordings' people are read from :mod:`interception.oracle_record`
+    where it holds them (then without the oracle's path)."""
     scenario_list = list(scenario_list)
-    return parallel_map(oracle.solve, scenario_list, max(1, min(int(processes), len(scenario_list) or 1)))
+    results = [oracle_record.lookup(s) if record else None for s in scenario_list]
+    missing = [i for i, r in enumerate(results) if r is None]
+    solved = parallel_map(oracle.solve, [scenario_list[i] for i in missing], max(1, min(int(processes),
+                                                                                       len(missing) or 1)))
+    for i, r in zip(missing, solved):
+        results[i] = r
+    return results
 
 
 def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
@@ -174,7 +182,7 @@ def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
 
 
 def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTERCEPTORS, seeds=20,
-            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None):
+            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None, record=True):
     """The comparison (module docstring): a list of rows, one per (interceptor, scenario).
 
     Parameters
@@ -196,6 +204,9 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     plots : path, optional
         Write one figure per scenario here: the paths of all interceptors
         (seed 0; a file's first person) and the oracle's.
+    record : bool
+        Read the recorded people's oracles from :mod:`interception.oracle_record`
+        where it holds them; False: solve every one.
 
     Returns
     -------
@@ -217,7 +228,9 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         pedestrians.load(path)  # a bad file fails here
         ids = pedestrians.people(path, min_duration)
         people = [scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids]
-        results = oracles(people, processes)
+        results = oracles(people, processes, record)
+        if plots is not None and results and not results[0].controls:  # the record keeps no path
+            results[0] = oracle.solve(people[0])
         rate = sum(r.reached for r in results) / len(results) if results else None
         groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results,
                        [r.time_s if r.reached else None for r in results]))
