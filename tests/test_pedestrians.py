@@ -274,11 +274,12 @@ def test_the_recordings_are_shipped_and_named():
 
 
 def test_the_recordings_and_their_readme_are_package_data():
-    """Every file of the data folder is matched by pyproject's package-data, so a wheel carries it."""
+    """Every file of the data folder (the recordings, their README, their oracles' record) is matched by
+    pyproject's package-data, so a wheel carries it."""
     globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["interception"]
     package = ROOT / "interception"
     files = [f.relative_to(package).as_posix() for f in (package / "data").rglob("*") if f.is_file()]
-    assert "data/pedestrians/README.md" in files and len(files) == 3
+    assert {"data/pedestrians/README.md", "data/oracles.json"} <= set(files) and len(files) == 4
     assert all(any(fnmatch.fnmatch(f, g) for g in globs) for f in files), (files, globs)
 
 
