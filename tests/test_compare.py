@@ -44,7 +44,9 @@ def one_person(tmp_path_factory):
 @pytest.fixture(scope="module")
 def rows(tmp_path_factory, one_person):
     with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("INTERCEPTION_CACHE", str(tmp_path_factory.mktemp("cache")))
+        # a fresh oracle cache, not a fresh build cache (a module-long one would recompile every chunk)
+        cache = tmp_path_factory.mktemp("cache") / "oracle"
+        patch.setattr(oracle, "cache_directory", lambda: cache)
         yield compare.compare(["straight"], tracks=[one_person], interceptor_names=("ours", "png"),
                               seeds=2, min_duration=8.0)
 
@@ -72,7 +74,7 @@ def test_rows(rows, one_person):
 
 
 def test_cli_json_and_plots(tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    monkeypatch.setattr(oracle, "cache_directory", lambda: tmp_path / "oracle")
     assert cli.main(["compare", "--scenarios", "straight", "--interceptors", "pursuit", "--seeds", "1", "--json",
                      "--plots", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)

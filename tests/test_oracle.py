@@ -8,7 +8,8 @@ from interception import interceptors, oracle, scenarios, simulation
 
 @pytest.fixture(autouse=True)
 def _cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    # the oracle's own cache only: the compiled libraries stay shared with the other tests
+    monkeypatch.setattr(oracle, "cache_directory", lambda: tmp_path / "oracle")
 
 
 @pytest.fixture(scope="module")

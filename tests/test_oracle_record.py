@@ -12,7 +12,7 @@ from interception import compare, oracle, oracle_record
 
 @pytest.fixture(autouse=True)
 def _cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("INTERCEPTION_CACHE", str(tmp_path))
+    monkeypatch.setattr(oracle, "cache_directory", lambda: tmp_path / "oracle")
 
 
 @pytest.fixture(scope="module")
