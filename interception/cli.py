@@ -265,6 +265,9 @@ def build_parser():
     cmp_.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
                       help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
                            "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    cmp_.add_argument("--recompute", action="store_true",
+                      help="solve the shipped recordings' oracles anew and rewrite their record "
+                           "(interception/data/oracles.json) before comparing")
     out_ = cmp_.add_mutually_exclusive_group()
     out_.add_argument("--json", action="store_true", help="print a JSON list, one object per (interceptor, scenario)")
     out_.add_argument("--markdown", action="store_true", help="print Markdown tables")
@@ -347,6 +350,11 @@ def _compare(args):
     names = args.scenarios or ([] if given else list(scenarios.TABLE_I))
     tracks = args.track or ([] if given else None)
     kwargs = {} if args.interceptors is None else {"interceptor_names": args.interceptors}
+    if args.recompute:
+        from interception.comparison import oracle_record
+
+        n = oracle_record.recompute(args.processes, progress=True)
+        print(f"{n} oracles recorded in {oracle_record.PATH}", file=sys.stderr)
     rows = compare.compare(names, tracks, seeds=args.seeds, min_duration=args.min_duration,
                            perfect=args.perfect_sensing, processes=args.processes, plots=args.plots,
                            model=_prediction_model(args), **kwargs)

@@ -8,7 +8,7 @@ import interception
 PACKAGE = pathlib.Path(interception.__file__).parent
 #: The families in import order; the shared modules come before all of them.
 ORDER = ("people", "estimation", "control", "interceptors", "simulation", "batch", "comparison", "export")
-SHARED = ("generated", "validation", "evaluate", "build", "progress")
+SHARED = ("generated", "validation", "evaluate", "build", "progress", "parallel")
 
 
 def _imported(path):
