@@ -16,7 +16,7 @@ import pytest
 from test_batch import assert_same_episode, assert_same_metrics, reference
 
 from interception.batch import batch, imm_step
-from interception.batch.episode_step import PARAMETERS, STATE
+from interception.batch.episode_step import IMM_STATE, PARAMETERS, STATE
 from interception.comparison import experiments
 from interception.people import pedestrians
 from interception.simulation import scenarios
@@ -110,7 +110,8 @@ def test_the_turning_walker_alone_is_the_graph_with_turn_only():
     c = IMMConfig()
     for name in imm_step.PARAMETERS[:-1]:
         assert a[PARAMETERS.slice(name)][0] == getattr(c, name)
-    assert list(STATE.names[-3:]) == [name for name, _ in imm_step.FIELDS]
+    assert list(IMM_STATE.names[-3:]) == [name for name, _ in imm_step.FIELDS]
+    assert IMM_STATE.names[:-3] == STATE.names  # the other steps carry none of it
 
 
 def test_the_filter_step_mixes_as_filterpy():
