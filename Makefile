@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# the quick verify's report, keyed by its inputs' hash: the book's verification page reads it
+VERIFY_REPORT := build/verify-quick.json
 
 .PHONY: demo test check unit book browser browser-deps bench regenerate clean
 
@@ -21,7 +23,7 @@ test: check unit book browser
 
 check: $(STAMP)
 	$(BIN)/interception regenerate --check
-	$(BIN)/interception verify
+	$(BIN)/interception verify --save $(VERIFY_REPORT)
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -m "not browser" -n auto
@@ -50,4 +52,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/run.py
 
 clean:
-	rm -rf book/_build .pytest_cache .hypothesis
+	rm -rf book/_build build/verify-quick.json .pytest_cache .hypothesis

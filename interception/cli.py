@@ -297,6 +297,9 @@ def build_parser():
     ver.add_argument("--json", action="store_true", help="print one JSON object {\"claims\": [...]}")
     ver.add_argument("--thorough", action="store_true", help="larger box budgets and samples (minutes)")
     ver.add_argument("--write-record", action="store_true", help="store the statuses as the new record")
+    ver.add_argument("--save", metavar="FILE.json",
+                     help="also write the JSON report, keyed by the hash of its inputs, to FILE.json "
+                          "(the book reads it while the key matches)")
     return parser
 
 
@@ -607,7 +610,8 @@ def _verify(args):
         return 2
     from derivations.certify import report
 
-    return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record)
+    return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record,
+                       save=args.save)
 
 
 def main(argv=None):

@@ -290,3 +290,56 @@ def test_the_factored_first_derivative_is_the_composed_one():
     pts = [rng.uniform(0.05, 10, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(0, 2, 500)]
     np.testing.assert_allclose(f(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), g(*pts, 0.0, 1.5, 6.0, 1.0, 1.5), rtol=1e-10,
                                atol=1e-10)
+
+
+_FNS = None
+
+
+def _fns():
+    global _FNS
+    if _FNS is None:
+        _FNS = SC.functions()
+    return _FNS
+
+
+@settings(max_examples=examples(40))
+@given(e=st.floats(0.06, 3), al=st.floats(-3.0, 3.0), th=st.floats(-3.0, 3.0), vt=st.floats(0, 1.9),
+       w=st.floats(1e-4, 0.1), t=st.floats(1e-3, 0.15), frac=st.floats(0, 1),
+       where=st.lists(st.floats(0, 1), min_size=4, max_size=4))
+def test_the_picard_refined_enclosure_contains_the_flow_from_every_state_of_the_box(e, al, th, vt, w, t, frac,
+                                                                                     where):
+    """``reachable`` (the crude reach tightened by Picard's operator) contains the exact flow's errors
+    at every time within t from a state drawn in the box, under that state's own held commands; and
+    it is never wider than the crude reach."""
+    params = (1.5, 6.0, 1.0, 1.5)
+    box = [(e, e + w), (al, al + w), (th, th + w), (vt, vt + w)]
+    xs = B.balls(box)
+    fns = _fns()
+    held = [h.intersection(flint.arb(0, m)) for h, m in zip(fns["held"](*xs, 0.0, *params), params[2:4])]
+    moved = SC.reachable(fns, xs, held, t)
+    crude = SC.reachable(fns, xs, held, t, picard=0)
+    assume(moved is not None)
+    for m, c in zip(moved, crude):
+        assert float(m.rad()) <= float(c.rad()) + 1e-15
+    p = [lo + f * (hi - lo) for (lo, hi), f in zip(box, where)]
+    with mpmath.workdps(30):
+        after = _MOVED(*p, frac * t, *params)[:3]
+    for x1, m in zip(after, moved):
+        assert float(m.lower()) - 1e-12 <= float(x1) <= float(m.upper()) + 1e-12
+
+
+def test_picard_decides_the_box_the_crude_reach_left_undecided():
+    """The box near N = {e < 0.2, |alpha| < 0.1} where the crude reach bounded h2 by about 417 (so
+    T = 0.04 was not certified, while V falls there at -0.14 per second): the refined enclosure
+    certifies it, and the exact flow from its centre does decrease V."""
+    box = [(0.21037947637901383, 0.21395765429641636), (0.0, 0.024543692606170262),
+           (0.3926990816987242, 0.4172427743048944), (1.9921875, 2.0)]
+    fns, params = _fns(), (1.5, 6.0, 1.0, 1.5)
+    xs = B.balls(box)
+    crude = SC.remainder(fns, xs, 0.04, params, picard=0)
+    refined = SC.remainder(fns, xs, 0.04, params)
+    assert float(refined.upper()) < float(crude.upper()) / 4
+    assert SC.box_period(fns, params, box, 0.04, target=0.04) == 0.04
+    V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
+    c = B.centre(box)
+    assert V1(*c, 0.04, *params) < 0.5 * (c[0] ** 2 + c[1] ** 2 + c[2] ** 2)

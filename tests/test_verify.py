@@ -284,3 +284,37 @@ def test_the_thorough_profile_really_scales_the_example_counts(tmp_path):
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
                          env=env, capture_output=True, text=True, cwd=tmp_path)
     assert run.returncode == 1 and "5" in run.stdout  # dev: 5 examples, so the count check fails
+
+
+def test_a_saved_report_is_read_only_for_the_inputs_it_was_made_from(monkeypatch, tmp_path):
+    """``verify --save`` writes the report with the hash of its inputs; ``load_saved`` returns it while
+    the inputs are unchanged and refuses it after any input changes or for another profile (the book
+    then runs verify itself)."""
+    for top in report.INPUTS:
+        (tmp_path / top).mkdir()
+        (tmp_path / top / "a.py").write_text(f"# {top}\n")
+    made = [C.claim("a", "A.", "proof", "proven")]
+    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True: [dict(m) for m in made])
+    monkeypatch.setattr(report, "inputs_key", lambda root=None, _k=report.inputs_key: _k(tmp_path))
+    monkeypatch.setattr(report, "RECORD", tmp_path / "record.json")
+    (tmp_path / "record.json").write_text(json.dumps({"a": "proven"}))
+    saved = tmp_path / "build" / "verify-quick.json"
+    assert report.main(out=lambda s: None, save=saved) == 0
+    doc = report.load_saved(saved)
+    assert doc is not None and doc["claims"] == made and doc["regressed"] == [] and doc["profile"] == "quick"
+    assert report.load_saved(saved, profile="thorough") is None
+    (tmp_path / "tests" / "a.py").write_text("# changed\n")
+    assert report.load_saved(saved) is None
+    assert report.load_saved(tmp_path / "missing.json") is None
+
+
+def test_the_inputs_key_covers_the_derivations_the_package_and_the_tests():
+    assert set(report.INPUTS) == {"derivations", "interception", "tests"}
+    assert report.inputs_key() == report.inputs_key(ROOT) and len(report.inputs_key()) == 64
+
+
+def test_cli_verify_save_is_passed_to_the_report(monkeypatch, tmp_path):
+    seen = {}
+    monkeypatch.setattr(report, "main", lambda **kw: seen.update(kw) or 0)
+    assert cli.main(["verify", "--save", str(tmp_path / "r.json")]) == 0
+    assert seen["save"] == str(tmp_path / "r.json") and seen["as_json"] is False

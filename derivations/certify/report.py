@@ -6,13 +6,53 @@ thorough run. A claim that the record has as "proven" or "certified" and
 that is now anything else is a regression: the exit status is then 1.
 """
 
+import hashlib
 import json
 import pathlib
+import sys
 
 RECORD = pathlib.Path(__file__).with_name("record.json")
 #: The certificates' figures of the last thorough run (``verify --thorough --write-record``), for the book.
 THOROUGH = pathlib.Path(__file__).with_name("thorough.json")
 ESTABLISHED = ("proven", "certified")
+#: What the quick report reads: the derivations (and the record), the package it checks (its
+#: defaults, policy and generated functions) and the tests the errata run.
+INPUTS = ("derivations", "interception", "tests")
+
+
+def inputs_key(root=None):
+    """SHA-256 of every file the report depends on (``INPUTS`` under the project root, caches
+    excepted) and of the versions of Python and of the libraries that evaluate it.
+
+    A report saved with this key (``interception verify --save``) is the report a fresh run
+    would print while the key is unchanged: the book reads it instead of running again."""
+    import importlib.metadata as md
+
+    root = pathlib.Path(root) if root else pathlib.Path(__file__).resolve().parents[2]
+    h = hashlib.sha256()
+    for top in INPUTS:
+        for path in sorted((root / top).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc":
+                h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+    for dist in ("sympy", "python-flint", "casadi", "numpy"):
+        try:
+            version = md.version(dist)
+        except md.PackageNotFoundError:
+            version = "absent"
+        h.update(f"{dist} {version}\0".encode())
+    h.update(f"python {sys.version_info[:3]}".encode())
+    return h.hexdigest()
+
+
+def load_saved(path, profile="quick", root=None):
+    """The report saved at ``path`` if it was made from the current inputs with ``profile``, else None."""
+    try:
+        doc = json.loads(pathlib.Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    if doc.get("key") != inputs_key(root) or doc.get("profile") != profile:
+        return None
+    return doc
 
 
 def load_record(path=None):
@@ -73,19 +113,29 @@ def write_thorough(claims, budget=None, path=None):
     pathlib.Path(path or THOROUGH).write_text(json.dumps(doc, indent=1, default=float) + "\n")
 
 
-def main(as_json=False, thorough=False, write_record=False, out=None):
-    """Run, print, and return the exit status (0, or 1 on a regression)."""
+def main(as_json=False, thorough=False, write_record=False, out=None, save=None):
+    """Run, print, and return the exit status (0, or 1 on a regression).
+
+    ``save``: also write the JSON report, with :func:`inputs_key` taken before the run, to that
+    file (its folder made)."""
     from . import claims as C
 
     out = out or print
+    key = inputs_key() if save else None
     claims = C.run(thorough=thorough)
     record = load_record()
     regressed = regressions(claims, record)
+    doc = {"claims": claims, "profile": "thorough" if thorough else "quick", "regressed": regressed}
     if as_json:
-        out(json.dumps({"claims": claims, "profile": "thorough" if thorough else "quick",
-                        "regressed": regressed}, indent=2, default=float))
+        out(json.dumps(doc, indent=2, default=float))
     else:
         out(text(claims, regressed))
+    if save:
+        path = pathlib.Path(save)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps({**doc, "key": key}, indent=1, default=float) + "\n")
+        tmp.replace(path)
     if write_record:
         RECORD.write_text(json.dumps(record_of(claims), indent=2, sort_keys=True) + "\n")
         if thorough:

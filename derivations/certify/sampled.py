@@ -35,6 +35,8 @@ import math
 import flint
 
 from . import boxes as B
+from derivations.arb import _mul
+
 from .enclose import tight
 
 PI = math.nextafter(math.pi, 4.0)  # above pi: the box covers (-pi, pi]
@@ -59,7 +61,10 @@ def functions():
     held = lambdify_arb(S.hold_rate_args, [S.held["v"], S.held["omega"]], "held", key="sampled")
     reach = lambdify_arb(S.reach_args, list(S.reach), "reach", key="sampled")
     d2 = lambdify_arb(S.rate_args, [S.rate_d2], "d2", key="sampled")
-    return {"bracket": bracket, "held": held, "reach": reach, "d2": d2, "along": None}
+    rates = lambdify_arb(S.rate_args, list(S._flow), "rates", key="sampled")
+    sources = [f.source for f in (h0, h1, held, reach, d2, rates)]
+    return {"bracket": bracket, "held": held, "reach": reach, "d2": d2, "rates": rates, "along": None,
+            "sources": sources}
 
 
 def _along():
@@ -69,13 +74,39 @@ def _along():
     return lambdify_arb(S.hold_rate_args, [S.hold_rate], "along", key="sampled")
 
 
-def remainder(fns, xs, t, params):
+#: Picard steps that tighten the a priori enclosure of the flow (``reach``) before h2 is bounded on it.
+PICARD = 4
+
+
+def reachable(fns, xs, held, t, picard=PICARD):
+    """Balls containing the errors (e, alpha, theta_e) at every s in [0, t] from the box ``xs`` under
+    commands in the balls ``held``, or None where the enclosure reaches e <= 0.
+
+    ``reach`` (rates bounded by |v| and |v| / e) gives a valid enclosure X; then, if the flow
+    stays in X, x(s) = x(0) + int_0^s f lies in x(0) + [0, t] f(X) (f the fixed-goal rates of
+    eqs. 10-12 under the held commands), so X ∩ (X0 + [0, t] f(X)) is one too (Picard's
+    operator). It matters near alpha = 0: there |alpha_dot| <= |omega| + |v| / e is far above
+    the true |omega - v sin(alpha) / e|, and the crude X makes h2 several times wider.
+    """
+    widths = fns["reach"](xs[0], *held, flint.arb(t))
+    moved = [x + flint.arb(0, w.upper()) if w.is_finite() else w for x, w in zip(xs[:3], widths)]
+    if not (moved[0].is_finite() and moved[0].lower() > 0):
+        return None
+    span = flint.arb(0).union(flint.arb(t))
+    for _ in range(picard):
+        rates = fns["rates"](*moved, *held)
+        if not all(r.is_finite() for r in rates):
+            break
+        moved = [m.intersection(x0 + _mul(span, r)) for m, x0, r in zip(moved, xs[:3], rates)]
+    return moved
+
+
+def remainder(fns, xs, t, params, picard=PICARD):
     """An upper bound of h2 over the errors reachable within t from the box ``xs``, or a non-finite ball."""
     # the saturation keeps |lambda v| <= v_max and |lambda omega| <= omega_max (its cases, proven)
     held = [h.intersection(flint.arb(0, m)) for h, m in zip(fns["held"](*xs, 0.0, *params), params[2:4])]
-    widths = fns["reach"](xs[0], *held, flint.arb(t))
-    moved = [x + flint.arb(0, w.upper()) if w.is_finite() else w for x, w in zip(xs[:3], widths)]
-    if not moved[0].lower() > 0:
+    moved = reachable(fns, xs, held, t, picard)
+    if moved is None:
         return flint.arb("nan")
     return fns["d2"](*moved, *held)[0]
 
