@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from conftest import examples
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from derivations import lyapunov as lyap
@@ -318,3 +318,84 @@ def test_cli_verify_save_is_passed_to_the_report(monkeypatch, tmp_path):
     monkeypatch.setattr(report, "main", lambda **kw: seen.update(kw) or 0)
     assert cli.main(["verify", "--save", str(tmp_path / "r.json")]) == 0
     assert seen["save"] == str(tmp_path / "r.json") and seen["as_json"] is False
+
+
+_MOVED_BY = sp.lambdify((S.e, S.alpha, S.theta_e, S.v, S.omega, S.s), [S.moved[k] for k in ("e", "alpha", "theta_e")],
+                        "math")
+
+
+@pytest.fixture(scope="module")
+def growth():
+    return {r["e_min"]: r for r in C.motion_limits()[0]["figures"]["table"]}
+
+
+@settings(max_examples=examples(60))
+@given(e=st.floats(0.05, 15), al=st.floats(-math.pi, math.pi), th=st.floats(-math.pi, math.pi),
+       v=st.floats(-1, 1), w=st.floats(-1, 1), frac=st.floats(0.01, 1))
+def test_V_grows_by_at_most_the_certified_step_bound_under_any_limited_command(growth, e, al, th, v, w, frac):
+    """Whatever commands within the limits a rate limit holds for a sample (up to T), V grows by at
+    most the certified step bound of the largest e_min below the state's distance (exact flow)."""
+    d = C.defaults()
+    v, w, T = v * d["v_max"], w * d["omega_max"], frac * d["T"]
+    e_min = max(m for m in growth if m <= e)
+    e1, a1, t1 = _MOVED_BY(e, al, th, v, w, T)
+    grew = 0.5 * (e1 ** 2 + a1 ** 2 + t1 ** 2) - 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    assert grew <= growth[e_min]["rate_bound"] * T + 1e-9
+
+
+def test_the_growth_bound_is_linear_in_the_commands_and_brackets_a_seen_rate(growth):
+    from derivations import rate_limits as RL
+
+    assert sp.expand(RL.linear_residual) == 0
+    for r in growth.values():
+        assert 0 < r["rate_seen"] <= r["rate_bound"] <= 1.02 * r["rate_seen"] + 1e-9
+    bounds = [growth[m]["rate_bound"] for m in sorted(growth)]
+    assert bounds == sorted(bounds, reverse=True)  # a larger e_min, a smaller box: never a larger bound
+
+
+# ------------------------------------------------------------------ the T_max(k1, k2) record
+from derivations.certify import periods as P  # noqa: E402
+
+_PERIODS = P.load()
+
+
+def test_the_period_table_is_current():
+    """The committed T_max(k1, k2) record was made by the certificate as it is now (the hash of its
+    printed ball functions and of the certifier's sources), for the shipped limits and region, on
+    the grid of gains; rerun ``python -m derivations.certify.periods`` when this fails."""
+    assert _PERIODS is not None, "derivations/certify/periods.json is missing"
+    d = C.defaults()
+    assert _PERIODS["key"] == P.key(), "the certificate changed since periods.json was made"
+    assert _PERIODS["limits"] == {"v_max": d["v_max"], "omega_max": d["omega_max"]}
+    assert _PERIODS["region"] == {**C.PERIOD_REGION, "e_min": d["e_switch"]}
+    assert [(r["k1"], r["k2"]) for r in _PERIODS["rows"]] == P.gains(d)
+    for r in _PERIODS["rows"]:
+        certified = [t["T"] for t in r["trials"] if t["certified"]]
+        failed = [t["T"] for t in r["trials"] if not t["certified"]]
+        assert r["T_max"] == max(certified, default=0.0)
+        assert r["T_not_certified"] == min(failed, default=None)
+        assert r["T_not_certified"] is None or r["T_not_certified"] > r["T_max"]
+
+
+def test_the_defaults_period_in_the_table_covers_the_shipped_one():
+    d = C.defaults()
+    row = next(r for r in _PERIODS["rows"] if (r["k1"], r["k2"]) == (d["k1"], d["k2"]))
+    assert row["T_max"] >= d["T"]
+
+
+_ROWS = [r for r in (_PERIODS or {"rows": []})["rows"] if r["T_max"] > 0]
+
+
+@settings(max_examples=examples(60))
+@given(i=st.integers(0, max(len(_ROWS) - 1, 0)), e=st.floats(0.05, 15), al=st.floats(-math.pi, math.pi),
+       th=st.floats(-math.pi, math.pi), vt=st.floats(0, 2), frac=st.floats(0.9, 1))
+def test_V_never_grows_just_below_each_certified_period_of_the_table(i, e, al, th, vt, frac):
+    """For each gain pair of the record, hypothesis-drawn states outside N over a sample of just below
+    (90-100 % of) its certified T_max: V does not grow (the exact flow in floating point)."""
+    assume(_ROWS)
+    r, d = _ROWS[i], C.defaults()
+    e0, a0 = C.PERIOD_REGION["excluded"]
+    if e < e0 and abs(al) < a0:
+        al = math.copysign(a0, al if al else 1.0)
+    V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    assert _V1(e, al, th, vt, frac * r["T_max"], r["k1"], r["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)

@@ -247,3 +247,35 @@ def max_where_not_proven(fn, value, box, max_depth=40, rtol=1e-3, max_boxes=2_00
     else:
         c = c_seen
     return max(c, c_seen), c_seen, out
+
+
+def max_bound(fn, box, rtol=1e-2, max_boxes=20_000, log=()):
+    """Bounds on the largest value of ``fn`` over ``box``: ``(upper, seen, examined)``.
+
+    Best first on the ball's upper end: ``upper`` is certified (no point of the box has a larger
+    value), ``seen`` is ``fn`` at a point of the box (a box centre), so the maximum lies in
+    [seen, upper]. Stops when they agree to ``rtol`` or after ``max_boxes`` boxes.
+    """
+    box = tuple((float(lo), float(hi)) for lo, hi in box)
+    scale = _scale(box, log)
+    counter = itertools.count()
+
+    def upper(b):
+        u = fn(*balls(b))
+        return math.nextafter(float(u.upper()), math.inf) if u.is_finite() else math.inf
+
+    seen = -math.inf
+    heap = [(-upper(box), next(counter), box)]
+    examined = 0
+    while heap:
+        u = -heap[0][0]
+        if u <= seen + rtol * max(1.0, abs(seen)) or examined >= max_boxes:
+            return max(u, seen), seen, examined
+        _, _, b = heapq.heappop(heap)
+        examined += 1
+        y = _value(fn, centre(b))
+        if y.is_finite():
+            seen = max(seen, float(y.lower()))
+        for ch in split(b, scale, log):
+            heapq.heappush(heap, (-upper(ch), next(counter), ch))
+    return seen, seen, examined

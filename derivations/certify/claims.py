@@ -357,17 +357,52 @@ def policy_rule(n, seed=3):
 
 
 # ------------------------------------------------------------------ claim 4: motion limits
-def motion_limits():
-    from interception import policy as P
+#: The distances from the goal (m) above which the growth of V under the rate limits is bounded.
+GROWTH_E_MIN = (0.05, 0.2, 0.5, 1.0)
 
-    names = [p for p in P.PARAMETERS if "accel" in p or p in ("a_max", "alpha_max", "dv_max", "domega_max")]
+
+def growth_box(e_min, e_max, T, v_max, omega_max):
+    """Where the errors can be within T of a sample with e in [e_min, e_max], alpha, theta_e in
+    [-pi, pi], under any commands within the limits (``derivations.sampled.reach``; the angles
+    continued, not wrapped)."""
+    e_low = e_min - v_max * T
+    if not e_low > 0:
+        raise ValueError(f"e_min must exceed v_max T = {v_max * T:g} m, got {e_min}")
+    r = (omega_max + v_max / e_low) * T
+    return [(e_low, e_max + v_max * T), (-SC.PI - r, SC.PI + r), (-SC.PI - r, SC.PI + r)]
+
+
+def motion_limits(budget=None):
+    import sympy as sp
+    from derivations import rate_limits as RL
+    from derivations.arb import lambdify_arb
+
+    d = defaults()
+    budget = budget or BUDGETS["quick"]
+    linear = sp.simplify(RL.linear_residual) == 0
+    g = lambdify_arb(RL.growth_args, [RL.growth_rate], "growth", key="rate_limits")
+    fn = lambda e_, a_, t_: g(e_, a_, t_, d["v_max"], d["omega_max"])[0]
+    e_max = PERIOD_REGION["e_max"]
+    rows, start = [], time.process_time()
+    for e_min in budget.get("growth_e_min", GROWTH_E_MIN):
+        box = growth_box(e_min, e_max, d["T"], d["v_max"], d["omega_max"])
+        upper, seen, examined = B.max_bound(fn, box, rtol=budget.get("growth_rtol", 1e-2),
+                                            max_boxes=budget.get("growth_boxes", 5_000))
+        rows.append({"e_min": e_min, "rate_bound": upper, "rate_seen": seen, "step_bound": upper * d["T"],
+                     "boxes": examined})
+    ok = linear and all(math.isfinite(r["rate_bound"]) for r in rows)
     return [claim(
         "motion-limits",
-        "With acceleration (rate) limits on (v, omega), which are not a common factor: V non-increasing outside a "
-        "stated set, or a bound on its growth while a limit is active.",
-        "certificate", "undecided", applicable=bool(names), limit_parameters=names,
-        reason=("the policy has no acceleration or rate limit: nothing to certify yet" if not names
-                else "the policy has rate limits; their certificate is not written yet"))]
+        "With acceleration (rate) limits on (v, omega), which are not a common factor: eq. (18) is linear in the "
+        "commands, V_dot = p v + q omega (proof), and the limited commands stay within |v| <= v_max, "
+        "|omega| <= omega_max, so over one sample from a state with e >= e_min (e <= "
+        f"{e_max} m, any angles) V(k+1) - V(k) <= T sup(v_max |p| + omega_max |q|) over the errors reachable "
+        "within T (certificate): step_bound per e_min. Against eq. (14)'s command the limits add at most "
+        "|p| |v - v*| + |q| |omega - omega*| to the rate at the sample. rate_seen: the rate at a point, so the "
+        "supremum lies in [rate_seen, rate_bound].",
+        "certificate", "certified" if ok else "failed", linear_residual=str(RL.linear_residual), T=d["T"],
+        v_max=d["v_max"], omega_max=d["omega_max"], table=rows, cpu_seconds=round(time.process_time() - start, 2),
+        limit_parameters=["a_max", "alpha_max"])]
 
 
 def motion_limits_tested(n=200, seed=5):
@@ -442,7 +477,7 @@ def run(thorough=False, run_tests=True):
     out += sampled_loop(budget)
     out += moving_goal(budget)
     out += safety(budget)
-    out += motion_limits()
+    out += motion_limits(budget)
     out += motion_limits_tested()
     out += proofs()
     out += errata(run_tests=run_tests)

@@ -163,14 +163,16 @@ def box_period(fns, params, b, t_hi, target=None, refine=7):
     return lo
 
 
-def prove_period(fns, params, boxes, target, floor=None, max_depth=40, max_boxes=50_000, keep=5):
+def prove_period(fns, params, boxes, target, floor=None, max_depth=40, max_boxes=50_000, keep=5,
+                 stop_at_first=False):
     """Depth first: every box of the union ``boxes`` certified for every period in (0, T_box],
     T_box >= ``floor``, split otherwise, or left undecided at the depth limit or the box budget.
 
     Each box is checked at ``floor`` (default ``target``); a box that holds there is then
     bisected up to ``target`` for its own period, and the certified T_max is the smallest of
     them (``target`` when ``floor == target``). Returns a dict of figures; "T_max" is 0 unless
-    every box is proven.
+    every box is proven. ``stop_at_first``: return at the first box left undecided (the rest of
+    the stack counts as undecided): enough to learn that the target is not certified.
     """
     floor = target if floor is None else floor
     boxes = B._region(boxes)
@@ -195,6 +197,9 @@ def prove_period(fns, params, boxes, target, floor=None, max_depth=40, max_boxes
             undecided += 1
             if len(worst) < keep:
                 worst.append(b)
+            if stop_at_first:
+                undecided += len(stack)
+                break
             continue
         splits += 1
         stack.extend((c, depth + 1, scale) for c in B.split(b, scale, (0,)))
