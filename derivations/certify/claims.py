@@ -202,7 +202,8 @@ def sampled_loop(budget):
         f"(exact unicycle flow): V(k+1) < V(k) for every state with {where}, for every T in (0, T_max].",
         "certificate", "certified" if t_max > 0 else "undecided", T_max=t_max, shipped_T=d["T"],
         covers_shipped_T=t_max >= d["T"], approach=("Taylor in T with the Lagrange remainder (h0 + T/2 h1 + T^2/6 h2, "
-                                                  "h2 bounded over an a priori enclosure of the flow), ball arithmetic"),
+                                                  "h2 bounded over an a priori enclosure of the flow tightened by "
+                                                  "Picard's operator), ball arithmetic"),
         attempts=tried, table=gains_table, excluded=list(excluded), cpu_seconds=round(seconds, 2), gains=params)
     # falsification: the smallest T at which a sampled state's V grows over the sample, per gain pair
     V1 = sp.lambdify(S.hold_rate_args, S.V_moved, "numpy")
