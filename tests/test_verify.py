@@ -367,7 +367,7 @@ def test_the_period_table_is_current():
     d = C.defaults()
     assert _PERIODS["key"] == P.key(), "the certificate changed since periods.json was made"
     assert _PERIODS["limits"] == {"v_max": d["v_max"], "omega_max": d["omega_max"]}
-    assert _PERIODS["region"] == {**C.PERIOD_REGION, "e_min": d["e_switch"]}
+    assert _PERIODS["region"] == json.loads(json.dumps({**C.PERIOD_REGION, "e_min": d["e_switch"]}))
     assert [(r["k1"], r["k2"]) for r in _PERIODS["rows"]] == P.gains(d)
     assert _PERIODS["budget"] == P.BUDGET
     for r in _PERIODS["rows"]:
