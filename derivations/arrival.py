@@ -62,7 +62,7 @@ brake) of d_stop, inside the stop band).
 import sympy as sp
 
 from . import control
-from .symbols import T, alpha, e, k1, sigma, tau, theta_e, v, v_max, vt_norm
+from .symbols import T, alpha, e, k1, k2, omega, sigma, tau, theta_e, v, v_max, vt_norm
 from .symbols import vR1 as qx, vR2 as qy, xi1 as px, xi2 as py
 
 u = sp.Symbol("u", nonnegative=True)  # the person's speed away from the robot
@@ -88,18 +88,101 @@ e_switch = sp.Symbol("e_switch", nonnegative=True)
 #: How far the stop band must reach beyond its edge for a robot trailing at u with the horizon tau to enter it.
 widening = sp.Max(lag - u * tau - e_switch, u / brake - stop_margin - e_switch, 0)
 
-# ---------------------------------------------------------------- who trails
+# ---------------------------------------------------------------- who trails, from any side
 _n = sp.Matrix([px - s1, py - s2])  # from the stand-off point to the person: the arrival direction
 _n_norm = sp.sqrt(_n.dot(_n))
 _los_norm = sp.sqrt(px ** 2 + py ** 2)
 _receding = sp.Matrix([qx, qy]).dot(_n) / sp.Max(_n_norm, 1e-9)
 _aligned = sp.Matrix([px, py]).dot(_n) / sp.Max(_n_norm * _los_norm, 1e-9)
-#: The receding speed the stop band is widened for: the person's speed away from
-#: a robot arriving from the stand-off point's side, weighted by the cosine of
-#: the robot's line of sight to that side (0 when either is negative).
-trailing_speed = sp.Max(_receding, 0) * sp.Max(_aligned, 0)
-#: The widening of the stop band for the person at xi moving at v_t^R, stand-off point s (F_R).
-band_widening = widening.subs(u, trailing_speed)
+_speed = sp.sqrt(qx ** 2 + qy ** 2)
+#: The speed the stop band is widened for: the person's, weighted by the cosine of
+#: the robot's line of sight to the side it arrives from (0 when negative).
+trailing_speed = _speed * sp.Max(_aligned, 0)
+
+# ---------------------------------------------------------------- the settling point
+# A robot that keeps pace with its goal (v = u along the goal's velocity, omega =
+# 0) keeps every error coordinate of the moving-goal error system (eq. 13 with the
+# goal's velocity) constant (``steady_state_identity``): it has settled where eq.
+# (14) commands exactly that. There sigma is the angle from the person's walking
+# direction to the desired heading (the robot heads along the walk), theta_e =
+# alpha - sigma, and
+#   v = g e cos(alpha) = u,   omega = k2 alpha + g sinc(2 alpha) (2 alpha - sigma) = 0,
+# g = k1 (1 + u cos^2 sigma) (``steady_omega_identity``), so alpha is a fixed point of
+#   phi(alpha) = g sigma / (k2 / sinc(2 alpha) + 2 g),
+# of the sign of sigma and, as |phi| grows with sinc(2 alpha), which falls with
+# |alpha| < pi / 2: |alpha_1| <= |alpha| <= |alpha_2| for alpha_0 = phi at sinc = 1
+# (|alpha_0| < |sigma| / 2), alpha_1 = phi(alpha_0), alpha_2 = phi(alpha_1).
+sinc2 = sp.Symbol("S", positive=True)  # sinc(2 alpha) at the settling point
+_g = control.gain.subs(vt_norm, u)
+phi = _g * sigma / (k2 / sinc2 + 2 * _g)
+_alpha0 = phi.subs(sinc2, 1)
+_alpha1 = phi.subs(sinc2, sp.sinc(2 * _alpha0))
+_alpha2 = phi.subs(sinc2, sp.sinc(2 * _alpha1))
+#: The bracket (alpha_1, alpha_2) of the settling bearing alpha of the goal, rad.
+settling_bracket = (_alpha1, _alpha2)
+# From the settled robot to the person, in the arrival frame (x along the direction
+# from the stand-off point to the person, d = d_stop + stop_margin away): the goal
+# e (cos, sin)(alpha - sigma) ahead, the stand-off point u tau behind the goal
+# along the walk (eq. 8), the person d beyond it; e cos(alpha) = u / g exactly.
+d_standoff = sp.Symbol("d", positive=True)
+tan_alpha = sp.Symbol("t", real=True)
+_w = sp.Matrix([sp.cos(sigma), -sp.sin(sigma)])  # the walking direction in the arrival frame
+_goal = (u / _g) * sp.Matrix([sp.cos(sigma) + tan_alpha * sp.sin(sigma), tan_alpha * sp.cos(sigma) - sp.sin(sigma)])
+#: The settled robot's offset to the person in the arrival frame, for tan(alpha) = t and the horizon tau.
+settling_offset = sp.Matrix([d_standoff, 0]) - u * tau * _w + _goal
+#: The time-to-go horizon of a settled robot: it meets its goal, e ahead, at v_plan
+#: (e = v_plan tau), for alpha at either end of the bracket.
+settled_horizons = tuple(u / (_g * v_plan * sp.cos(a)) for a in settling_bracket)
+
+
+def _settling_distance(a, horizon):
+    r = settling_offset.subs({tan_alpha: sp.tan(a), tau: sp.Min(tau, horizon)})
+    return sp.sqrt(r.dot(r))
+
+
+#: An upper bound on the settled robot's distance to the person. The offset is affine in
+#: (tan alpha, tau), so |offset|^2 is convex and its largest value over the bracket's box is
+#: at a corner. The horizon is the policy's, but no longer than the settled robot's:
+#: farther behind, the horizon is longer, and the point where the robot will settle no farther.
+settling_distance = sp.Max(*(_settling_distance(a, h) for a in settling_bracket for h in settled_horizons))
+
+#: The stop band's widening for the settling point (``settling_distance`` against the
+#: band's depth d + e_switch; the brake limit's d_stop + u / brake against its own),
+#: in full for a person walking away from the side the robot arrives from or across
+#: it (cos sigma >= 0), fading to none for one walking straight at it (sigma = pi):
+#: the robot meets them, it does not trail.
+settling_widening = sp.Min(1, 1 + sp.cos(sigma)) * sp.Max(
+    settling_distance - d_standoff - e_switch, u / brake - stop_margin - e_switch, 0)
+
+_cos = sp.Matrix([qx, qy]).dot(_n) / sp.Max(_speed * _n_norm, 1e-9)
+_sin = (qx * _n[1] - qy * _n[0]) / sp.Max(_speed * _n_norm, 1e-9)
+#: The widening of the stop band for the person at xi moving at v_t^R, stand-off point s
+#: in the direction s -> xi (F_R), d = d_stop + stop_margin.
+band_widening = settling_widening.subs({sigma: sp.atan2(_sin, _cos), u: trailing_speed,
+                                        d_standoff: d_stop + stop_margin})
+
+
+def steady_state_identity():
+    """The moving-goal error system's rates for a robot moving with the goal: all 0."""
+    from . import error_system as es
+    keep_pace = {v: u, es.u1: u, es.u2: 0, es.omega_star: 0, omega: 0}
+    return {k: sp.simplify(r.subs(keep_pace)) for k, r in es.moving_goal_rates.items()}
+
+
+def steady_omega_identity():
+    """Eq. (14)'s omega at theta_e = alpha - sigma minus k2 alpha + g sinc(2 alpha) (2 alpha - sigma): 0."""
+    omega_law = control.law["omega"].subs({theta_e: alpha - sigma, vt_norm: u}).replace(sp.sinc, lambda z: sp.sin(z) / z)
+    want = k2 * alpha + _g * sp.sin(2 * alpha) / (2 * alpha) * (2 * alpha - sigma)
+    return sp.simplify(sp.expand_trig(omega_law - want))
+
+
+def settling_identity():
+    """Behind the person (sigma = 0) the bracket is alpha = 0 and the settled robot
+    d + lag - u tau from the person on their path (the lag of eq. 14): (0, 0)."""
+    assert all(a.subs(sigma, 0) == 0 for a in settling_bracket)
+    r = settling_offset.subs({sigma: 0, tan_alpha: 0})
+    return sp.simplify(r[0] - (d_standoff + lag - u * tau)), sp.simplify(r[1])
+
 
 # ---------------------------------------------------------------- unreachable
 _qa = qx ** 2 + qy ** 2 - v_max ** 2

@@ -355,14 +355,18 @@ BY_NAME = {s.name: s for s in SPECS}
 from . import arrival  # noqa: E402  (appended)
 
 SPECS = SPECS + (
-    Spec("arrival_widening", "arrival behind a receding person, eq. (14) lag and brake limit",
-         "How far the stop band is widened for a robot trailing a receding person: "
-         "max(u / (k1 (1 + u)) - u tau - e_switch, u / brake - stop_margin - e_switch, 0) for the trailing speed u (the person's "
-         "speed away from the stand-off point's side, weighted by the cosine of the line of sight to it) and "
-         "the horizon tau.",
+    Spec("arrival_widening", "arrival behind or beside a moving person, eq. (14) lag and brake limit",
+         "How far the stop band is widened for a robot trailing a moving person, from behind or from the side: "
+         "max(D - d - e_switch, u / brake - stop_margin - e_switch, 0) for the trailing speed u (the person's "
+         "speed, weighted by the cosine of the line of sight to the side the robot arrives from, the direction "
+         "s -> xi) and the horizon tau, where D bounds the distance at which eq. (14) keeps pace with the goal "
+         "(its lag u / (k1 (1 + u)) behind the person, and the lateral lag beside them), d = d_stop + "
+         "stop_margin, with the horizon no longer than a settled robot's (at v_plan); fading from a person walking "
+         "across the arrival direction to none for one walking straight at the robot.",
          RELATIVE + (_p("s1", arrival.s1, "m"), _p("s2", arrival.s2, "m"), _p("tau", tau, "s"), GAINS[0],
                      _p("brake", arrival.brake, "1/s"), _p("stop_margin", arrival.stop_margin, "m"),
-                     _p("e_switch", arrival.e_switch, "m")),
+                     _p("e_switch", arrival.e_switch, "m"), GAINS[1], _p("d_stop", arrival.d_stop, "m"),
+                     _p("v_plan", arrival.v_plan, "m/s")),
          (_p("widening", arrival.band_widening, "m"), _p("trailing_speed", arrival.trailing_speed, "m/s"))),
     Spec("meeting_quadratic", "reachability at v_max",
          "The coefficients of q(t) = a t^2 + b t + c: a robot at v_max from the origin of F_R can come within "

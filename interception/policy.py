@@ -275,7 +275,7 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     arrival_sigma = ca.if_else(vt_now < p["v_walk_min"], bearing, sigma_now)
     widening, _ = G.arrival_widening(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], x["xi1"] - ca.cos(arrival_sigma),
                                      x["xi2"] - ca.sin(arrival_sigma), horizon, p["k1"], p["brake"],
-                                     p["stop_margin"], p["e_switch"])
+                                     p["stop_margin"], p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
     near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only

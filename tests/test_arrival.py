@@ -21,7 +21,7 @@ from conftest import examples
 from derivations import arrival
 from interception import batch, generated as G, metrics
 from interception.cli import main
-from interception.controller import ControllerConfig
+from interception.controller import ControllerConfig, InterceptionController
 from interception.scenarios import Scenario
 from interception.simulation import simulate
 from interception.walkers import StraightWalker
@@ -55,7 +55,8 @@ def test_band_reaches_past_the_trailing_robot(u):
     # a robot 2 m straight behind the person, its stand-off point on the line between
     xi = (2.0, 0.0)
     w, trailing = (float(o) for o in G.arrival_widening(*xi, u, 0.0, xi[0] - 1.0, 0.0, tau, c.k1, c.brake,
-                                                          c.stop_margin, c.e_switch))
+                                                          c.stop_margin, c.e_switch, c.k2, c.d_stop,
+                                                          c.v_plan))
     assert trailing == pytest.approx(u)
     edge = c.d_stop + c.stop_margin + c.e_switch + c.v_max * c.T + w
     assert edge >= settle + c.v_max * c.T - 1e-12
@@ -63,7 +64,8 @@ def test_band_reaches_past_the_trailing_robot(u):
 
 def test_no_widening_for_a_person_walking_towards_the_robot():
     c = ControllerConfig()
-    w, _ = G.arrival_widening(4.0, 0.0, -1.2, 0.0, 3.0, 0.0, 0.5, c.k1, c.brake, c.stop_margin, c.e_switch)
+    w, _ = G.arrival_widening(4.0, 0.0, -1.2, 0.0, 3.0, 0.0, 0.5, c.k1, c.brake, c.stop_margin, c.e_switch, c.k2,
+                              c.d_stop, c.v_plan)
     assert float(w) == 0.0
 
 
@@ -160,12 +162,113 @@ def test_every_receding_person_is_reached_camera(speed, beta, distance, offset, 
     assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
 
 
-@pytest.mark.xfail(reason="a robot arriving from the side (|beta| near pi/2, 3 pi/4) of a person walking at "
-                          "0.4-0.6 m/s settles alongside them about 6 mm outside the band (eq. 14's lateral lag "
-                          "e sin(alpha)); the widening covers the lag along the arrival direction only",
-                   strict=True)
+# ---------------------------------------------------------------- arriving from the side
+def test_settling_point_of_the_moving_goal_error_system():
+    """A robot keeping pace with its goal keeps every error coordinate constant; eq.
+    (14)'s omega there is the fixed-point form; behind the person the settling
+    point is the lag's (the widening of before)."""
+    assert set(arrival.steady_state_identity().values()) == {0}
+    assert arrival.steady_omega_identity() == 0
+    assert arrival.settling_identity() == (0, 0)
+
+
+def _settled(u, sigma, k1, k2):
+    """alpha and e where eq. (14) keeps pace with a goal moving at u (a root of omega = 0 found by
+    bisection, independent of the derivation's bracket), and g."""
+    from scipy.optimize import brentq
+    g = k1 * (1 + u * np.cos(sigma) ** 2)
+    omega = lambda a: k2 * a + g * np.cos(a) * (np.sin(a) + (a - sigma) * np.sinc(a / np.pi))  # eq. (14)
+    a = 0.0 if sigma == 0 else brentq(omega, min(0.0, sigma / 2), max(0.0, sigma / 2), xtol=1e-14)
+    return a, u / (g * np.cos(a)), g
+
+
+@pytest.mark.parametrize("k1, k2", [(1.5, 6.0), (0.5, 1.0), (3.0, 0.5)])
+def test_settling_bracket_and_distance(k1, k2):
+    """The bracket holds the root of omega = 0, and the settling distance bounds the
+    distance of the settled robot (from the root), as the widening weighs it by at most
+    2 mm more where it counts in full (a person walking away from the arrival side or
+    across it), 1 cm towards head-on."""
+    import sympy as sp
+    sym = (arrival.u, arrival.sigma, arrival.k1, arrival.k2)
+    bracket = sp.lambdify(sym, list(arrival.settling_bracket))
+    rest = (arrival.tau, arrival.d_standoff, arrival.v_plan)
+    bound = sp.lambdify(sym + rest, arrival.settling_distance)
+    offset = sp.lambdify(sym + rest + (arrival.tan_alpha,), list(arrival.settling_offset))
+    for u in (0.05, 0.4, 0.75, 0.9):
+        for sigma in np.linspace(-3.1, 3.1, 25):
+            a, e, g = _settled(u, sigma, k1, k2)
+            lo, hi = bracket(u, sigma, k1, k2)
+            assert min(abs(lo), abs(hi)) - 1e-12 <= abs(a) <= max(abs(lo), abs(hi)) + 1e-12
+            assert np.sign(lo) == np.sign(sigma) and abs(hi) < abs(sigma) / 2
+            for tau in (0.0, 0.3, 2.0):
+                tau_settled = min(tau, e / 0.8)  # the settled robot meets its goal at v_plan
+                exact = np.hypot(*offset(u, sigma, k1, k2, tau_settled, 1.1, 0.8, np.tan(a)))
+                got = bound(u, sigma, k1, k2, tau, 1.1, 0.8)
+                assert got >= exact - 1e-9
+                # as the widening weighs it: tight where it counts in full (cos sigma >= 0)
+                weight = min(1.0, 1.0 + np.cos(sigma))
+                assert weight * (got - exact) <= (2e-3 if np.cos(sigma) >= 0 else 1e-2)
+
+
+@pytest.mark.parametrize("beta, u", [(np.pi / 2, 0.4), (-np.pi / 2, 0.6), (3 * np.pi / 4, 0.6), (np.pi, 0.4)])
+def test_settled_robot_is_at_rest_and_inside_the_band(beta, u):
+    """A robot heading along the walk at the settling point (alpha the root of omega = 0,
+    e cos(alpha) = u / g, the time-to-go horizon e / v_plan): the policy's own goal is
+    there, eq. (14) commands (u, 0), keeping pace, and the stop band reaches it."""
+    c = ControllerConfig(beta=beta)
+    sigma = np.angle(np.exp(1j * (np.pi + beta)))  # the desired heading from the walking direction
+    a, e, _ = _settled(u, sigma, c.k1, c.k2)
+    tau = e / c.v_plan
+    d = c.d_stop + c.stop_margin
+    xi = np.array([e * np.cos(a) - u * tau + d * np.cos(sigma), e * np.sin(a) + d * np.sin(sigma)])
+    cmd = InterceptionController(c)(*xi, u, 0.0)
+    assert (cmd.e, cmd.alpha, cmd.sigma, cmd.horizon) == pytest.approx((e, a, sigma, tau), abs=1e-9)
+    v, omega = (float(o) for o in G.control_law(cmd.e, cmd.alpha, cmd.theta_e, cmd.sigma, cmd.vt_norm, c.k1, c.k2))
+    assert (v, omega) == pytest.approx((u, 0.0), abs=1e-9)
+    assert cmd.mode == "stop", np.hypot(*xi)
+
+
 def test_person_walking_across_the_arrival_line_is_reached():
+    """Before, the robot settled alongside at 1.176 m, outside the band's edge at 1.170 m, for ever."""
     ep = simulate(Scenario("across", "", (0.0, 0.0, 0.0), StraightWalker(start=(5.0, 2.0), heading=0.0,
                                                                           speed=0.4),
                            ControllerConfig(beta=np.pi / 2), duration=60.0))
     assert ep.metrics["arrived"]
+    assert ep.metrics["min_distance_robot_moving_m"] >= ep.config.d_stop
+
+
+#: Arrivals from the side or from behind the side (|beta| in [pi/2, 3 pi/4], the arrival
+#: direction across or along the walk) of people walking at 0.4-0.75 m/s, from start poses 3-8 m away.
+SIDE = dict(
+    speed=st.floats(0.4, 0.75),
+    beta=st.one_of(st.floats(np.pi / 2, 3 * np.pi / 4), st.floats(-3 * np.pi / 4, -np.pi / 2)),
+    distance=st.floats(3.0, 8.0),
+    bearing=st.floats(-np.pi, np.pi),
+    heading=st.floats(-np.pi, np.pi),
+    facing=st.floats(-np.pi, np.pi),
+)
+
+
+def _side(speed, beta, distance, bearing, heading, facing):
+    start = distance * np.array([np.cos(bearing), np.sin(bearing)])
+    duration = 30.0 + 3.0 * distance / (V_MAX - speed)
+    return Scenario("side", "", (0.0, 0.0, facing), StraightWalker(start=tuple(start), heading=heading, speed=speed),
+                    ControllerConfig(beta=beta), duration=duration)
+
+
+@settings(max_examples=examples(15))
+@given(**SIDE)
+def test_every_person_is_reached_from_the_side_perfect(speed, beta, distance, bearing, heading, facing):
+    scenario = _side(speed, beta, distance, bearing, heading, facing)
+    [r] = batch.run([(scenario, scenario.controller, True)])
+    assert r["arrived"], r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 1.0
+
+
+@settings(max_examples=examples(8))
+@given(**SIDE, seed=st.integers(0, 1000))
+def test_every_person_is_reached_from_the_side_camera(speed, beta, distance, bearing, heading, facing, seed):
+    scenario = _side(speed, beta, distance, bearing, heading, facing).replace(seed=seed)
+    [r] = batch.run([(scenario, scenario.controller, False)])
+    assert r["arrived"] or r["failure"] == "lost track", r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
