@@ -143,11 +143,14 @@ def frame_steps(T, rate, n):
 
 
 def parameters(task):
-    """The episode's ``PARAMETERS`` vector (``view_limit`` narrowed to the camera's, as simulate does)."""
+    """The episode's ``PARAMETERS`` vector (``view_limit`` and ``unseen_after`` narrowed to
+    the camera's, as simulate does)."""
     p = _parameters(task.config, task.scenario.estimation, tuple(task.scenario.robot_start[:2])).copy()
     if not task.perfect:
         i = PARAMETERS.slice("view_limit").start
         p[i] = min(p[i], camera.view_limit(task.scenario.estimation.camera, task.config.omega_max))
+        i = PARAMETERS.slice("unseen_after").start
+        p[i] = min(p[i], camera.detection_interval(task.scenario.estimation.camera))
     return p
 
 

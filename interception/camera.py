@@ -185,6 +185,14 @@ def pan_target(bearing, pan, pan_limit, fov):
     return pan_limit if b > 0 else -pan_limit
 
 
+def detection_interval(config):
+    """The longest a track waits for its next detection when no frame is missed, s:
+    one frame period and the latency after which that frame's detection reaches the
+    filter. A controller using this camera takes it as ``unseen_after``: a track no
+    older than this is on time."""
+    return float(1.0 / config.rate + config.latency)
+
+
 def view_limit(config, omega_max):
     """The largest bearing (rad, in F_R) at which a controller turning at up to
     ``omega_max`` keeps the person in the camera's next frame: the pan limit plus

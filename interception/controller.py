@@ -133,8 +133,9 @@ class ControllerConfig:
     #: unseen, m/s (a brisk walk): the brake limit acts on the clearance such a person
     #: may have left after track_age - unseen_after s unseen (generated ``unseen_clearance``)
     v_person_max: float = 2.0
-    #: the nominal interval between detections, which the estimate's error covers, s
-    #: (one to two frames of the default 15 Hz camera)
+    #: the nominal interval between detections, which the estimate's error covers, s.
+    #: The closed loop narrows it to its camera's (camera.detection_interval: one frame
+    #: period and the latency, 1/15 s for the default 15 Hz camera)
     unseen_after: float = 0.1
 
     def __post_init__(self):
@@ -204,6 +205,9 @@ class Command(NamedTuple):
 #: ``reacquire_bearing`` when no track was ever confirmed (beyond +-pi: the re-acquire
 #: turn then aims at the estimate's bearing); ekf.NO_TRACK.
 NO_BEARING = 1e9
+#: The track where a caller gives none, and perfect sensing's: fresh, confirmed, exact,
+#: with no re-acquire aim (the policy's ``TRACK`` and ``AIM`` inputs, by name).
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "reacquire_bearing": NO_BEARING}
 #: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
 #: below where squares of positions overflow.
 MAX_POSITION = 1e4
@@ -269,15 +273,17 @@ class InterceptionController:
         self._last = (0.0, 0.0)
         self._stopped = False
 
-    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 reacquire_bearing=NO_BEARING, omega_t=0.0):
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=FRESH_TRACK["track_age"],
+                 track_confirmed=FRESH_TRACK["track_confirmed"], sigma_pos=FRESH_TRACK["sigma_pos"],
+                 reacquire_bearing=FRESH_TRACK["reacquire_bearing"], omega_t=0.0):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
         ``sigma_pos`` (m, >= 0) and ``reacquire_bearing`` (rad in F_R, where the
         re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
         beyond +-pi: none, the estimate's) describe the track, as
-        :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
+        :meth:`~interception.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track
+        (``FRESH_TRACK``).
         ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
         a turning walker's filter gives it (``imm.TrackedIMM``); 0, the default,
         predicts straight (eq. 8).

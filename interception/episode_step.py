@@ -43,6 +43,7 @@ from . import ekf_step
 from . import generated as G
 from . import metrics as _metrics
 from . import policy as _policy
+from .controller import FRESH_TRACK
 
 
 class Layout:
@@ -396,7 +397,9 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     else:
-        estimate, tracked, track, aim = _perfect(s, person, velocity), 1, ca.vertcat(0, 1, 0), NO_TRACK
+        # the controller's fresh track, as the readable loop gives it
+        track, aim = ca.vertcat(*(FRESH_TRACK[n] for n in _policy.TRACK)), FRESH_TRACK["reacquire_bearing"]
+        estimate, tracked = _perfect(s, person, velocity), 1
 
     # 3. The policy; after the arrival its stop is latched.
     out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim)

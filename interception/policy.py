@@ -178,12 +178,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
         _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     else:
-        e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
-        _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-        slow = vt < x["v_walk_min"]
-        alpha = ca.if_else(slow, alpha0, alpha)
-        theta_e = ca.if_else(slow, theta_e0, theta_e)
-        sigma = ca.if_else(slow, sigma0, sigma)
+        e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, vtx, vty, x["beta"], x["v_walk_min"])
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
@@ -217,16 +212,23 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
 
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
-    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-    slow = vt < x["v_walk_min"]
-    alpha = ca.if_else(slow, alpha0, alpha)
-    theta_e = ca.if_else(slow, theta_e0, theta_e)
-    sigma = ca.if_else(slow, sigma0, sigma)
+    e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, w1, w2, x["beta"], x["v_walk_min"])
     arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
            "vt": vt}
     straight_walker = omega_t == 0
     return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
+
+
+def walking_or_sight(coordinates, xs1, xs2, w1, w2, beta, v_walk_min):
+    """Eqs. (10)-(12) at the goal (xs1, xs2) in F_R of a person walking at (w1, w2), with
+    the slow-walker switch: below ``v_walk_min`` the walking direction is not reliable,
+    and the desired heading is the line of sight (as for a person walking straight at
+    the robot, beta = 0). ``coordinates``: the generated ``error_coordinates`` (or the
+    paper's labels). Returns e, alpha, theta_e, sigma, vt on casadi symbols."""
+    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, beta)
+    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+    slow = vt < v_walk_min
+    return e, ca.if_else(slow, alpha0, alpha), ca.if_else(slow, theta_e0, theta_e), ca.if_else(slow, sigma0, sigma), vt
 
 
 def envelope(x, v, omega, mode, omega_face, horizon=0.0):
@@ -242,9 +244,10 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     previous command (``v_prev``, ``omega_prev``) within ``a_max T`` and
     ``alpha_max T``. Returns ``v, omega, mode, lambda``.
 
-    The stop band reaches farther behind a receding person, by the generated
-    ``arrival_widening`` (the lag of eq. 14 and the brake limit's, see
-    ``derivations/arrival.py``), so that a robot trailing them arrives; and the
+    The stop band reaches farther behind or beside a moving person, by the generated
+    ``arrival_widening`` (where eq. 14 keeps pace with its goal, behind them or
+    alongside, and the brake limit's, see ``derivations/arrival.py``), so that a
+    robot trailing them arrives; and the
     speed limit near the person includes the generated ``stopping_speed``, from
     which braking at ``a_max`` still stops outside d_stop. Both act on the
     generated ``unseen_clearance`` (``derivations/unseen.py``): the clearance a

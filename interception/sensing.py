@@ -26,7 +26,7 @@ import numpy as np
 
 from . import generated as G
 from . import validation as check
-from .camera import Camera, CameraConfig, view_limit
+from .camera import Camera, CameraConfig, detection_interval, view_limit
 from .ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
 from .imm import SENSING_MODELS, IMMConfig, TrackedIMM
 
@@ -161,6 +161,11 @@ class CameraEKF:
         """The bearing up to which a controller turning at ``omega_max`` keeps the
         person in this camera's view (:func:`~interception.camera.view_limit`), rad."""
         return view_limit(self.config.camera, omega_max)
+
+    def detection_interval(self):
+        """The longest the track waits for its next detection with no frame missed
+        (:func:`~interception.camera.detection_interval`), s."""
+        return detection_interval(self.config.camera)
 
     def _use(self, detection):
         """Apply a detection at the step of its frame, replaying later steps."""

@@ -18,16 +18,12 @@ import numpy as np
 
 from . import generated as G
 from . import metrics
-from .controller import ControllerConfig, InterceptionController
+from .controller import FRESH_TRACK, ControllerConfig, InterceptionController
 
 #: How long the robot may take to face the person after arriving, s.
 FINAL_TURN_TIMEOUT = 5.0
 #: The final turn is complete when the person's bearing is below this, rad.
 FACING_TOLERANCE = np.deg2rad(0.1)
-
-
-#: The track of perfect sensing (and of a sensing without ``track()``): fresh and confirmed.
-FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0}
 
 
 class PerfectSensing:
@@ -94,7 +90,9 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
         ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
         ``InterceptionController`` of ``config`` by default, whose ``view_limit``
         is narrowed to what the sensing's camera can see (``sensing.view_limit``, if
-        it has one; :func:`interception.camera.view_limit`).
+        it has one; :func:`interception.camera.view_limit`), and whose ``unseen_after``
+        to the camera's interval between detections (``sensing.detection_interval``,
+        :func:`interception.camera.detection_interval`).
 
     Returns
     -------
@@ -105,6 +103,9 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     if controller is None and hasattr(sensing, "view_limit"):
         # the controller knows the camera: it keeps the person where the camera can see them
         config = config.replace(view_limit=min(config.view_limit, sensing.view_limit(config.omega_max)))
+    if controller is None and hasattr(sensing, "detection_interval"):
+        # and when its next detection is due: a track older than that is late
+        config = config.replace(unseen_after=min(config.unseen_after, sensing.detection_interval()))
     sensing.reset(scenario.seed)
     if controller is None:
         controller = InterceptionController(config)

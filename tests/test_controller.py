@@ -137,3 +137,44 @@ def test_the_stop_is_latched_until_reset():
     assert later.mode == "stop" and later.v == 0.0 and np.sign(later.omega) == np.sign(0.5)
     ctrl.reset()
     assert ctrl(3.0, 0.5, 0.0, 0.0).mode == "approach"
+
+
+def test_fresh_track_is_one_constant():
+    """A fresh, confirmed track with no aim is written once (controller.FRESH_TRACK): the
+    controller's defaults, the interceptors', perfect sensing's in the readable loop,
+    and the batch engine's perfect-sensing path (its recorded track) all are it."""
+    import inspect
+
+    from interception import batch, controller, scenarios, simulation
+    from interception.interceptors import interface
+
+    defaults = {n: p.default for n, p in inspect.signature(controller.InterceptionController.__call__).parameters.items()
+                if n in controller.FRESH_TRACK}
+    assert defaults == controller.FRESH_TRACK
+    assert interface.FRESH_TRACK is controller.FRESH_TRACK
+    assert simulation.PerfectSensing().track() == controller.FRESH_TRACK
+    scenario = scenarios.get("straight").replace(duration=0.2)
+    [episode] = batch.run_batch([(scenario, None, True)], rows=True)
+    fresh = [controller.FRESH_TRACK[n] for n in ("track_age", "track_confirmed", "sigma_pos")]
+    assert (episode.track == fresh).all()
+
+
+@pytest.mark.parametrize("speed", [0.1, 0.199, 0.201, 1.2])
+@pytest.mark.parametrize("omega_t", [0.0, 0.4])
+def test_slow_walker_switch_is_one_helper(speed, omega_t):
+    """The error coordinates with the slow-walker switch (eqs. 10-12, line of sight below
+    v_walk_min) of the straight and the turning goal are ``policy.walking_or_sight``'s:
+    with the goal at the person (horizon 0), the policy's outputs equal the helper's."""
+    import casadi as ca
+
+    from interception import generated as G
+    from interception import policy
+
+    c = ControllerConfig(goal="person", horizon_mode="fixed", horizon=0, beta=0.7)
+    xi, heading = (3.0, -1.5), 2.0
+    v = (speed * math.cos(heading), speed * math.sin(heading))
+    cmd = InterceptionController(c)(*xi, *v, omega_t=omega_t)
+    syms = [ca.SX.sym(n) for n in ("x1", "x2", "w1", "w2")]
+    f = ca.Function("h", syms, list(policy.walking_or_sight(G.error_coordinates, *syms, c.beta, c.v_walk_min)))
+    want = [float(o) for o in f(*xi, *v)]
+    assert [cmd.e, cmd.alpha, cmd.theta_e, cmd.sigma, cmd.vt_norm] == pytest.approx(want, abs=1e-12)

@@ -354,6 +354,28 @@ def test_the_view_limit_is_the_cameras():
     assert simulation.simulate(scenario).config.view_limit == math.pi  # perfect sensing has no camera
 
 
+def test_unseen_after_is_the_cameras_interval_between_detections():
+    """The closed loop narrows ``unseen_after`` to one frame period and the latency of its
+    camera (a 30 Hz camera: 1/30 s), in the readable loop and the batch engine alike; a
+    track is never older than that between two frames that are not missed."""
+    from interception import batch, camera
+
+    base = scenarios.get("straight")
+    e = base.estimation
+    for cam, want in ((e.camera, 1.0 / 15.0), (e.camera.replace(rate=30.0), 1.0 / 30.0),
+                      (e.camera.replace(rate=5.0), 0.1), (e.camera.replace(rate=30.0, latency=0.04), 1 / 30 + 0.04)):
+        assert camera.detection_interval(cam) == pytest.approx(1.0 / cam.rate + cam.latency, abs=1e-15)
+        scenario = base.replace(estimation=e.replace(camera=cam.replace(p_miss=0.0, p_outlier=0.0)), duration=2.0)
+        episode = simulation.simulate(scenario, sensing=scenario.sensing())
+        assert episode.config.unseen_after == pytest.approx(want, abs=1e-15)
+        task = batch._task((scenario, None, False))
+        assert batch.parameters(task)[batch.PARAMETERS.slice("unseen_after")][0] == pytest.approx(want, abs=1e-15)
+        # no frame missed: once the track is confirmed, its age stays within the interval
+        confirmed = episode.track[:, 1] > 0.5
+        assert confirmed.any() and episode.track[confirmed, 0].max() <= camera.detection_interval(cam) + 1e-9
+    assert simulation.simulate(base, duration=0.1).config.unseen_after == 0.1  # perfect sensing has no camera
+
+
 def test_a_fixed_camera_turns_the_robot_to_keep_the_person_in_view(engine):
     """With a fixed camera (60 deg image) the controller, which knows the camera,
     stands and turns where the person would leave the image: safe, and the

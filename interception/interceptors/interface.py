@@ -34,12 +34,10 @@ import numpy as np
 
 from .. import generated as G
 from .. import policy as _policy
-from ..controller import NO_BEARING, Command, InterceptionController
+from ..controller import FRESH_TRACK, Command, InterceptionController
 
 #: What every interceptor returns.
 OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "lambda")
-#: The track's state where a caller gives none: fresh and confirmed.
-FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "reacquire_bearing": NO_BEARING}
 #: The law's raw outputs the envelope reads.
 LAW_OUTPUTS = ("v", "omega", "mode")
 
