@@ -7,6 +7,11 @@
   reached: beta = 0 at 0.15 m/s (line of sight), beta = pi at 0.4 and 0.6 m/s
   (before, the robot settled at 1.171, 1.195 and 1.200 m, outside the band's
   edge at 1.170 m, for ever); over speeds, start poses and sensing by hypothesis.
+* From the side (|beta| = pi/2, 3 pi/4): where eq. (14) keeps pace with a goal
+  moving at u (the settling point of the moving-goal error system, derived; its
+  bracket against a bisection root; the policy at rest there, inside the band),
+  and every person walking at 0.4-0.75 m/s is reached (before, 1.176 m against a
+  band's edge at 1.170 m, for ever).
 * ``unreachable``: a person faster than the robot who walks away from it.
 """
 
