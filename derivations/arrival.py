@@ -156,10 +156,16 @@ settling_widening = sp.Min(1, 1 + sp.cos(sigma)) * sp.Max(
 
 _cos = sp.Matrix([qx, qy]).dot(_n) / sp.Max(_speed * _n_norm, 1e-9)
 _sin = (qx * _n[1] - qy * _n[0]) / sp.Max(_speed * _n_norm, 1e-9)
-#: The widening of the stop band for the person at xi moving at v_t^R, stand-off point s
-#: in the direction s -> xi (F_R), d = d_stop + stop_margin.
-band_widening = settling_widening.subs({sigma: sp.atan2(_sin, _cos), u: trailing_speed,
-                                        d_standoff: d_stop + stop_margin})
+#: The angle sigma from the person's walking direction to the arrival direction
+#: s -> xi (the stand-off point s in F_R), the sigma of ``settling_widening``.
+arrival_angle = sp.atan2(_sin, _cos)
+#: The widening of the stop band for the person walking at the trailing speed u at the
+#: angle sigma to the arrival direction, d = d_stop + stop_margin. It is evaluated on
+#: ``trailing_speed`` and ``arrival_angle`` (two generated functions, composed by the
+#: policy): substituted here, sympy would compare the corners' square roots afresh
+#: for each of the many copies of the angle.
+with sp.evaluate(False):  # the corners are compared once, in settling_distance
+    band_widening = settling_widening.xreplace({d_standoff: d_stop + stop_margin})
 
 
 def steady_state_identity():

@@ -33,6 +33,10 @@ class Spec:
     doc: str
     inputs: tuple
     outputs: tuple
+    #: Build with common subexpressions shared (sympy's cse): for an expression that
+    #: nests a subexpression many times over (a fixed-point iteration), whose
+    #: printed form would repeat it in full at every use.
+    shared: bool = False
 
 
 def _p(name, expr, unit, doc=""):
@@ -355,19 +359,24 @@ BY_NAME = {s.name: s for s in SPECS}
 from . import arrival  # noqa: E402  (appended)
 
 SPECS = SPECS + (
+    Spec("arrival_trailing", "arrival behind or beside a moving person",
+         "Who the robot trails: the person's speed, weighted by the cosine of the robot's line of sight to the "
+         "side it arrives from (the direction s -> xi from the stand-off point s, F_R; 0 when negative), and the "
+         "angle sigma from the person's walking direction to that direction; the inputs of arrival_widening.",
+         RELATIVE + (_p("s1", arrival.s1, "m"), _p("s2", arrival.s2, "m")),
+         (_p("trailing_speed", arrival.trailing_speed, "m/s"), _p("sigma", arrival.arrival_angle, "rad"))),
     Spec("arrival_widening", "arrival behind or beside a moving person, eq. (14) lag and brake limit",
-         "How far the stop band is widened for a robot trailing a moving person, from behind or from the side: "
-         "max(D - d - e_switch, u / brake - stop_margin - e_switch, 0) for the trailing speed u (the person's "
-         "speed, weighted by the cosine of the line of sight to the side the robot arrives from, the direction "
-         "s -> xi) and the horizon tau, where D bounds the distance at which eq. (14) keeps pace with the goal "
-         "(its lag u / (k1 (1 + u)) behind the person, and the lateral lag beside them), d = d_stop + "
+         "How far the stop band is widened for a robot trailing a person at the speed u (arrival_trailing), "
+         "walking at the angle sigma to the arrival direction, with the horizon tau: max(D - d - e_switch, "
+         "u / brake - stop_margin - e_switch, 0), where D bounds the distance at which eq. (14) keeps pace with "
+         "the goal (its lag u / (k1 (1 + u)) behind the person, and the lateral lag beside them), d = d_stop + "
          "stop_margin, with the horizon no longer than a settled robot's (at v_plan); fading from a person walking "
-         "across the arrival direction to none for one walking straight at the robot.",
-         RELATIVE + (_p("s1", arrival.s1, "m"), _p("s2", arrival.s2, "m"), _p("tau", tau, "s"), GAINS[0],
-                     _p("brake", arrival.brake, "1/s"), _p("stop_margin", arrival.stop_margin, "m"),
-                     _p("e_switch", arrival.e_switch, "m"), GAINS[1], _p("d_stop", arrival.d_stop, "m"),
-                     _p("v_plan", arrival.v_plan, "m/s")),
-         (_p("widening", arrival.band_widening, "m"), _p("trailing_speed", arrival.trailing_speed, "m/s"))),
+         "across the arrival direction to none for one walking straight at the robot (sigma = pi).",
+         (_p("u", arrival.u, "m/s"), _p("sigma", sigma, "rad"), _p("tau", tau, "s"), GAINS[0],
+          _p("brake", arrival.brake, "1/s"), _p("stop_margin", arrival.stop_margin, "m"),
+          _p("e_switch", arrival.e_switch, "m"), GAINS[1], _p("d_stop", arrival.d_stop, "m"),
+          _p("v_plan", arrival.v_plan, "m/s")),
+         (_p("widening", arrival.band_widening, "m"),), shared=True),
     Spec("meeting_quadratic", "reachability at v_max",
          "The coefficients of q(t) = a t^2 + b t + c: a robot at v_max from the origin of F_R can come within "
          "d_stop of the person at xi moving at v_t^R at time t >= 0 iff q(t) <= 0; the person can be caught at "

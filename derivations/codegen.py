@@ -78,17 +78,25 @@ def to_casadi(spec):
     # in the order of those numbers: the same spec could give other bytes.
     # Symbols named after the ports (same assumptions) print the same always.
     plain = {p.expr: sp.Symbol(f"in_{p.name}", **p.expr.assumptions0) for p in spec.inputs}
-    symbols = list(plain.values())
     exprs = [p.expr.xreplace(plain) for p in spec.outputs]
-    fn = sp.lambdify(symbols, exprs, modules=[ca], printer=CasadiPrinter(), dummify=False)
     args = [ca.SX.sym(p.name) for p in spec.inputs]
-    outs = [ca.SX(o) for o in fn(*args)]
+    values = dict(zip(plain.values(), args))
+    if spec.shared:
+        # Each common subexpression is printed and built once, then used as a symbol.
+        steps, exprs = sp.cse(exprs, symbols=sp.numbered_symbols("cse_"), optimizations=None)
+        for name, sub in steps:
+            values[name] = ca.SX(_lambdify(list(values), sub)(*values.values()))
+    outs = [ca.SX(o) for o in _lambdify(list(values), exprs)(*values.values())]
     return ca.Function(spec.name, args, outs, [p.name for p in spec.inputs], [p.name for p in spec.outputs])
+
+
+def _lambdify(symbols, exprs):
+    return sp.lambdify(symbols, exprs, modules=[ca], printer=CasadiPrinter(), dummify=False)
 
 
 def fingerprint(spec):
     """A hash of what a function computes: its ports and their sympy trees."""
-    text = repr([(p.name, p.unit, sp.srepr(p.expr)) for p in spec.inputs + spec.outputs])
+    text = repr([(p.name, p.unit, sp.srepr(p.expr)) for p in spec.inputs + spec.outputs] + [spec.shared] * spec.shared)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -52,6 +52,14 @@ def test_lag_of_eq14_and_the_trailing_gap():
     assert arrival.stopping_speed_identity() == 0
 
 
+def _widening(xi, vt, s, tau, c):
+    """The generated widening of the stop band (as the policy composes it) and the trailing speed."""
+    trailing, angle = G.arrival_trailing(*xi, *vt, *s)
+    w = G.arrival_widening(trailing, angle, tau, c.k1, c.brake, c.stop_margin, c.e_switch, c.k2, c.d_stop,
+                           c.v_plan)
+    return float(w), float(trailing)
+
+
 @pytest.mark.parametrize("u", [0.05, 0.15, 0.4, 0.6, 0.75, 0.9])
 def test_band_reaches_past_the_trailing_robot(u):
     """The widened band's edge lies beyond where the trailing robot settles (the
@@ -61,9 +69,7 @@ def test_band_reaches_past_the_trailing_robot(u):
     settle = c.d_stop + max(c.stop_margin + u / (c.k1 * (1 + u)) - u * tau, u / c.brake)
     # a robot 2 m straight behind the person, its stand-off point on the line between
     xi = (2.0, 0.0)
-    w, trailing = (float(o) for o in G.arrival_widening(*xi, u, 0.0, xi[0] - 1.0, 0.0, tau, c.k1, c.brake,
-                                                          c.stop_margin, c.e_switch, c.k2, c.d_stop,
-                                                          c.v_plan))
+    w, trailing = _widening(xi, (u, 0.0), (xi[0] - 1.0, 0.0), tau, c)
     assert trailing == pytest.approx(u)
     edge = c.d_stop + c.stop_margin + c.e_switch + c.v_max * c.T + w
     assert edge >= settle + c.v_max * c.T - 1e-12
@@ -71,9 +77,8 @@ def test_band_reaches_past_the_trailing_robot(u):
 
 def test_no_widening_for_a_person_walking_towards_the_robot():
     c = ControllerConfig()
-    w, _ = G.arrival_widening(4.0, 0.0, -1.2, 0.0, 3.0, 0.0, 0.5, c.k1, c.brake, c.stop_margin, c.e_switch, c.k2,
-                              c.d_stop, c.v_plan)
-    assert float(w) == 0.0
+    w, _ = _widening((4.0, 0.0), (-1.2, 0.0), (3.0, 0.0), 0.5, c)
+    assert w == 0.0
 
 
 @pytest.mark.parametrize("beta, speed", [(0.0, 0.15), (np.pi, 0.4), (np.pi, 0.6)])

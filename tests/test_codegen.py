@@ -224,8 +224,10 @@ def test_no_math_qualified_calls(monkeypatch):
 
     monkeypatch.setattr(codegen.sp, "lambdify", recording)
     for spec in catalog.SPECS:
+        before = len(sources)
         codegen.to_casadi(spec)
-    assert len(sources) == len(catalog.SPECS)
+        # one lambdify for the outputs, and one per common subexpression of a shared spec
+        assert len(sources) > before, spec.name
     for source in sources:
         for module in ("math.", "numpy.", "mpmath.", "sympy.", "cmath."):
             assert module not in source, source
@@ -233,3 +235,22 @@ def test_no_math_qualified_calls(monkeypatch):
     # The printer itself qualifies nothing, even for functions math has.
     printed = codegen.CasadiPrinter().doprint(sp.cos(X) + sp.atan2(Y, X) + sp.sqrt(X) + sp.exp(Y) + sp.pi)
     assert "math" not in printed
+
+
+def test_shared_build_equals_the_plain_one_and_is_smaller():
+    # Sharing the common subexpressions changes how a function is built, not what
+    # it computes: the arrival widening nests its fixed-point bracket, whose
+    # printed form repeats each level in full.
+    import dataclasses
+    import numpy as np
+    spec = next(s for s in catalog.SPECS if s.name == "arrival_widening")
+    assert spec.shared
+    shared, plain = codegen.to_casadi(spec), codegen.to_casadi(dataclasses.replace(spec, shared=False))
+    assert shared.n_instructions() * 20 < plain.n_instructions()
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        args = [rng.uniform(0, 1.5), rng.uniform(-np.pi, np.pi), rng.uniform(0, 10), rng.uniform(0.1, 3),
+                rng.uniform(0.5, 5), rng.uniform(0, 0.3), rng.uniform(0, 0.2), rng.uniform(0.1, 3),
+                rng.uniform(0.3, 1.5), rng.uniform(0.2, 1.0)]
+        a, b = float(shared(*args)), float(plain(*args))
+        assert abs(a - b) <= 1e-12 * max(1.0, abs(b))

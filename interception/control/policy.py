@@ -245,7 +245,7 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     ``alpha_max T``. Returns ``v, omega, mode, lambda``.
 
     The stop band reaches farther behind or beside a moving person, by the generated
-    ``arrival_widening`` (where eq. 14 keeps pace with its goal, behind them or
+    ``arrival_trailing`` and ``arrival_widening`` (where eq. 14 keeps pace with its goal, behind them or
     alongside, and the brake limit's, see ``derivations/arrival.py``), so that a
     robot trailing them arrives; and the
     speed limit near the person includes the generated ``stopping_speed``, from
@@ -276,9 +276,10 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # or the brake limit's beyond the stand-off: the band reaches past it there
     # (only there: the arrival direction is the stand-off point's, see sigma_now).
     arrival_sigma = ca.if_else(vt_now < p["v_walk_min"], bearing, sigma_now)
-    widening, _ = G.arrival_widening(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], x["xi1"] - ca.cos(arrival_sigma),
-                                     x["xi2"] - ca.sin(arrival_sigma), horizon, p["k1"], p["brake"],
-                                     p["stop_margin"], p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
+    trailing, walk_angle = G.arrival_trailing(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"],
+                                              x["xi1"] - ca.cos(arrival_sigma), x["xi2"] - ca.sin(arrival_sigma))
+    widening = G.arrival_widening(trailing, walk_angle, horizon, p["k1"], p["brake"], p["stop_margin"],
+                                  p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
     near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only
