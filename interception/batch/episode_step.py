@@ -32,7 +32,7 @@ the filter ``lag`` steps after its frame, where the reference restores the
 filter at the frame's step, applies it and predicts again up to now
 (:class:`~interception.simulation.sensing.CameraEKF`); here the filter at the frame's
 step is carried along, and the current one is it predicted over the last
-``lag`` steps' commands (:func:`_late_filter`), the same operations in the
+``lag`` steps' commands (``_late_filter``), the same operations in the
 same order. Up to ``LAG`` steps.
 
 With the sensing models "imm" and "ct" the filter is the tracked IMM
@@ -80,7 +80,7 @@ class Layout:
 
 
 #: The longest camera latency the batch engine replays, in control steps: the length of its ring of
-#: lagged frames and commands (:func:`_late_filter`).
+#: lagged frames and commands (``_late_filter``).
 LAG = 16
 #: The episode's state, carried from step to step. P is column-major.
 STATE = Layout(
@@ -387,7 +387,7 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
 
 def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False):
     """CameraEKF.estimate: point the camera, take the detection, run the filter
-    (``late``: the filter of a camera with latency, :func:`_late_filter`)."""
+    (``late``: the filter of a camera with latency, ``_late_filter``)."""
     acquired = s["acquired"]
     # Pointing (before the frame): at the predicted bearing of a fresh track, else
     # at the last confirmed bearing (keeping the scan's side), or sweeping while lost.
