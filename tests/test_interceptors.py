@@ -19,8 +19,10 @@ CLOSED_FORM = ("ours", "ours-no-prediction", "paper", "paper-no-prediction", "pu
 def _episode(name, scenario, perfect=True):
     spec = interceptors.get(name)
     options = {"realtime": False} if name == "mpc" else {}  # a test does not depend on the machine's load
-    return simulation.simulate(scenario, spec.configure(scenario.controller), sensing=scenario.sensing(perfect),
-                               controller=spec.controller(scenario.controller, **options))
+    sensing = scenario.sensing(perfect)
+    config = simulation.fitted_to_sensing(scenario.controller, sensing)
+    return simulation.simulate(scenario, spec.configure(scenario.controller), sensing=sensing,
+                               controller=spec.controller(config, **options))
 
 
 def _parameters(config):
@@ -201,3 +203,17 @@ def test_the_mpc_is_refused_by_the_batch_engine_with_a_reason():
 
     with pytest.raises(ValueError, match="mpc.*simulate"):
         batch.variant(batch._task(batch.Task(scenarios.get("straight"), None, False, "mpc")))
+
+
+def test_an_interceptor_in_the_loop_is_fitted_to_the_camera():
+    """Given a controller, simulate leaves its configuration alone; fitted_to_sensing gives
+    what the default controller gets: the camera's view limit and detection interval."""
+    from interception.simulation import camera
+    s = scenarios.get("straight")
+    sensing = s.sensing()
+    fitted = simulation.fitted_to_sensing(s.controller, sensing)
+    cam = s.estimation.camera
+    assert fitted.unseen_after == min(s.controller.unseen_after, camera.detection_interval(cam))
+    assert fitted.view_limit == min(s.controller.view_limit, camera.view_limit(cam, s.controller.omega_max))
+    assert fitted.unseen_after < s.controller.unseen_after  # the 15 Hz camera: 1/15 s, below the default 0.1 s
+    assert simulation.fitted_to_sensing(s.controller, simulation.PerfectSensing()) == s.controller

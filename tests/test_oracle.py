@@ -67,8 +67,10 @@ def test_no_controller_beats_the_oracle(straight, name):
     spec = interceptors.get(name)
     options = {"realtime": False} if name == "mpc" else {}
     for perfect in (True, False):
-        ep = simulation.simulate(s, spec.configure(s.controller), sensing=s.sensing(perfect),
-                                 controller=spec.controller(s.controller, **options))
+        sensing = s.sensing(perfect)
+        ep = simulation.simulate(s, spec.configure(s.controller), sensing=sensing,
+                                 controller=spec.controller(simulation.fitted_to_sensing(s.controller, sensing),
+                                                            **options))
         if ep.metrics["intercepted"]:
             assert ep.metrics["arrival_time_s"] >= straight["bound"].time_s * (1 - oracle.REFINE_TOLERANCE)
 

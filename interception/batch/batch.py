@@ -64,8 +64,9 @@ class Task(NamedTuple):
     config: object = None  #: ControllerConfig; the scenario's by default
     perfect: bool = False  #: the true state instead of the camera + EKF
     #: A closed-form interceptor by name (``interception.interceptors.NAMES``, all but the MPC):
-    #: the episode of ``simulate(scenario, config, controller=interceptors.controller(name, config))``,
-    #: with ``config`` as that interceptor sets it up; None: the policy of ``config``.
+    #: the episode of ``simulate(scenario, config, sensing, controller=interceptors.controller(name,
+    #: simulation.fitted_to_sensing(config, sensing)))``, with ``config`` as that interceptor sets it
+    #: up; None: the policy of ``config``.
     interceptor: str = None
 
 

@@ -93,8 +93,10 @@ def _python_episode(task):
     name, scenario, perfect, keep_path = task
     spec = interceptors.get(name)
     config = spec.configure(scenario.controller)
-    ctrl = spec.controller(scenario.controller)
-    ep = simulation.simulate(scenario, config, sensing=scenario.sensing(perfect), controller=ctrl)
+    sensing = scenario.sensing(perfect)
+    # the interceptor runs in the closed loop as ours does: narrowed to the camera (as the batch engine)
+    ctrl = spec.controller(simulation.fitted_to_sensing(scenario.controller, sensing))
+    ep = simulation.simulate(scenario, config, sensing=sensing, controller=ctrl)
     out = _episode_figures(ep)
     if hasattr(ctrl, "timing"):
         out["solve_times"] = list(ctrl.solve_times)

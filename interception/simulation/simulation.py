@@ -67,6 +67,22 @@ class Episode:
     track: np.ndarray = None
 
 
+def fitted_to_sensing(config, sensing):
+    """``config`` narrowed to what the sensing's camera allows, as the closed loop runs it:
+    ``view_limit`` to what the camera can see (``sensing.view_limit``,
+    :func:`interception.simulation.camera.view_limit`), so that the controller keeps the
+    person in view, and ``unseen_after`` to its interval between detections
+    (``sensing.detection_interval``, :func:`interception.simulation.camera.detection_interval`),
+    so that a track older than that counts as late. Unchanged for a sensing without a
+    camera. Build another controller from it to run it in the same loop:
+    ``interceptors.controller(name, fitted_to_sensing(config, sensing))``."""
+    if hasattr(sensing, "view_limit"):
+        config = config.replace(view_limit=min(config.view_limit, sensing.view_limit(config.omega_max)))
+    if hasattr(sensing, "detection_interval"):
+        config = config.replace(unseen_after=min(config.unseen_after, sensing.detection_interval()))
+    return config
+
+
 def simulate(scenario, config=None, sensing=None, duration=None, controller=None):
     """Run one closed-loop episode of ``scenario``.
 
@@ -86,13 +102,10 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     duration : float, optional
         Overrides the scenario's time limit, s.
     controller : object, optional
-        Another controller (e.g. ``interception.interceptors.controller(name, config)``):
-        ``reset()`` and ``__call__(xi1, xi2, vtx_R, vty_R) -> Command``; the
-        ``InterceptionController`` of ``config`` by default, whose ``view_limit``
-        is narrowed to what the sensing's camera can see (``sensing.view_limit``, if
-        it has one; :func:`interception.simulation.camera.view_limit`), and whose ``unseen_after``
-        to the camera's interval between detections (``sensing.detection_interval``,
-        :func:`interception.simulation.camera.detection_interval`).
+        Another controller (e.g. ``interception.interceptors.controller(name,
+        fitted_to_sensing(config, sensing))``): ``reset()`` and ``__call__(xi1, xi2,
+        vtx_R, vty_R) -> Command``; the ``InterceptionController`` of
+        :func:`fitted_to_sensing` ``(config, sensing)`` by default.
 
     Returns
     -------
@@ -100,12 +113,8 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     """
     config = config or scenario.controller
     sensing = sensing or PerfectSensing()
-    if controller is None and hasattr(sensing, "view_limit"):
-        # the controller knows the camera: it keeps the person where the camera can see them
-        config = config.replace(view_limit=min(config.view_limit, sensing.view_limit(config.omega_max)))
-    if controller is None and hasattr(sensing, "detection_interval"):
-        # and when its next detection is due: a track older than that is late
-        config = config.replace(unseen_after=min(config.unseen_after, sensing.detection_interval()))
+    if controller is None:
+        config = fitted_to_sensing(config, sensing)
     sensing.reset(scenario.seed)
     if controller is None:
         controller = InterceptionController(config)
