@@ -7,6 +7,7 @@ and y to the left, commands as (v, omega).
 
 import functools
 import math
+import struct
 from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
@@ -261,8 +262,12 @@ class InterceptionController:
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
                             float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after]
-        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN),
-                               engine=self.engine)
+        after = len(_policy.AIM) + len(_policy.TURN)
+        self._fast = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine)
+        # omega_t = 0 (a straight walker, the constant-velocity filter's case): the policy's goal is
+        # eq. (8)'s exactly, and its arc (nine tenths of the instructions) need not be evaluated
+        self._straight = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine,
+                                   zero=self._function.index_in("omega_t"))
 
     @property
     def parameters(self):
@@ -305,12 +310,16 @@ class InterceptionController:
                              and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
             x = self._checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t)
         last = self._last
-        out = self._fast(x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
-                         float(bool(track_confirmed)), x[5], x[6], x[7])  # the parameters are set once
-        cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
-        self._last = (cmd.v, cmd.omega)
-        self._stopped = cmd.mode == "stop"
-        return cmd
+        fast = self._straight if x[7] == 0.0 else self._fast
+        # the inputs written in place, the parameters being there already (_Buffered.__call__, inline)
+        fast.pack(fast.bytes, 0, x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
+                  float(bool(track_confirmed)), x[5], x[6], x[7])
+        fast.evaluate()
+        out = fast.res.tolist()
+        self._last = (out[0], out[1])
+        self._stopped = out[2] == _policy.STOP
+        out[2] = _MODES[int(out[2])]
+        return _command(out)
 
     @staticmethod
     def _checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t):
@@ -322,6 +331,10 @@ class InterceptionController:
         aim = check.number("reacquire_bearing", reacquire_bearing)
         return (*state, age, sigma, aim, _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s"))
 
+
+_MODES = _policy.MODES
+#: A Command from its fields in a list (tuple.__new__: no keyword handling).
+_command = functools.partial(tuple.__new__, Command)
 
 #: An acceleration limit of inf (none) as the policy's finite input, m/s^2 or rad/s^2: it changes
 #: a command by 2e7 m/s per 20 ms sample, never a constraint.
@@ -344,10 +357,22 @@ def _bounded(name, value, bound, unit):
 
 
 @functools.lru_cache(maxsize=64)
-def _vector(function):
-    """``function`` (scalar inputs and outputs) with all inputs in one vector and all outputs in one."""
+def _vector(function, order=None, zero=None):
+    """``function`` (scalar inputs and outputs) with all inputs in one vector, in
+    ``order`` (input indices; None: as they are), and all outputs in one. The
+    outputs' common subexpressions are evaluated once (``casadi.cse``): the
+    same operations on the same operands, so the same numbers, in a third of the
+    instructions of the policy (whose turning goal repeats its straight one).
+    ``zero``: the index of an input fixed at 0 (its entry of the vector is
+    ignored), for casadi to drop what that zero selects away."""
+    order = range(function.n_in()) if order is None else order
     x = ca.SX.sym("x", function.n_in())
-    return ca.Function(f"{function.name()}_vector", [x], [ca.vertcat(*function.call(ca.vertsplit(x)))])
+    args = [None] * function.n_in()
+    for j, i in enumerate(order):
+        args[i] = x[j]
+    if zero is not None:
+        args[zero] = 0
+    return ca.Function(f"{function.name()}_vector", [x], [ca.cse(ca.vertcat(*function.call(args)))])
 
 
 class _Buffered:
@@ -356,28 +381,36 @@ class _Buffered:
     argument of a plain call (about 3 us apiece), which for the policy's 21
     scalar inputs costs ten times the evaluation. ``tail``: the values of the
     last inputs (the parameters), set once; ``after``: how many inputs follow
-    them (given with each call, after the head)."""
+    them (given with each call, after the head). The vector holds the inputs
+    given with each call first, the tail after them, so that a call writes
+    them in one ``struct.pack_into`` (a third of numpy's indexed assignment).
+    ``zero``: an input fixed at 0 (:func:`_vector`), whose value given is ignored."""
 
-    def __init__(self, function, tail=(), after=0, engine="vm"):
-        vector = _compiled_vector(function, engine)
-        self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
-        self._head = function.n_in() - len(tail) - after
-        self._args[self._head:self._head + len(tail)] = tail
-        self._free = np.r_[0:self._head, self._head + len(tail):function.n_in()]
-        self._buffer, self._evaluate = vector.buffer()
+    def __init__(self, function, tail=(), after=0, engine="vm", zero=None):
+        n = function.n_in()
+        head = n - len(tail) - after
+        free = (*range(head), *range(head + len(tail), n))
+        vector = _compiled_vector(function, (*free, *range(head, head + len(tail))), zero, engine)
+        self._args, self._res = np.zeros(n), np.zeros(function.n_out())
+        self._args[len(free):] = tail
+        self.pack = struct.Struct(f"={len(free)}d").pack_into
+        self.bytes = memoryview(self._args).cast("B")
+        self._buffer, self.evaluate = vector.buffer()
         self._buffer.set_arg(0, memoryview(self._args))
         self._buffer.set_res(0, memoryview(self._res))
+        self.res = self._res
 
     def __call__(self, *free):
         """The outputs (a list of floats) for the inputs other than the tail, in ``function``'s order."""
-        self._args[self._free] = free
-        self._evaluate()
+        self.pack(self.bytes, 0, *free)
+        self.evaluate()
         return self._res.tolist()
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled_vector(function, engine):
-    """:func:`_vector` of ``function``, evaluated by ``engine`` (:func:`~interception.build.compiled`)."""
+def _compiled_vector(function, order, zero, engine):
+    """:func:`_vector` of ``function`` (inputs in ``order``, ``zero``), evaluated by
+    ``engine`` (:func:`~interception.build.compiled`)."""
     from interception import build
 
-    return build.compiled(_vector(function), engine)
+    return build.compiled(_vector(function, order, zero), engine)
