@@ -2,7 +2,8 @@
 
 One episode is the step of :mod:`~interception.batch.episode_step` rolled out over time
 (``mapaccum``, in chunks of ``CHUNK`` steps; the steps after the episode's end
-are skipped by a casadi conditional), and a batch is that rollout mapped over
+are skipped by a casadi conditional, and so are the steps without a frame
+reduced to the filter's predict: :func:`chunk_function`), and a batch is that rollout mapped over
 episodes (``map``). The chunk is compiled to C when a compiler is present
 (:mod:`~interception.build`, cached by the hash of its source); episodes are split into
 batches that run in worker processes for the other cores.
@@ -315,22 +316,47 @@ def _draws(seed, frames):
 def chunk_function(variant, rows=False):
     """``CHUNK`` steps of one episode: ``(state, inputs[INPUTS x CHUNK],
     parameters) -> state`` (and the rows ``ROW x CHUNK`` with ``rows``).
-    Once the episode has ended, the steps are skipped."""
+
+    Each step evaluates one of three Functions (``Function.conditional``, which
+    evaluates only the one selected): the step; once the camera has locked on,
+    at a step without a frame (most steps: 50 Hz control, a 15 Hz camera), the
+    step with ``frame`` 0 and ``acquired`` 1 fixed, which casadi reduces to the
+    filter's predict (no detection, no update: two fifths fewer
+    instructions); and after the episode's end, or past its last step, none
+    (the state as it is, rows of zeros, which ``episode`` drops as inactive:
+    the step would leave the state unchanged and mark its row inactive).
+    """
     step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
     layout = episode_step.state_layout(variant[6])
     s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", INPUTS), ("p", PARAMETERS)))
-    state_next, row = step(s, u, p)
     name = step.name().replace("episode_step", "rows" if rows else "chunk")
-    live = ca.Function(f"{name}_live", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
+
+    def stepped(state, inputs, label):
+        state_next, row = step(state, inputs, p)
+        return ca.Function(f"{name}_{label}", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
+
+    live = stepped(s, u, "live")
+    coast = stepped(_fixed(s, layout.slice("acquired"), 1), _fixed(u, INPUTS.slice("frame"), 0), "coast")
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
-    skip = ca.Function.conditional(f"{name}_skip", [live], idle)  # index 0: live, else idle
+    select = ca.Function.conditional(f"{name}_select", [live, coast], idle)  # index 0: live, 1: coast, else idle
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
-    one = ca.Function(f"{name}_one", [S, U, P], skip.call([S[STATE.slice("done")], S, U, P]))
+    ended = ca.logic_or(S[STATE.slice("done")], U[INPUTS.slice("live")] == 0)
+    coasting = ca.logic_and(S[layout.slice("acquired")] == 1, U[INPUTS.slice("frame")] == 0)
+    index = ca.if_else(ended, 2, ca.if_else(coasting, 1, 0))
+    one = ca.Function(f"{name}_one", [S, U, P], select.call([index, S, U, P]))
     S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
     out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
     return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
                        ["state_next", "rows"][:len(outputs)])
+
+
+def _fixed(x, block, value):
+    """The symbols ``x`` with the entries of ``block`` (a slice) replaced by the constant ``value``."""
+    entries = ca.vertsplit(x)
+    for i in range(block.start, block.stop):
+        entries[i] = value
+    return ca.vertcat(*entries)
 
 
 @functools.cache
@@ -344,9 +370,14 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     """Whole episodes: ``chunks`` chunks (``mapaccum``) mapped over ``episodes``
     (``map``), called through preallocated buffers."""
     c = chunk(variant, rows, engine)
-    S0, U, P = ca.MX.sym("s", episode_step.state_layout(variant[6]).size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), \
-        ca.MX.sym("p", PARAMETERS.size)
-    out = c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
+    size = episode_step.state_layout(variant[6]).size
+    # a chunk that starts after the episode's end is not evaluated (its steps would all be idle)
+    s, u, p = ca.MX.sym("s", size), ca.MX.sym("u", INPUTS.size, CHUNK), ca.MX.sym("p", PARAMETERS.size)
+    idle = ca.Function("idle", [s, u, p], [s, ca.MX.zeros(ROW.size, CHUNK)] if rows else [s])
+    skip = ca.Function.conditional(f"{c.name()}_skip", [c], idle)  # index 0: the chunk, else idle
+    once = ca.Function(f"{c.name()}_once", [s, u, p], skip.call([s[STATE.slice("done")], s, u, p]))
+    S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), ca.MX.sym("p", PARAMETERS.size)
+    out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
     episode = ca.Function(f"episode_{chunks}", [S0, U, P], outputs)
     return _Buffered(episode.map(episodes) if episodes > 1 else episode)
