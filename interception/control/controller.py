@@ -363,16 +363,60 @@ def _vector(function, order=None, zero=None):
     outputs' common subexpressions are evaluated once (``casadi.cse``): the
     same operations on the same operands, so the same numbers, in a third of the
     instructions of the policy (whose turning goal repeats its straight one).
+
     ``zero``: the index of an input fixed at 0 (its entry of the vector is
-    ignored), for casadi to drop what that zero selects away."""
+    ignored), so that what that zero deselects (``if_else``) is not evaluated:
+    :func:`_at_zero`. The vector then has one entry more, at its end, which
+    must hold +0.0."""
     order = range(function.n_in()) if order is None else order
     x = ca.SX.sym("x", function.n_in())
     args = [None] * function.n_in()
     for j, i in enumerate(order):
         args[i] = x[j]
+    y = ca.vertcat(*function.call(args))
     if zero is not None:
-        args[zero] = 0
-    return ca.Function(f"{function.name()}_vector", [x], [ca.cse(ca.vertcat(*function.call(args)))])
+        plus_zero = ca.SX.sym("plus_zero")
+        y = _at_zero(ca.Function("full", [x], [y]), args[zero], x, plus_zero)
+        x = ca.vertcat(x, plus_zero)
+    return ca.Function(f"{function.name()}_vector", [x], [ca.cse(y)])
+
+
+def _at_zero(full, symbol, x, plus_zero):
+    """The outputs of the SXFunction ``full`` of ``x`` with the entry ``symbol``
+    of ``x`` at 0, to the last bit, without what that 0 deselects.
+
+    Re-evaluating ``full``'s instructions with a constant 0 lets casadi fold
+    ``omega_t == 0`` to 1 and drop ``if_else_zero(0, arc)``, but also
+    ``straight + 0`` to ``straight``, where IEEE arithmetic turns -0.0 into
+    +0.0 (a sign that atan2 reads). So an operand that folds to a zero, next
+    to one that does not, is the runtime zero ``plus_zero`` (or its negation)
+    instead: the operation is done as ``full`` does it."""
+    w = [None] * full.sz_w()
+    out = [None] * full.nnz_out(0)
+    index = [i for i in range(x.numel()) if ca.is_equal(x[i], symbol)][0]
+    for k in range(full.n_instructions()):
+        op, i, o = full.instruction_id(k), full.instruction_input(k), full.instruction_output(k)
+        if op == ca.OP_INPUT:
+            w[o[0]] = ca.SX(0.0) if i[1] == index else x[i[1]]
+        elif op == ca.OP_OUTPUT:
+            out[o[1]] = w[i[0]]
+        elif op == ca.OP_CONST:
+            w[o[0]] = ca.SX(full.instruction_constant(k))
+        elif len(i) == 1:
+            w[o[0]] = ca.SX.unary(op, w[i[0]])
+        else:
+            a, b = w[i[0]], w[i[1]]
+            if a.is_constant() != b.is_constant() and not (op == ca.OP_IF_ELSE_ZERO and a.is_constant()):
+                a, b = (_runtime(c, plus_zero) for c in (a, b))
+            w[o[0]] = ca.SX.binary(op, a, b)
+    return ca.vertcat(*out)
+
+
+def _runtime(c, plus_zero):
+    """A constant zero as the runtime zero of its sign (casadi folds operations on a constant 0)."""
+    if not (c.is_constant() and c.is_zero()):
+        return c
+    return plus_zero if math.copysign(1.0, float(c)) > 0 else -plus_zero
 
 
 class _Buffered:
@@ -391,8 +435,8 @@ class _Buffered:
         head = n - len(tail) - after
         free = (*range(head), *range(head + len(tail), n))
         vector = _compiled_vector(function, (*free, *range(head, head + len(tail))), zero, engine)
-        self._args, self._res = np.zeros(n), np.zeros(function.n_out())
-        self._args[len(free):] = tail
+        self._args, self._res = np.zeros(vector.nnz_in(0)), np.zeros(function.n_out())  # (+0.0 beyond the tail)
+        self._args[len(free):n] = tail
         self.pack = struct.Struct(f"={len(free)}d").pack_into
         self.bytes = memoryview(self._args).cast("B")
         self._buffer, self.evaluate = vector.buffer()
