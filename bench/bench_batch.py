@@ -28,13 +28,28 @@ episode) beside today's (numpy's generator functions called in C, one call per
 episode: interception.simulation.draws; the schedule's columns written once per buffer),
 in the same run.
 
+The engine as it was beside today's, in the same run (the line "the engine as
+it was" and the casadi evaluation "as it was", checked equal):
+it evaluated the whole step at every step until the episode's end, and every
+chunk; today a step without a frame, once the camera has locked on, is the
+step reduced to the filter's predict (1066 instructions against 1964 for the
+whole step; about seven steps in ten at 50 Hz with a 15 Hz camera), every
+step within the episode drops the test of its end (1767 with a frame), and
+the steps past the episode's last one and the chunks after its end are not
+evaluated (``batch.chunk_function``). Compiler flags measured on the chunk (chase, in
+one run): -O3, and -O2 with -fno-math-errno, were no faster than -O2 (0.82x),
+-O1 slower (0.75x); build.FLAGS stays -O2.
+
 These machines are shared and noisy: each figure is the best of a few repeats.
 """
 
 import argparse
+import contextlib
+import functools
 import os
 import time
 
+import casadi as ca
 import numpy as np
 
 from interception.simulation import simulation
@@ -92,6 +107,45 @@ def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False):
         batch._DRAWN.clear()  # nothing kept from an earlier run
         batch.run(tasks, engine, processes)
     return len(tasks) / best(go, repeat)
+
+
+@functools.cache
+def chunk_before(variant):
+    """The compiled chunk as it was: every step evaluates the whole step until the
+    episode's end (a frame or not), the steps past its last one too."""
+    step = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]))
+    layout = batch.episode_step.state_layout(variant[6])
+    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", batch.INPUTS), ("p", batch.PARAMETERS)))
+    name = step.name().replace("episode_step", "chunk_before")
+    live = ca.Function(f"{name}_live", [s, u, p], [step(s, u, p)[0]], {"cse": True})
+    skip = ca.Function.conditional(f"{name}_skip", [live], ca.Function(f"{name}_idle", [s, u, p], [s]))
+    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", batch.INPUTS.size), ca.MX.sym("p", batch.PARAMETERS.size)
+    one = ca.Function(f"{name}_one", [S, U, P], skip.call([S[batch.STATE.slice("done")], S, U, P]))
+    S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", batch.INPUTS.size, batch.CHUNK)
+    out = one.mapaccum(batch.CHUNK).call([S0, UU, ca.repmat(P, 1, batch.CHUNK)])
+    return build.compiled(ca.Function(name, [S0, UU, P], [out[0][:, -1]]), "compiled")
+
+
+@functools.lru_cache(maxsize=16)
+def rollout_before(variant, chunks, episodes, rows=False, engine="compiled"):
+    """batch.rollout as it was: every chunk evaluated, on :func:`chunk_before`."""
+    assert not rows and engine == "compiled"
+    c = chunk_before(variant)
+    S0, U, P = ca.MX.sym("s", batch.STATE.size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
+        ca.MX.sym("p", batch.PARAMETERS.size)
+    episode = ca.Function(f"episode_before_{chunks}", [S0, U, P], [c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])[0][:, -1]])
+    return batch._Buffered(episode.map(episodes) if episodes > 1 else episode)
+
+
+@contextlib.contextmanager
+def engine_before():
+    """batch.run on the rollout as it was, in this process."""
+    now = batch.rollout
+    batch.rollout = rollout_before
+    try:
+        yield
+    finally:
+        batch.rollout = now
 
 
 def per_frame_draws(seed, frames):
@@ -158,6 +212,11 @@ def breakdown(scenario, episodes=batch.BATCH, repeat=5):
     prepare_now()
     f()
     final = f.res[0].reshape(episodes, batch.STATE.size).copy()
+    g = rollout_before(key, chunks, episodes)
+    for a, b in zip(g.args, f.args):
+        a[:] = b
+    g()
+    assert np.array_equal(g.res[0].reshape(episodes, -1), final)  # the same numbers (== : a zero of either sign)
 
     def summary():
         for j, t in enumerate(tasks):
@@ -166,7 +225,8 @@ def breakdown(scenario, episodes=batch.BATCH, repeat=5):
     per = {"prepare inputs, before": best(prepare_before, repeat), "prepare inputs, now": best(prepare_now, repeat),
            "  the camera's draws, before": best(draws_before, repeat),
            "  the camera's draws, now": best(draws_now, repeat),
-           "casadi evaluation": best(f, repeat), "summary (metrics)": best(summary, repeat)}
+           "casadi evaluation": best(f, repeat), "casadi evaluation, as it was": best(g, repeat),
+           "summary (metrics)": best(summary, repeat)}
     return {k: 1e3 * v / episodes for k, v in per.items()}
 
 
@@ -197,6 +257,9 @@ def main(argv=None):
         if compiled:
             n = 512 if quick else 2048
             rates["batch, compiled"] = batch_rate(scenario, n, "compiled", 1, 2 if quick else 3)
+            if scenario.estimation.camera.latency == 0:
+                with engine_before():
+                    rates["  the engine as it was"] = batch_rate(scenario, n, "compiled", 1, 2 if quick else 3)
             rates["batch, compiled, 2 processes"] = batch_rate(scenario, 2 * n, "compiled", 2, 2 if quick else 3)
             if scenario.estimation.camera.latency == 0:
                 rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2,
@@ -211,6 +274,10 @@ def main(argv=None):
                 print(f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}")
             before = parts["prepare inputs, before"] + parts["casadi evaluation"] + parts["summary (metrics)"]
             now = parts["prepare inputs, now"] + parts["casadi evaluation"] + parts["summary (metrics)"]
+            print(f"    casadi evaluation, as it was / now: "
+                  f"{parts['casadi evaluation, as it was'] / parts['casadi evaluation']:.2f}x; "
+                  f"episode in one process, compiled, engine as it was / now: "
+                  f"{rates['batch, compiled'] / rates['  the engine as it was']:.2f}x")
             print(f"    inputs before / now: {parts['prepare inputs, before'] / parts['prepare inputs, now']:.1f}x; "
                   f"episode before / now: {before / now:.2f}x; casadi's share now {parts['casadi evaluation'] / now:.0%}")
     print("\ngoal: >= 2000 episodes/s through the batch engine on 2 cores for new seeds")

@@ -4,6 +4,11 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
 * the controller: ``InterceptionController.__call__`` as it is (one vector
   argument through casadi's FunctionBuffer), against the policy Function
   called with its scalar arguments as the call was before (plain call);
+  compiled, against the call as it was until the last change
+  (``ControllerBefore``: the full policy with its turning goal also for
+  omega_t = 0, no common subexpressions shared, numpy's indexed assignment of
+  the inputs), for a straight walker (omega_t = 0, the constant-velocity
+  filter's case) and a turning one, and in the loop step below;
 * the EKF: ``TargetEKF.predict`` + ``update`` (filterpy, the readable path),
   ``FastTargetEKF.predict`` + ``update`` (the same filter through the generated
   steps on casadi buffers), and its casadi step (``ekf_step.step_function``)
@@ -25,11 +30,13 @@ These machines are shared and noisy: each figure is the best of a few repeats;
 compare the ratios.
 """
 
+import math
 import pathlib
 import shutil
 import subprocess
 import tempfile
 
+import casadi as ca
 import numpy as np
 from timing import best
 
@@ -37,6 +44,8 @@ from interception.estimation import ekf_step
 from interception import ControllerConfig, InterceptionController, build
 from interception.estimation.ekf import FastTargetEKF, FilterConfig, TargetEKF, TrackMemory
 from interception.export import c
+from interception.control.controller import MAX_POSITION, MAX_SPEED, MAX_TURN_RATE, NO_BEARING, Command
+from interception.control.policy import MODES
 
 
 class FastTargetEKFBefore(FastTargetEKF):
@@ -48,6 +57,46 @@ class FastTargetEKFBefore(FastTargetEKF):
     confirmed_bearing = TrackMemory.confirmed_bearing
     sigma_pos = TargetEKF.sigma_pos
     _move_confirmed = TrackMemory._move_confirmed
+
+class ControllerBefore:
+    """InterceptionController.__call__ as it was: the full policy (its turning goal
+    evaluated for omega_t = 0 too) without common subexpressions shared, its
+    inputs written by numpy's indexed assignment, the Command built by keyword."""
+
+    def __init__(self, config, engine):
+        self.controller = InterceptionController(config)
+        function = self.controller._function
+        x = ca.SX.sym("x", function.n_in())
+        vector = build.compiled(ca.Function(f"{function.name()}_vector_before", [x],
+                                            [ca.vertcat(*function.call(ca.vertsplit(x)))]), engine)
+        n, tail, after = function.n_in(), self.controller.parameters, 2
+        self._args, self._res = np.zeros(n), np.zeros(function.n_out())
+        head = n - len(tail) - after
+        self._args[head:head + len(tail)] = tail
+        self._free = np.r_[0:head, head + len(tail):n]
+        self._buffer, self._evaluate = vector.buffer()
+        self._buffer.set_arg(0, memoryview(self._args))
+        self._buffer.set_res(0, memoryview(self._res))
+        self._last, self._stopped = (0.0, 0.0), False
+
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
+                 reacquire_bearing=NO_BEARING, omega_t=0.0):
+        x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
+             float(reacquire_bearing), float(omega_t))
+        if not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
+                and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
+                and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
+            raise ValueError("out of range")
+        last = self._last
+        self._args[self._free] = (x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
+                                  float(bool(track_confirmed)), x[5], x[6], x[7])
+        self._evaluate()
+        out = self._res.tolist()
+        cmd = Command(out[0], out[1], MODES[int(out[2])], *out[3:])
+        self._last = (cmd.v, cmd.omega)
+        self._stopped = cmd.mode == "stop"
+        return cmd
+
 
 TIMER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -158,6 +207,13 @@ def main():
     engine = "compiled" if build.compiler() else "vm"
     compiled = InterceptionController(ControllerConfig(), engine=engine)
     assert np.allclose(compiled._fast(*head, *after), controller._fast(*head, *after), rtol=0, atol=1e-12)
+    compiled_before = ControllerBefore(ControllerConfig(), engine)
+    for omega_t in (0.0, 0.3, -0.0):  # the same numbers, to the last bit
+        for _ in range(3):
+            assert compiled(-6.0, -0.0, 0.0, -1.2, omega_t=omega_t) == compiled_before(-6.0, -0.0, 0.0, -1.2,
+                                                                                       omega_t=omega_t)
+    compiled.reset()
+    compiled_before = ControllerBefore(ControllerConfig(), engine)
     before, now = FastTargetEKFBefore(FilterConfig()), FastTargetEKF(FilterConfig(), engine)
     for f in (before, now):
         f.restore(start)
@@ -209,6 +265,14 @@ def main():
                                                             repeat=7, number=2000)),
         (f"controller: InterceptionController call, {engine}", best(lambda: compiled(6.0, 3.0, 0.0, -1.2),
                                                                     repeat=7, number=2000)),
+        (f"controller: the call as it was, {engine}", best(lambda: compiled_before(6.0, 3.0, 0.0, -1.2),
+                                                            repeat=7, number=2000)),
+        (f"controller: call, {engine}, turning (omega_t 0.3)",
+         best(lambda: compiled(6.0, 3.0, 0.0, -1.2, omega_t=0.3), repeat=7, number=2000)),
+        (f"controller: as it was, {engine}, turning",
+         best(lambda: compiled_before(6.0, 3.0, 0.0, -1.2, omega_t=0.3), repeat=7, number=2000)),
+        ("loop step: controller + FastTargetEKF, the call as it was",
+         best(loop_step(FastTargetEKF(FilterConfig(), engine), compiled_before), repeat=7, number=2000)),
         ("EKF: FastTargetEKF predict + update + track, before", best(track_step(FastTargetEKFBefore), repeat=7,
                                                                      number=2000)),
         ("EKF: FastTargetEKF predict + update + track, now", best(track_step(FastTargetEKF, engine), repeat=7,
@@ -236,6 +300,12 @@ def main():
           f"{times['loop step: controller + FastTargetEKF, before'] / loop_now:.1f}x")
     print(f"controller, virtual machine / {engine}:      "
           f"{times['controller: InterceptionController call'] / times[f'controller: InterceptionController call, {engine}']:.1f}x")
+    call = f"controller: InterceptionController call, {engine}"
+    print(f"controller call ({engine}), as it was / now: "
+          f"{times[f'controller: the call as it was, {engine}'] / times[call]:.1f}x; turning: "
+          f"{times[f'controller: as it was, {engine}, turning'] / times[f'controller: call, {engine}, turning (omega_t 0.3)']:.1f}x")
+    print(f"loop step, the call as it was / now:        "
+          f"{times['loop step: controller + FastTargetEKF, the call as it was'] / loop_now:.1f}x")
     print(f"EKF + track, before / now:                  "
           f"{times['EKF: FastTargetEKF predict + update + track, before'] / times['EKF: FastTargetEKF predict + update + track, now']:.1f}x")
     if seconds is not None:

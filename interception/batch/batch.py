@@ -324,7 +324,11 @@ def chunk_function(variant, rows=False):
     filter's predict (no detection, no update: two fifths fewer
     instructions); and after the episode's end, or past its last step, none
     (the state as it is, rows of zeros, which ``episode`` drops as inactive:
-    the step would leave the state unchanged and mark its row inactive).
+    the step would leave the state unchanged and mark its row inactive). The
+    two steps are evaluated with ``done`` 0 and ``live`` 1 fixed, the values
+    they are selected for, so that casadi drops the step's own test of them.
+    Each is the step evaluated at the same values (a zero's sign aside, which
+    casadi's folding of ``x + 0`` keeps).
     """
     step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
     layout = episode_step.state_layout(variant[6])
@@ -335,12 +339,14 @@ def chunk_function(variant, rows=False):
         state_next, row = step(state, inputs, p)
         return ca.Function(f"{name}_{label}", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
 
-    live = stepped(s, u, "live")
-    coast = stepped(_fixed(s, layout.slice("acquired"), 1), _fixed(u, INPUTS.slice("frame"), 0), "coast")
+    # both are evaluated only within the episode: done 0 and live 1, which drops the step's test of them
+    s_on, u_on = _fixed(s, STATE.slice("done"), 0), _fixed(u, INPUTS.slice("live"), 1)
+    live = stepped(s_on, u_on, "live")
+    coast = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
     select = ca.Function.conditional(f"{name}_select", [live, coast], idle)  # index 0: live, 1: coast, else idle
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
-    ended = ca.logic_or(S[STATE.slice("done")], U[INPUTS.slice("live")] == 0)
+    ended = ca.logic_not(ca.logic_and(S[STATE.slice("done")] == 0, U[INPUTS.slice("live")] == 1))
     coasting = ca.logic_and(S[layout.slice("acquired")] == 1, U[INPUTS.slice("frame")] == 0)
     index = ca.if_else(ended, 2, ca.if_else(coasting, 1, 0))
     one = ca.Function(f"{name}_one", [S, U, P], select.call([index, S, U, P]))
