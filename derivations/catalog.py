@@ -396,3 +396,21 @@ SPECS = SPECS + (
 )
 
 BY_NAME = {s.name: s for s in SPECS}
+
+# ---------------------------------------------------------------- a turn that fades
+from . import fading  # noqa: E402  (appended)
+
+SPECS = SPECS + (
+    Spec("fade_predict", "(8) along a fading turn",
+         "The stand-off point s (fixed in the person's walking frame) and the person after the horizon tau, "
+         "for a turn rate omega_t exp(-lambda_turn u) that fades: the point's position and velocity and the "
+         "person's velocity, in the current F_R (an 8-point Gauss-Legendre rule for the position; eq. 8 "
+         "exactly at omega_t = 0).",
+         RELATIVE + (TURN_STATE[4], _p("lambda_turn", fading.fade_rate, "1/s", "the rate at which the turn fades"),
+                     _p("s1", fading.s1, "m"), _p("s2", fading.s2, "m"), _p("tau", tau, "s")),
+         (_p("ps1", fading.standoff_position[0], "m"), _p("ps2", fading.standoff_position[1], "m"),
+          _p("us1", fading.standoff_velocity[0], "m/s"), _p("us2", fading.standoff_velocity[1], "m/s"),
+          _p("vs1", fading.predicted_velocity[0], "m/s"), _p("vs2", fading.predicted_velocity[1], "m/s"))),
+)
+
+BY_NAME = {s.name: s for s in SPECS}

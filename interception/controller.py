@@ -77,6 +77,10 @@ _LAW_INPUTS = ("e", "alpha", "theta_e", "sigma", "vt_norm", "k1", "k2")
 _LAW_BOUNDS = {"e": (0.0, False), "vt_norm": (0.0, False), "k1": (0.0, True), "k2": (0.0, True)}
 
 
+#: The fastest fading of a predicted turn, 1/s: a turn gone within 0.1 s (faster is a straight walker).
+MAX_TURN_FADE = 10.0
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Parameters of :class:`InterceptionController`, checked on construction.
@@ -136,6 +140,9 @@ class ControllerConfig:
     #: the nominal interval between detections, which the estimate's error covers, s
     #: (one to two frames of the default 15 Hz camera)
     unseen_after: float = 0.1
+    #: the rate at which a person's turn is predicted to fade, 1/s: the goal is predicted with
+    #: the turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
+    turn_fade: float = 0.0
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -171,6 +178,7 @@ class ControllerConfig:
         check.choice("allow_reverse", self.allow_reverse, (True, False))
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
+        check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
 
     @property
     def tau(self):
@@ -255,7 +263,7 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
-                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after]
+                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.turn_fade]
         self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN))
 
     @property

@@ -17,7 +17,7 @@ from . import turning
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit",
-              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after")
+              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after", "turn_fade")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
@@ -186,7 +186,8 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         sigma = ca.if_else(slow, sigma0, sigma)
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
-            "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
+            "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt,
+            "s1": s1, "s2": s2}
 
 
 def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go"):
@@ -204,25 +205,45 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     """
     xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
     sigma_now = straight["sigma_now"]
-    if goal == "stand-off":
+    continuous = horizon == "continuous"
+    if continuous:  # the straight goal's (blended) stand-off point: continuous as omega_t -> 0
+        s1, s2 = straight["s1"], straight["s2"]
+    elif goal == "stand-off":
         s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
     else:
         s1, s2 = xi1, xi2
     u1, u2 = G.turn_standoff_velocity(xi1, xi2, vtx, vty, omega_t, s1, s2)
+    fade = x["turn_fade"]
     if horizon in ("time-to-go", "continuous"):
-        tau = turning.arc_time_to_go()(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"])
+        # where no meeting exists within tau_max: tau_max, or (continuous) the least-lag time
+        arc = turning.arc_goal_horizon() if continuous else turning.arc_time_to_go()
+        spiral = turning.fade_goal_horizon() if continuous else turning.fade_time_to_go()
+        tau_arc = arc(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"])
+        tau_fade = spiral(xi1, xi2, vtx, vty, omega_t, fade, s1, s2, x["v_plan"], x["tau_max"])
+        tau = ca.if_else(fade > 0, tau_fade, tau_arc)
     else:
         tau = x["tau"]
     xs1, xs2, _, _ = G.turn_predict(s1, s2, u1, u2, omega_t, tau)
     _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
+    # a turn that fades at turn_fade (1/s): the stand-off point and the person along the spiral
+    f1, f2, _, _, g1, g2 = G.fade_predict(xi1, xi2, vtx, vty, omega_t, fade, s1, s2, tau)
+    fading = fade > 0
+    xs1, xs2 = ca.if_else(fading, f1, xs1), ca.if_else(fading, f2, xs2)
+    w1, w2 = ca.if_else(fading, g1, w1), ca.if_else(fading, g2, w2)
 
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
     e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
-    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-    slow = vt < x["v_walk_min"]
-    alpha = ca.if_else(slow, alpha0, alpha)
-    theta_e = ca.if_else(slow, theta_e0, theta_e)
-    sigma = ca.if_else(slow, sigma0, sigma)
+    if continuous:  # the slow-walker blend, as predicted_goal's, with the walking direction there
+        weight = G.walking_weight(vtx, vty, x["v_walk_min"])
+        _, sight, _, sigma_walk, _ = G.error_coordinates(xs1, xs2, w1, w2, x["beta"])  # sight: the goal's bearing
+        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, weight, 0)[2]
+        _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+    else:
+        _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+        slow = vt < x["v_walk_min"]
+        alpha = ca.if_else(slow, alpha0, alpha)
+        theta_e = ca.if_else(slow, theta_e0, theta_e)
+        sigma = ca.if_else(slow, sigma0, sigma)
     arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
            "vt": vt}
     straight_walker = omega_t == 0

@@ -99,10 +99,37 @@ def arc_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
     names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "v_max", "tau_max"]
     xi1, xi2, v1, v2, w, v_max, tau_max = (ca.SX.sym(n) for n in names)
     L = ca.sqrt(v1 ** 2 + v2 ** 2) + v_max
+    tau = _first_meeting(lambda tau_: G.turn_predict(xi1, xi2, v1, v2, w, tau_), v_max, tau_max, L,
+                         safe_steps, newton_steps)
+    return ca.Function("arc_time_to_go", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
+
+
+@functools.cache
+def fade_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
+    """The time to go to a point fixed in the walking frame of a person whose turn fades.
+
+    ``(xi1, xi2, vtx_R, vty_R, omega_t, lambda_turn, s1, s2, v_max, tau_max) -> tau``:
+    as :func:`arc_time_to_go`, for the stand-off point s of a person at xi
+    turning at omega_t exp(-lambda_turn u) (the generated ``fade_predict``).
+    The point's speed is at most |v_t^R| + |omega_t| |s - xi|, which bounds
+    the rate of the gap. With omega_t = 0 it is the time to go of eq. (8).
+    """
+    names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "lambda_turn", "s1", "s2", "v_max", "tau_max"]
+    xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max = (ca.SX.sym(n) for n in names)
+    L = ca.sqrt(v1 ** 2 + v2 ** 2) + ca.fabs(w) * ca.sqrt((s1 - xi1) ** 2 + (s2 - xi2) ** 2) + v_max
+    tau = _first_meeting(lambda tau_: G.fade_predict(xi1, xi2, v1, v2, w, lam, s1, s2, tau_)[:4], v_max, tau_max,
+                         L, safe_steps, newton_steps)
+    return ca.Function("fade_time_to_go", [xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max], [tau], names, ["tau"])
+
+
+def _first_meeting(point, v_max, tau_max, L, safe_steps, newton_steps):
+    """The first tau in [0, tau_max] with |p(tau)| = v_max tau, on casadi symbols:
+    ``point(tau)`` gives (p1, p2, u1, u2), the point and its velocity; ``L`` bounds
+    the rate of the gap (see :func:`arc_time_to_go`)."""
 
     def gap(tau_):
         """(g, dg/dtau) at tau."""
-        p1, p2, u1, u2 = G.turn_predict(xi1, xi2, v1, v2, w, tau_)
+        p1, p2, u1, u2 = point(tau_)
         norm = ca.sqrt(ca.fmax(p1 ** 2 + p2 ** 2, 1e-300))
         return norm - v_max * tau_, (p1 * u1 + p2 * u2) / norm - v_max
 
@@ -114,4 +141,73 @@ def arc_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
         else:  # also back, if a step went past the root
             step = g / ca.fmax(-dg, L / NEWTON_CAP)
         tau = ca.fmin(ca.fmax(tau + step, 0), tau_max)
-    return ca.Function("arc_time_to_go", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
+    return tau
+
+
+#: Newton steps of the least-lag time in :func:`arc_goal_horizon` and :func:`fade_goal_horizon`.
+LAG_STEPS = 8
+#: A meeting is found where the gap at the time to go is below this, m.
+MET = 1e-6
+
+
+def _least_lag(point, v_max, tau_max, steps=LAG_STEPS):
+    """The horizon at which the robot falls least behind per unit time, on casadi symbols.
+
+    The stationary point of f(tau) / tau, f = |p(tau)|^2 - (v_max tau)^2 (the
+    criterion of ``derivations/prediction.py``'s ``least_lag_time``): the
+    root of k(tau) = 2 tau p.p' - |p|^2 - (v_max tau)^2, which for a point
+    moving straight at u is (|u|^2 - v_max^2) tau^2 - |p(0)|^2 and gives
+    sqrt(a0 / a2). From that closed form for the point's present velocity,
+    ``steps`` Newton steps on k (k' by casadi's differentiation of the graph),
+    each kept in [0, tau_max]. Returns (tau, f(tau) / tau)."""
+    t = ca.SX.sym("t")
+    p1, p2, u1, u2 = point(t)
+    k = 2 * t * (p1 * u1 + p2 * u2) - p1 ** 2 - p2 ** 2 - (v_max * t) ** 2
+    dk = ca.jacobian(k, t)
+    lag = (p1 ** 2 + p2 ** 2) / ca.fmax(t, 1e-9) - v_max ** 2 * t
+    q1, q2, w1, w2 = point(ca.SX(0))
+    a2 = w1 ** 2 + w2 ** 2 - v_max ** 2
+    tau = ca.fmin(ca.sqrt((q1 ** 2 + q2 ** 2) / ca.fmax(a2, (q1 ** 2 + q2 ** 2) / tau_max ** 2 + 1e-12)), tau_max)
+    for _ in range(steps):
+        kk, dd = ca.substitute([k, dk], [t], [tau])
+        # k' = 2 tau (|p'|^2 + p.p'' - v_max^2) > 0 near the minimum; elsewhere stay put
+        step = ca.if_else(dd > 0, -kk / ca.fmax(dd, 1e-12), 0)
+        tau = ca.fmin(ca.fmax(tau + step, 1e-3 * tau_max), tau_max)
+    return tau, ca.substitute(lag, t, tau)
+
+
+def _goal_time(point, v_max, tau_max, L):
+    """The continuous horizon over a turn: the first meeting where there is one
+    within tau_max, else the least-lag time (tau_max where the lag's minimum is
+    <= 0, the meeting lying beyond tau_max). On the boundary, where the meeting
+    is a double root, the two agree: the double root is the lag's minimum, 0."""
+    met_at = _first_meeting(point, v_max, tau_max, L, SAFE_STEPS, NEWTON_STEPS)
+    p1, p2, _, _ = point(met_at)
+    met = ca.sqrt(p1 ** 2 + p2 ** 2) - v_max * met_at <= MET
+    lag_at, lag = _least_lag(point, v_max, tau_max)
+    return ca.if_else(met, met_at, ca.if_else(lag <= 0, tau_max, lag_at))
+
+
+@functools.cache
+def arc_goal_horizon():
+    """The continuous horizon over an arc: :func:`arc_time_to_go`'s arguments and
+    result where a meeting exists within tau_max, else the least-lag time
+    (:func:`_least_lag`); with omega_t = 0 the generated ``goal_horizon``."""
+    names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "v_max", "tau_max"]
+    xi1, xi2, v1, v2, w, v_max, tau_max = (ca.SX.sym(n) for n in names)
+    L = ca.sqrt(v1 ** 2 + v2 ** 2) + v_max
+    tau = _goal_time(lambda tau_: G.turn_predict(xi1, xi2, v1, v2, w, tau_), v_max, tau_max, L)
+    return ca.Function("arc_goal_horizon", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
+
+
+@functools.cache
+def fade_goal_horizon():
+    """The continuous horizon to the stand-off point of a person whose turn fades:
+    :func:`fade_time_to_go`'s arguments, the first meeting where there is one
+    within tau_max, else the least-lag time (:func:`_least_lag`)."""
+    names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "lambda_turn", "s1", "s2", "v_max", "tau_max"]
+    xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max = (ca.SX.sym(n) for n in names)
+    L = ca.sqrt(v1 ** 2 + v2 ** 2) + ca.fabs(w) * ca.sqrt((s1 - xi1) ** 2 + (s2 - xi2) ** 2) + v_max
+    tau = _goal_time(lambda tau_: G.fade_predict(xi1, xi2, v1, v2, w, lam, s1, s2, tau_)[:4], v_max, tau_max, L)
+    return ca.Function("fade_goal_horizon", [xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max], [tau], names,
+                       ["tau"])

@@ -1,0 +1,249 @@
+"""A turn that fades: the derivation, the generated prediction against
+independent computations, the time to go and the continuous horizon over a
+turn, and the goal in the policy and the closed loop.
+
+``fade_predict`` is also compared with its sympy expression in
+``test_generated.py`` (every catalog entry is).
+"""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+from derivations import fading as fd
+from derivations.symbols import tau
+from interception import generated as G
+from interception import turning as tn
+from interception.controller import ControllerConfig
+
+RNG = np.random.default_rng(21)
+
+
+def _fade(*args):
+    return np.array([float(o) for o in G.fade_predict(*args)])
+
+
+# ---------------------------------------------------------------- derivation
+def test_fade_is_the_mean_of_the_decay_and_its_derivative():
+    z = sp.Symbol("z", positive=True)
+    closed = (1 - sp.exp(-z)) / z
+    assert fd.fade(z).closed_form() == closed
+    assert sp.simplify(sp.diff(fd.fade(z), z).subs(fd.fade(z), closed) - sp.diff(closed, z)) == 0
+    assert sp.limit(closed, z, 0) == 1 and fd.fade(sp.S.Zero) == 1
+
+
+def test_heading_change_integrates_the_fading_turn_rate():
+    u = sp.Symbol("u", nonnegative=True)
+    phi = fd.heading_change(tau).replace(fd.fade, lambda z: (1 - sp.exp(-z)) / z)
+    assert sp.simplify(sp.diff(phi, tau) - fd.turn_rate_after) == 0
+    lam = sp.Symbol("lam", positive=True)  # lambda = 0 is F(0) = 1, the coordinated turn's omega_t tau
+    total = sp.integrate(fd.turn_rate_after.subs({tau: u, fd.fade_rate: lam}), (u, 0, tau))
+    assert sp.simplify(total - phi.subs(fd.fade_rate, lam)) == 0
+    assert fd.heading_change(tau).subs(fd.fade_rate, 0) == fd.omega_t * tau
+
+
+@pytest.mark.parametrize("z", [0.0, 1e-12, 1e-5, 0.005, 0.0099, 0.0101, 0.3, 5.0, 80.0])
+def test_fade_generated_near_and_far_from_zero(z):
+    """The generated prediction's fading turn against mpmath: a person at the origin, unit speed,
+    omega_t = 1, lambda tau = z (the quadrature's nodes sample F near and far from 0)."""
+    h = 2.0
+    lam = z / h
+    with mpmath.workdps(40):
+        def heading(u):
+            return u if lam == 0 else (1 - mpmath.exp(-lam * u)) / lam
+        exact = mpmath.cos(heading(h)), mpmath.sin(heading(h))
+    got = _fade(0, 0, 1, 0, 1.0, lam, 0, 0, h)
+    np.testing.assert_allclose(got[4:], [float(q) for q in exact], rtol=0, atol=1e-15)
+
+
+# ---------------------------------------------------------------- the prediction
+def test_without_turn_the_person_is_eq8_exactly():
+    """omega_t = 0: the person's predicted position is predict_goal's, bit for bit, for any fade."""
+    for _ in range(200):
+        xi, v = RNG.uniform(-10, 10, 2), RNG.uniform(-2, 2, 2)
+        lam, h = RNG.choice([0.0, RNG.uniform(0, 5)]), RNG.uniform(0, 10)
+        got = _fade(*xi, *v, 0.0, lam, *xi, h)
+        assert got[0] == float(G.predict_goal(*xi, *v, h)[0]) and got[1] == float(G.predict_goal(*xi, *v, h)[1])
+        np.testing.assert_array_equal(got[2:4], v)
+        np.testing.assert_array_equal(got[4:], v)
+        s = xi + RNG.uniform(-1, 1, 2)  # a stand-off point moves with the person
+        np.testing.assert_allclose(_fade(*xi, *v, 0.0, lam, *s, h)[:2], [float(o) for o in G.predict_goal(*s, *v, h)],
+                                   rtol=0, atol=1e-12)
+
+
+def test_without_fade_it_is_the_coordinated_turn():
+    """lambda = 0: the arc of turn_predict, to the 8-point rule's accuracy (turns up to 3 rad)."""
+    worst = 0.0
+    for _ in range(300):
+        xi, v = RNG.uniform(-10, 10, 2), RNG.uniform(-2, 2, 2)
+        h = RNG.uniform(0, 10)
+        w = RNG.uniform(-3, 3) / max(h, 1e-9)
+        got = _fade(*xi, *v, w, 0.0, *xi, h)
+        arc = np.array([float(o) for o in G.turn_predict(*xi, *v, w, h)])
+        np.testing.assert_allclose(got[4:], arc[2:], rtol=0, atol=1e-14)
+        worst = max(worst, np.max(np.abs(got[:2] - arc[:2])))
+    assert worst < 1e-9
+
+
+#: The 8-point rule's error in the position, m, against mpmath's adaptive quadrature, by the
+#: longest horizon (s): (the largest |omega_t|, rad/s; the bound). Measured: 1.2e-7 m at most up
+#: to 4 s at 1 rad/s (lambda <= 2 1/s); 2.5e-4 m up to 10 s at 1.5 rad/s, turns of up to 15 rad:
+#: far below what the goal needs.
+QUADRATURE = {4.0: (1.0, 1e-6), 10.0: (1.5, 1e-3)}
+
+
+@pytest.mark.parametrize("longest", sorted(QUADRATURE))
+def test_position_is_the_integral_of_the_velocity(longest):
+    """Against mpmath's adaptive quadrature of R(phi(u)) v_t^R, up to the horizon ``longest``."""
+    rate, bound = QUADRATURE[longest]
+    for _ in range(40):
+        xi, v = RNG.uniform(-5, 5, 2), RNG.uniform(-1, 1, 2)
+        w, lam, h = RNG.uniform(-rate, rate), RNG.uniform(0, 2), RNG.uniform(0, longest)
+        with mpmath.workdps(30):
+            def phi(u):
+                return w * u if lam == 0 else w * (1 - mpmath.exp(-lam * u)) / lam
+
+            p = [xi[0] + mpmath.quad(lambda u: mpmath.cos(phi(u)) * v[0] - mpmath.sin(phi(u)) * v[1], [0, h]),
+                 xi[1] + mpmath.quad(lambda u: mpmath.sin(phi(u)) * v[0] + mpmath.cos(phi(u)) * v[1], [0, h])]
+        np.testing.assert_allclose(_fade(*xi, *v, w, lam, *xi, h)[:2], [float(q) for q in p], rtol=0,
+                                   atol=bound)
+
+
+def test_standoff_point_turns_with_the_person():
+    """The stand-off point keeps its offset in the walking frame, and its velocity is the
+    derivative of its position (central differences)."""
+    for _ in range(100):
+        xi, v = RNG.uniform(-5, 5, 2), RNG.uniform(-1.5, 1.5, 2)
+        s = xi + RNG.uniform(-1.5, 1.5, 2)
+        w, lam, h = RNG.uniform(-1, 1), RNG.uniform(0, 2), RNG.uniform(0.01, 6)
+        got = _fade(*xi, *v, w, lam, *s, h)
+        person = _fade(*xi, *v, w, lam, *xi, h)
+        phi = w * h * (1.0 if lam == 0 else -math.expm1(-lam * h) / (lam * h))
+        R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+        np.testing.assert_allclose(got[:2] - person[:2], R @ (s - xi), atol=1e-12)
+        np.testing.assert_allclose(got[4:], R @ v, atol=1e-12)
+        d = 1e-5
+        rate = (_fade(*xi, *v, w, lam, *s, h + d)[:2] - _fade(*xi, *v, w, lam, *s, h - d)[:2]) / (2 * d)
+        # (the exact velocity against the rule's position differentiated: the rate of its error, 1.5e-6 m/s)
+        np.testing.assert_allclose(got[2:4], rate, atol=1e-5)
+
+
+def test_the_turn_ends_at_omega_over_lambda():
+    """Long after, the person walks straight on, turned by omega_t / lambda in all."""
+    w, lam = 0.8, 0.5
+    got = _fade(3, 1, 1.0, 0.0, w, lam, 3, 1, 60.0)
+    np.testing.assert_allclose(got[4:], [math.cos(w / lam), math.sin(w / lam)], atol=1e-12)
+
+
+# ---------------------------------------------------------------- time to go and the continuous horizon
+FADE_TTG, FADE_GOAL, ARC_GOAL = tn.fade_time_to_go(), tn.fade_goal_horizon(), tn.arc_goal_horizon()
+
+
+def _scene(rng):
+    return rng.uniform(-10, 10, 2), rng.uniform(-1.5, 1.5, 2), rng.uniform(0.3, 1.5)
+
+
+def test_without_turn_the_horizons_are_the_closed_forms():
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        xi, u, vm = _scene(rng)
+        lam = rng.uniform(0, 3)
+        assert abs(float(FADE_TTG(*xi, *u, 0.0, lam, *xi, vm, 10.0)) - float(G.time_to_go(*xi, *u, vm, 10.0))) < 1e-5
+        closed = float(G.goal_horizon(*xi, *u, vm, 10.0))
+        assert abs(float(FADE_GOAL(*xi, *u, 0.0, lam, *xi, vm, 10.0)) - closed) < 1e-6
+        assert abs(float(ARC_GOAL(*xi, *u, 0.0, vm, 10.0)) - closed) < 1e-6
+
+
+def test_fade_time_to_go_is_the_first_meeting():
+    """Against a dense scan (5e-4 s) of the gap |p(tau)| - v_max tau for the first meeting."""
+    grid = np.linspace(0.0, 10.0, 20001)
+    mapped = G.fade_predict.map(grid.size)
+    rng = np.random.default_rng(4)
+    for _ in range(150):
+        xi, u, vm = _scene(rng)
+        s = xi + rng.uniform(-1, 1, 2)
+        w, lam = rng.uniform(-1.5, 1.5), rng.uniform(0, 2)
+        got = float(FADE_TTG(*xi, *u, w, lam, *s, vm, 10.0))
+        out = np.array(mapped(*(np.full(grid.size, q) for q in (*xi, *u, w, lam, *s)), grid))
+        gap = np.hypot(out[0], out[1]) - vm * grid
+        first = grid[np.argmax(gap <= 0)] if (gap <= 0).any() else 10.0
+        assert got == pytest.approx(first, abs=5e-4 + 1e-9)
+
+
+def test_continuous_horizon_has_no_leap_where_the_meeting_vanishes():
+    """A person faster than the robot whose turn fades, moved across the set where a meeting
+    exists: the time to go leaps to tau_max, the continuous horizon moves on in small steps."""
+    v, w, lam, vm = np.array([-0.3, 1.3]), 0.4, 0.8, 0.8
+    xs = np.linspace(2.0, 8.0, 3001)
+    ttg = np.array([float(FADE_TTG(x, 1.0, *v, w, lam, x, 1.0, vm, 10.0)) for x in xs])
+    goal = np.array([float(FADE_GOAL(x, 1.0, *v, w, lam, x, 1.0, vm, 10.0)) for x in xs])
+    assert np.max(np.abs(np.diff(ttg))) > 5.0  # the leap (the scene does cross the boundary)
+    assert (ttg < 10).any() and (ttg == 10).any()
+    assert np.max(np.abs(np.diff(goal))) < 0.05  # the step of x is 2 mm
+    met = ttg < 10.0
+    np.testing.assert_allclose(goal[met], ttg[met], atol=1e-9)  # the meeting time wherever it exists
+
+
+@pytest.mark.parametrize("args", [(0, 0, 0, 0, 0, 0, 0, 0, 1, 10), (0, 0, 1.3, 0, 0.5, 0.3, 0, 0, 0.8, 10),
+                                  (5, 0, 0, 0, 3, 10, 4, 0, 1, 10), (5, 0, 1e-300, 0, 1e-300, 0, 5, 0, 1e-9, 1e-9),
+                                  (50, -50, 3, 3, -5, 1e-3, 49, -50, 1e-3, 1e3)])
+def test_horizons_are_finite_and_bounded(args):
+    for f in (FADE_TTG, FADE_GOAL):
+        got = float(f(*args))
+        assert math.isfinite(got) and 0.0 <= got <= args[-1]
+
+
+# ---------------------------------------------------------------- the policy and the closed loop
+def test_turn_fade_out_of_range():
+    for bad in (-0.1, 10.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"turn_fade must be a finite number >= 0 and <= 10"):
+            ControllerConfig(turn_fade=bad)
+
+
+@pytest.mark.parametrize("horizon", ["time-to-go", "continuous"])
+def test_policy_without_turn_is_the_straight_goal_for_any_fade(horizon):
+    """omega_t = 0: the fading turn's goal and command are eq. (8)'s, bit for bit."""
+    from interception.controller import InterceptionController
+
+    rng = np.random.default_rng(8)
+    for _ in range(30):
+        xi = [*rng.uniform(-8, 8, 2), *rng.uniform(-1.5, 1.5, 2)]
+        a = InterceptionController(ControllerConfig(horizon_mode=horizon))(*xi)
+        b = InterceptionController(ControllerConfig(horizon_mode=horizon, turn_fade=0.7))(*xi, omega_t=0.0)
+        assert a == b
+
+
+def test_continuous_goal_is_continuous_in_the_turn_rate():
+    """With the continuous horizon the goal of a turning person tends to eq. (8)'s as omega_t -> 0
+    (the straight goal's blended stand-off point and the least-lag time), with and without a fade."""
+    from interception.controller import InterceptionController
+
+    rng = np.random.default_rng(9)
+    for fade in (0.0, 0.6):
+        ctrl = InterceptionController(ControllerConfig(horizon_mode="continuous", turn_fade=fade))
+        for _ in range(40):
+            xi = [*rng.uniform(2, 8, 1), *rng.uniform(-6, 6, 1), *rng.uniform(-1.6, 1.6, 2)]
+            a, b = ctrl(*xi), ctrl(*xi, omega_t=1e-7)
+            goal = [c.e * np.array([np.cos(c.alpha), np.sin(c.alpha)]) for c in (a, b)]
+            assert np.hypot(*(goal[0] - goal[1])) < 1e-4
+            assert abs(a.horizon - b.horizon) < 1e-4
+
+
+def test_a_fading_turn_still_catches_the_circle_walker():
+    """Table I's circle walker with exact sensing and its true turn rate: a slowly fading
+    turn (lambda = 0.05 1/s) with the continuous horizon arrives from the specified angle to
+    within 2 degrees, with no leap of the goal, and never closer than d_stop while moving."""
+    from interception import metrics, scenarios, simulation
+    from test_turning import _KnownTurn
+
+    s = scenarios.get("circle")
+    rate = s.walker.turn * s.walker.speed / s.walker.radius
+    config = s.controller.replace(horizon_mode="continuous", turn_fade=0.05)
+    ep = simulation.simulate(s, config, sensing=_KnownTurn(rate))
+    m = ep.metrics
+    assert m["arrived"] and abs(m["approach_angle_error_deg"]) < 2.0
+    assert metrics.max_goal_step(ep) < 0.5
+    assert m["min_distance_robot_moving_m"] > config.d_stop
