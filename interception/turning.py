@@ -178,14 +178,16 @@ def _least_lag(point, v_max, tau_max, steps=LAG_STEPS):
 
 def _goal_time(point, v_max, tau_max, L):
     """The continuous horizon over a turn: the first meeting where there is one
-    within tau_max, else the least-lag time (tau_max where the lag's minimum is
-    <= 0, the meeting lying beyond tau_max). On the boundary, where the meeting
-    is a double root, the two agree: the double root is the lag's minimum, 0."""
+    (found, or the lag's minimum <= 0: the robot can be there, at the latest
+    at that minimum; the search's result, tau_max for a meeting beyond it),
+    else the least-lag time. On the boundary, where the meeting is a double
+    root, the two agree: the double root is the lag's minimum, 0. Near it the
+    search converges slowly (from below), hence the test on the lag too."""
     met_at = _first_meeting(point, v_max, tau_max, L, SAFE_STEPS, NEWTON_STEPS)
     p1, p2, _, _ = point(met_at)
     met = ca.sqrt(p1 ** 2 + p2 ** 2) - v_max * met_at <= MET
     lag_at, lag = _least_lag(point, v_max, tau_max)
-    return ca.if_else(met, met_at, ca.if_else(lag <= 0, tau_max, lag_at))
+    return ca.if_else(ca.logic_or(met, lag <= 0), met_at, lag_at)
 
 
 @functools.cache

@@ -176,13 +176,23 @@ def test_fade_time_to_go_is_the_first_meeting():
 def test_continuous_horizon_has_no_leap_where_the_meeting_vanishes():
     """A person faster than the robot whose turn fades, moved across the set where a meeting
     exists: the time to go leaps to tau_max, the continuous horizon moves on in small steps."""
-    v, w, lam, vm = np.array([-0.3, 1.3]), 0.4, 0.8, 0.8
-    xs = np.linspace(2.0, 8.0, 3001)
+    v, w, lam, vm = np.array([-1.2, 0.3]), 0.4, 0.8, 0.8
+    xs = np.linspace(1.0, 10.0, 1501)
     ttg = np.array([float(FADE_TTG(x, 1.0, *v, w, lam, x, 1.0, vm, 10.0)) for x in xs])
     goal = np.array([float(FADE_GOAL(x, 1.0, *v, w, lam, x, 1.0, vm, 10.0)) for x in xs])
     assert np.max(np.abs(np.diff(ttg))) > 5.0  # the leap (the scene does cross the boundary)
     assert (ttg < 10).any() and (ttg == 10).any()
-    assert np.max(np.abs(np.diff(goal))) < 0.05  # the step of x is 2 mm
+    # the step of x is 6 mm; near the boundary the meeting time has a square-root slope (a double
+    # root): 0.09 s here. 100 times finer around the largest step, 0.020 s remains, where the
+    # search meets the double root (it converges slowly there); the leap it replaces is 8.2 s.
+    # (Before the lag's minimum was also tested, a search that had not converged there leapt to
+    # tau_max within that interval.)
+    steps = np.abs(np.diff(goal))
+    assert np.max(steps) < 0.15
+    k = int(np.argmax(steps))
+    fine = np.linspace(xs[k], xs[k + 1], 101)
+    refined = np.array([float(FADE_GOAL(x, 1.0, *v, w, lam, x, 1.0, vm, 10.0)) for x in fine])
+    assert np.max(np.abs(np.diff(refined))) < 0.03
     met = ttg < 10.0
     np.testing.assert_allclose(goal[met], ttg[met], atol=1e-9)  # the meeting time wherever it exists
 
