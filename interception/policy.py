@@ -202,6 +202,14 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     the point there (``turn_predict``), its desired heading (eq. 12) that of
     the person's velocity there. For a person who keeps turning at omega_t
     the goal is then at rest in F_W, as for the straight walker.
+
+    With ``turn_fade`` > 0 the turn is predicted to fade, omega_t
+    exp(-turn_fade t): the point and the person along that spiral
+    (``fade_predict``, ``turning.fade_time_to_go``). With ``horizon =
+    "continuous"`` the horizon is the first meeting where there is one, else
+    the least-lag time (``turning.arc_goal_horizon``,
+    ``turning.fade_goal_horizon``), and the stand-off point and the heading are
+    the straight goal's blend, so that the goal tends to it as omega_t -> 0.
     """
     xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
     sigma_now = straight["sigma_now"]
