@@ -262,6 +262,12 @@ def build_parser():
     cmp_.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     cmp_.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     cmp_.add_argument("--plots", metavar="DIR", help="write the paths of every scenario here (PNG)")
+    cmp_.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                      help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                           "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    cmp_.add_argument("--recompute", action="store_true",
+                      help="solve the shipped recordings' oracles anew and rewrite their record "
+                           "(interception/data/oracles.json) before comparing")
     out_ = cmp_.add_mutually_exclusive_group()
     out_.add_argument("--json", action="store_true", help="print a JSON list, one object per (interceptor, scenario)")
     out_.add_argument("--markdown", action="store_true", help="print Markdown tables")
@@ -299,6 +305,9 @@ def build_parser():
     ver.add_argument("--json", action="store_true", help="print one JSON object {\"claims\": [...]}")
     ver.add_argument("--thorough", action="store_true", help="larger box budgets and samples (minutes)")
     ver.add_argument("--write-record", action="store_true", help="store the statuses as the new record")
+    ver.add_argument("--save", metavar="FILE.json",
+                     help="also write the JSON report, keyed by the hash of its inputs, to FILE.json "
+                          "(the book reads it while the key matches)")
     return parser
 
 
@@ -344,8 +353,14 @@ def _compare(args):
     names = args.scenarios or ([] if given else list(scenarios.TABLE_I))
     tracks = args.track or ([] if given else None)
     kwargs = {} if args.interceptors is None else {"interceptor_names": args.interceptors}
+    if args.recompute:
+        from interception.comparison import oracle_record
+
+        n = oracle_record.recompute(args.processes, progress=True)
+        print(f"{n} oracles recorded in {oracle_record.PATH}", file=sys.stderr)
     rows = compare.compare(names, tracks, seeds=args.seeds, min_duration=args.min_duration,
-                           perfect=args.perfect_sensing, processes=args.processes, plots=args.plots, **kwargs)
+                           perfect=args.perfect_sensing, processes=args.processes, plots=args.plots,
+                           model=_prediction_model(args), **kwargs)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -614,7 +629,8 @@ def _verify(args):
         return 2
     from derivations.certify import report
 
-    return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record)
+    return report.main(as_json=args.json, thorough=args.thorough, write_record=args.write_record,
+                       save=args.save)
 
 
 def main(argv=None):

@@ -27,7 +27,6 @@ object, one episode at a time, and is by far the slowest row.
 """
 
 import math
-import multiprocessing
 import os
 import pathlib
 
@@ -40,6 +39,8 @@ from interception.simulation import scenarios
 from interception.batch import batch
 from interception.comparison import oracle
 from interception import interceptors
+from interception.comparison import oracle_record
+from interception.parallel import parallel_map
 
 #: The recorded files compared by default: the shipped recordings, by name.
 RECORDINGS = tuple(pedestrians.RECORDINGS)
@@ -125,10 +126,7 @@ def _batch_episodes(name, tasks, perfect, processes):
     processes = max(1, min(int(processes), len(tasks)))
     size = min(batch.BATCH, math.ceil(len(tasks) / processes))
     jobs = [(name, tasks[i:i + size], perfect) for i in range(0, len(tasks), size)]
-    if processes == 1 or len(jobs) == 1:
-        return [r for job in jobs for r in _batch_part(job)]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return [r for part in pool.map(_batch_part, jobs, chunksize=1) for r in part]
+    return [r for part in parallel_map(_batch_part, jobs, processes) for r in part]
 
 
 def _run(name, tasks, perfect, processes):
@@ -138,20 +136,21 @@ def _run(name, tasks, perfect, processes):
         return _batch_episodes(name, tasks, perfect, processes)
     jobs = [(name, s, perfect, keep) for s, keep in tasks]
     processes = max(1, min(int(processes), len(jobs)))
-    if processes == 1:
-        return [_python_episode(j) for j in jobs]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return pool.map(_python_episode, jobs, chunksize=max(1, len(jobs) // (4 * processes)))
+    return parallel_map(_python_episode, jobs, processes, chunksize=max(1, len(jobs) // (4 * processes)))
 
 
-def oracles(scenario_list, processes=1):
-    """:func:`interception.comparison.oracle.solve` of each scenario (cached), in ``processes`` worker processes."""
+def oracles(scenario_list, processes=1, record=True):
+    """:func:`interception.comparison.oracle.solve` of each scenario (cached), in ``processes`` worker processes;
+    with ``record``, the shipped recordings' people are read from :mod:`interception.comparison.oracle_record`
+    where it holds them (then without the oracle's path)."""
     scenario_list = list(scenario_list)
-    processes = max(1, min(int(processes), len(scenario_list)))
-    if processes == 1:
-        return [oracle.solve(s) for s in scenario_list]
-    with multiprocessing.get_context("fork").Pool(processes) as pool:
-        return pool.map(oracle.solve, scenario_list, chunksize=1)
+    results = [oracle_record.lookup(s) if record else None for s in scenario_list]
+    missing = [i for i, r in enumerate(results) if r is None]
+    solved = parallel_map(oracle.solve, [scenario_list[i] for i in missing], max(1, min(int(processes),
+                                                                                       len(missing) or 1)))
+    for i, r in zip(missing, solved):
+        results[i] = r
+    return results
 
 
 def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
@@ -190,7 +189,7 @@ def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
 
 
 def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTERCEPTORS, seeds=20,
-            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None):
+            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None, model="cv", record=True):
     """The comparison (module docstring): a list of rows, one per (interceptor, scenario).
 
     Parameters
@@ -212,6 +211,13 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     plots : path, optional
         Write one figure per scenario here: the paths of all interceptors
         (seed 0; a file's first person) and the oracle's.
+    model : str
+        The sensing's model of the person's motion (``EstimationConfig.model``:
+        cv, ct, imm), whose turn rate the interceptors that take it predict with;
+        the oracle knows the person's path.
+    record : bool
+        Read the recorded people's oracles from :mod:`interception.comparison.oracle_record`
+        where it holds them; False: solve every one.
 
     Returns
     -------
@@ -233,7 +239,9 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         pedestrians.load(path)  # a bad file fails here
         ids = pedestrians.people(path, min_duration)
         people = [scenarios.recorded(path, p, seed=p, min_duration=min_duration) for p in ids]
-        results = oracles(people, processes)
+        results = oracles(people, processes, record)
+        if plots is not None and results and not results[0].controls:  # the record keeps no path
+            results[0] = oracle.solve(people[0])
         rate = sum(r.reached for r in results) / len(results) if results else None
         groups.append((path.name, [(s, i == 0) for i, s in enumerate(people)], None, rate, results,
                        [r.time_s if r.reached else None for r in results]))
@@ -242,6 +250,8 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         for label, tasks, bound, rate, _, bounds in groups:
             if not tasks:
                 continue
+            if model != "cv":
+                tasks = [(s.replace(estimation=s.estimation.replace(model=model)), keep) for s, keep in tasks]
             runs = _run(name, tasks, perfect, processes)
             rows.append(_row(name, label, runs, bound, rate, bounds))
             paths[(name, label)] = runs[0].get("path")

@@ -2,8 +2,10 @@
 
 Episodes run on the batch engine (:mod:`interception.batch.batch`, equal to the
 readable path :func:`~interception.simulation.simulation.simulate` to 1e-9), in worker
-processes (two by default, the cores of the target machine); a camera with
-latency, which the batch engine does not model, runs the readable path. Each
+processes (two by default, the cores of the target machine), with any of the
+sensing's models of the person (``cv``, ``ct``, ``imm``); a camera with more
+latency than the batch engine replays, or latency with a model other than
+``cv``, runs the readable path. Each
 episode returns its metrics (:mod:`interception.simulation.metrics`) with the failure
 reason. Every episode is seeded, so a run is reproducible whatever the number
 of processes.
@@ -18,7 +20,6 @@ design (aimed at the predicted person, fixed horizon n T with n = 50, 1 s at
 over the runs that arrived; the arrival time over the same runs.
 """
 
-import multiprocessing
 import os
 
 from interception.simulation import metrics
@@ -26,7 +27,7 @@ from interception.simulation import simulation
 from interception.simulation import scenarios
 from interception.batch import batch
 from interception.comparison.compare import mean_ci, wilson
-from interception.progress import Bar
+from interception.parallel import parallel_map
 
 #: Worker processes by default: the two cores of the target machine.
 PROCESSES = 2
@@ -60,31 +61,35 @@ def run_episode(task):
 def run_many(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order."""
     tasks = list(tasks)
-    bar = Bar(len(tasks), label) if progress else None
-    results = []
     processes = max(1, min(int(processes), len(tasks) or 1, os.cpu_count() or 1))
-    if processes == 1:
-        for task in tasks:
-            results.append(run_episode(task))
-            bar and bar.update()
-    else:
-        with multiprocessing.get_context("fork").Pool(processes) as pool:
-            for result in pool.imap(run_episode, tasks, chunksize=1):
-                results.append(result)
-                bar and bar.update()
-    bar and bar.close()
-    return results
+    return parallel_map(run_episode, tasks, processes, progress, label)
 
 
 def run_tasks(tasks, processes=PROCESSES, label="episodes", progress=True):
     """The results of :func:`run_episode` for each task, in order: on the batch
-    engine (the same figures), or with :func:`run_many` where a camera has
-    latency or a sensing model other than ``cv`` (the batch engine neither replays
-    late detections nor runs the IMM)."""
+    engine (the same figures, with any sensing model: cv, ct, imm), or with
+    :func:`run_many` where a camera has latency longer than the batch engine
+    replays (``batch.latency_steps``) or latency with a model other than ``cv``."""
     tasks = list(tasks)
-    if all(perfect or (s.estimation.camera.latency == 0 and s.estimation.model == "cv") for s, _, perfect in tasks):
+    if all(_on_batch(*task) for task in tasks):
         return batch.run(tasks, processes=processes, progress=progress, label=label)
     return run_many(tasks, processes, label, progress)
+
+
+def _on_batch(scenario, config, perfect):
+    """Whether the batch engine runs the episode: perfect sensing, any sensing
+    model without latency, or the constant-velocity EKF with a latency it
+    replays (``batch.latency_steps``)."""
+    if perfect or scenario.estimation.camera.latency == 0:
+        return True
+    if scenario.estimation.model != "cv":
+        return False
+    task = batch._task((scenario, config, perfect))
+    try:
+        batch.latency_steps(task.config.T, scenario.estimation.camera.latency, batch.steps(task))
+    except ValueError:
+        return False
+    return True
 
 
 # ---------------------------------------------------------------- Table I

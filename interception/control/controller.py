@@ -6,6 +6,7 @@ and y to the left, commands as (v, omega).
 """
 
 import functools
+import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
@@ -137,8 +138,9 @@ class ControllerConfig:
     #: unseen, m/s (a brisk walk): the brake limit acts on the clearance such a person
     #: may have left after track_age - unseen_after s unseen (generated ``unseen_clearance``)
     v_person_max: float = 2.0
-    #: the nominal interval between detections, which the estimate's error covers, s
-    #: (one to two frames of the default 15 Hz camera)
+    #: the nominal interval between detections, which the estimate's error covers, s.
+    #: The closed loop narrows it to its camera's (camera.detection_interval: one frame
+    #: period and the latency, 1/15 s for the default 15 Hz camera)
     unseen_after: float = 0.1
     #: the rate at which a person's turn is predicted to fade, 1/s: the goal is predicted with
     #: the turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
@@ -212,6 +214,9 @@ class Command(NamedTuple):
 #: ``reacquire_bearing`` when no track was ever confirmed (beyond +-pi: the re-acquire
 #: turn then aims at the estimate's bearing); ekf.NO_TRACK.
 NO_BEARING = 1e9
+#: The track where a caller gives none, and perfect sensing's: fresh, confirmed, exact,
+#: with no re-acquire aim (the policy's ``TRACK`` and ``AIM`` inputs, by name).
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "reacquire_bearing": NO_BEARING}
 #: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
 #: below where squares of positions overflow.
 MAX_POSITION = 1e4
@@ -256,6 +261,10 @@ class InterceptionController:
     config: ControllerConfig = field(default_factory=ControllerConfig)
     _last: tuple = (0.0, 0.0)
     _stopped: bool = False
+    #: where the policy is evaluated: ``"vm"``, casadi's virtual machine; ``"compiled"`` (or
+    #: ``"auto"``: when a C compiler works), compiled to C once and cached on disk
+    #: (:func:`~interception.build.compiled`), the same operations, several times faster
+    engine: str = "vm"
 
     def __post_init__(self):
         c = self.config
@@ -264,7 +273,8 @@ class InterceptionController:
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
                             float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.turn_fade]
-        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN))
+        self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN),
+                               engine=self.engine)
 
     @property
     def parameters(self):
@@ -277,15 +287,17 @@ class InterceptionController:
         self._last = (0.0, 0.0)
         self._stopped = False
 
-    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 reacquire_bearing=NO_BEARING, omega_t=0.0):
+    def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=FRESH_TRACK["track_age"],
+                 track_confirmed=FRESH_TRACK["track_confirmed"], sigma_pos=FRESH_TRACK["sigma_pos"],
+                 reacquire_bearing=FRESH_TRACK["reacquire_bearing"], omega_t=0.0):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
         ``sigma_pos`` (m, >= 0) and ``reacquire_bearing`` (rad in F_R, where the
         re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
         beyond +-pi: none, the estimate's) describe the track, as
-        :meth:`~interception.estimation.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track.
+        :meth:`~interception.estimation.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track
+        (``FRESH_TRACK``).
         ``omega_t``: the person's estimated turn rate, rad/s (|omega_t| <= ``MAX_TURN_RATE``), as
         a turning walker's filter gives it (``imm.TrackedIMM``); 0, the default,
         predicts straight (eq. 8).
@@ -297,18 +309,32 @@ class InterceptionController:
             (1e4 m) and ``|vtx_R|, |vty_R| <= MAX_SPEED`` (20 m/s), each finite.
             Within them the command is finite.
         """
-        state = [_bounded(n, x, b, unit) for n, x, b, unit in (
-            ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
-            ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
-        track = (check.number("track_age", track_age, low=0.0), float(bool(track_confirmed)),
-                 check.number("sigma_pos", sigma_pos, low=0.0))
-        aim = check.number("reacquire_bearing", reacquire_bearing)
-        turn = _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s")
-        out = self._fast(*state, *self._last, float(self._stopped), *track, aim, turn)  # the parameters are set once
+        try:  # the plain case in one test; anything else through the checks that name it
+            x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
+                 float(reacquire_bearing), float(omega_t))
+        except (TypeError, ValueError):
+            x = None
+        if x is None or not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
+                             and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
+                             and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
+            x = self._checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t)
+        last = self._last
+        out = self._fast(x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
+                         float(bool(track_confirmed)), x[5], x[6], x[7])  # the parameters are set once
         cmd = Command(out[0], out[1], _policy.MODES[int(out[2])], *out[3:])
         self._last = (cmd.v, cmd.omega)
         self._stopped = cmd.mode == "stop"
         return cmd
+
+    @staticmethod
+    def _checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t):
+        """The inputs as floats, or the ValueError that names the first one out of its range."""
+        state = [_bounded(n, x, b, unit) for n, x, b, unit in (
+            ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
+            ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
+        age, sigma = check.number("track_age", track_age, low=0.0), check.number("sigma_pos", sigma_pos, low=0.0)
+        aim = check.number("reacquire_bearing", reacquire_bearing)
+        return (*state, age, sigma, aim, _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s"))
 
 
 #: An acceleration limit of inf (none) as the policy's finite input, m/s^2 or rad/s^2: it changes
@@ -346,8 +372,8 @@ class _Buffered:
     last inputs (the parameters), set once; ``after``: how many inputs follow
     them (given with each call, after the head)."""
 
-    def __init__(self, function, tail=(), after=0):
-        vector = _vector(function)
+    def __init__(self, function, tail=(), after=0, engine="vm"):
+        vector = _compiled_vector(function, engine)
         self._args, self._res = np.zeros(function.n_in()), np.zeros(function.n_out())
         self._head = function.n_in() - len(tail) - after
         self._args[self._head:self._head + len(tail)] = tail
@@ -361,3 +387,11 @@ class _Buffered:
         self._args[self._free] = free
         self._evaluate()
         return self._res.tolist()
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_vector(function, engine):
+    """:func:`_vector` of ``function``, evaluated by ``engine`` (:func:`~interception.build.compiled`)."""
+    from interception import build
+
+    return build.compiled(_vector(function), engine)

@@ -178,12 +178,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
         _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     else:
-        e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
-        _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-        slow = vt < x["v_walk_min"]
-        alpha = ca.if_else(slow, alpha0, alpha)
-        theta_e = ca.if_else(slow, theta_e0, theta_e)
-        sigma = ca.if_else(slow, sigma0, sigma)
+        e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, vtx, vty, x["beta"], x["v_walk_min"])
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt,
@@ -240,22 +235,30 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     w1, w2 = ca.if_else(fading, g1, w1), ca.if_else(fading, g2, w2)
 
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
     if continuous:  # the slow-walker blend, as predicted_goal's, with the walking direction there
+        e, _, _, _, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
         weight = G.walking_weight(vtx, vty, x["v_walk_min"])
         _, sight, _, sigma_walk, _ = G.error_coordinates(xs1, xs2, w1, w2, x["beta"])  # sight: the goal's bearing
         sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, weight, 0)[2]
         _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     else:
-        _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
-        slow = vt < x["v_walk_min"]
-        alpha = ca.if_else(slow, alpha0, alpha)
-        theta_e = ca.if_else(slow, theta_e0, theta_e)
-        sigma = ca.if_else(slow, sigma0, sigma)
+        e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, w1, w2, x["beta"], x["v_walk_min"])
     arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
            "vt": vt}
     straight_walker = omega_t == 0
     return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
+
+
+def walking_or_sight(coordinates, xs1, xs2, w1, w2, beta, v_walk_min):
+    """Eqs. (10)-(12) at the goal (xs1, xs2) in F_R of a person walking at (w1, w2), with
+    the slow-walker switch: below ``v_walk_min`` the walking direction is not reliable,
+    and the desired heading is the line of sight (as for a person walking straight at
+    the robot, beta = 0). ``coordinates``: the generated ``error_coordinates`` (or the
+    paper's labels). Returns e, alpha, theta_e, sigma, vt on casadi symbols."""
+    e, alpha, theta_e, sigma, vt = coordinates(xs1, xs2, w1, w2, beta)
+    _, alpha0, theta_e0, sigma0, _ = coordinates(xs1, xs2, -xs1, -xs2, 0)
+    slow = vt < v_walk_min
+    return e, ca.if_else(slow, alpha0, alpha), ca.if_else(slow, theta_e0, theta_e), ca.if_else(slow, sigma0, sigma), vt
 
 
 def envelope(x, v, omega, mode, omega_face, horizon=0.0):
@@ -271,9 +274,10 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     previous command (``v_prev``, ``omega_prev``) within ``a_max T`` and
     ``alpha_max T``. Returns ``v, omega, mode, lambda``.
 
-    The stop band reaches farther behind a receding person, by the generated
-    ``arrival_widening`` (the lag of eq. 14 and the brake limit's, see
-    ``derivations/arrival.py``), so that a robot trailing them arrives; and the
+    The stop band reaches farther behind or beside a moving person, by the generated
+    ``arrival_trailing`` and ``arrival_widening`` (where eq. 14 keeps pace with its goal, behind them or
+    alongside, and the brake limit's, see ``derivations/arrival.py``), so that a
+    robot trailing them arrives; and the
     speed limit near the person includes the generated ``stopping_speed``, from
     which braking at ``a_max`` still stops outside d_stop. Both act on the
     generated ``unseen_clearance`` (``derivations/unseen.py``): the clearance a
@@ -302,9 +306,10 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # or the brake limit's beyond the stand-off: the band reaches past it there
     # (only there: the arrival direction is the stand-off point's, see sigma_now).
     arrival_sigma = ca.if_else(vt_now < p["v_walk_min"], bearing, sigma_now)
-    widening, _ = G.arrival_widening(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"], x["xi1"] - ca.cos(arrival_sigma),
-                                     x["xi2"] - ca.sin(arrival_sigma), horizon, p["k1"], p["brake"],
-                                     p["stop_margin"], p["e_switch"])
+    trailing, walk_angle = G.arrival_trailing(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"],
+                                              x["xi1"] - ca.cos(arrival_sigma), x["xi2"] - ca.sin(arrival_sigma))
+    widening = G.arrival_widening(trailing, walk_angle, horizon, p["k1"], p["brake"], p["stop_margin"],
+                                  p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
     near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only
