@@ -423,7 +423,8 @@ SPECS = SPECS + (
                      _p("s1", fading.s1, "m"), _p("s2", fading.s2, "m"), _p("tau", tau, "s")),
          (_p("ps1", fading.standoff_position[0], "m"), _p("ps2", fading.standoff_position[1], "m"),
           _p("us1", fading.standoff_velocity[0], "m/s"), _p("us2", fading.standoff_velocity[1], "m/s"),
-          _p("vs1", fading.predicted_velocity[0], "m/s"), _p("vs2", fading.predicted_velocity[1], "m/s"))),
+          _p("vs1", fading.predicted_velocity[0], "m/s"), _p("vs2", fading.predicted_velocity[1], "m/s")),
+         shared=True),
 )
 
 BY_NAME = {s.name: s for s in SPECS}
