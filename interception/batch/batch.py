@@ -114,7 +114,7 @@ def variant(task):
                              f"(it replays late detections through the constant-velocity EKF only), got "
                              f"{e.camera.latency!r} s; run the episode with simulation.simulate")
         sensing = "camera-ekf-latency"
-    return (c.labels, c.prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
+    return (c.labels, c.policy_prediction, c.goal, c.horizon_mode, f.process, f.measurement, sensing, name)
 
 
 @functools.lru_cache(maxsize=256)

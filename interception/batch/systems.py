@@ -188,7 +188,7 @@ def controller(config=None, name="controller"):
     reacquire) and ``stop`` (1 from the arrival on).
     """
     config = config or ControllerConfig()
-    f = NumpyFunction(episode_step.control_function(config.labels, config.prediction, config.goal,
+    f = NumpyFunction(episode_step.control_function(config.labels, config.policy_prediction, config.goal,
                                                     config.horizon_mode))
     parameters = np.array(InterceptionController(config).parameters, float)
 

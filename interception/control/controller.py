@@ -142,8 +142,10 @@ class ControllerConfig:
     #: The closed loop narrows it to its camera's (camera.detection_interval: one frame
     #: period and the latency, 1/15 s for the default 15 Hz camera)
     unseen_after: float = 0.1
-    #: the rate at which a person's turn is predicted to fade, 1/s: the goal is predicted with
-    #: the turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
+    #: the rate at which a person's turn is predicted to fade, 1/s: > 0 selects the policy's
+    #: variant ``prediction="fade"`` (:attr:`policy_prediction`), whose goal is predicted with the
+    #: turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
+    #: (the default policy, which builds no spiral). Only with the derived prediction ("target").
     turn_fade: float = 0.0
 
     def __post_init__(self):
@@ -168,7 +170,7 @@ class ControllerConfig:
         # standing person would otherwise be given the walking direction of a zero velocity)
         check.positive("v_walk_min", self.v_walk_min)
         check.choice("labels", self.labels, _policy.LABELS)
-        check.choice("prediction", self.prediction, _policy.PREDICTIONS)
+        check.choice("prediction", self.prediction, ("target", "paper"))
         check.positive("max_track_age", self.max_track_age)
         check.positive("max_sigma_pos", self.max_sigma_pos)
         check.number("view_limit", self.view_limit, low=0.0, high=np.pi, low_open=True)
@@ -181,6 +183,15 @@ class ControllerConfig:
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
         check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
+        if self.turn_fade > 0 and self.prediction != "target":
+            raise ValueError(f"turn_fade must be 0 with prediction {self.prediction!r} (a fading turn is "
+                             f"predicted by the derived prediction, 'target'), got {self.turn_fade!r}")
+
+    @property
+    def policy_prediction(self):
+        """The policy's ``prediction`` variant (``policy.PREDICTIONS``): ``prediction``, or
+        ``"fade"`` where ``turn_fade`` > 0, chosen when the policy is built."""
+        return "fade" if self.turn_fade > 0 else self.prediction
 
     @property
     def tau(self):
@@ -268,7 +279,7 @@ class InterceptionController:
 
     def __post_init__(self):
         c = self.config
-        self._function = _policy.policy(c.labels, c.prediction, c.goal, c.horizon_mode)
+        self._function = _policy.policy(c.labels, c.policy_prediction, c.goal, c.horizon_mode)
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),

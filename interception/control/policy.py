@@ -36,7 +36,9 @@ OUTPUTS = ("v", "omega", "mode", "e", "alpha", "theta_e", "sigma", "vt_norm", "d
 APPROACH, SETTLE, STOP, REACQUIRE = 0, 1, 2, 3
 MODES = ("approach", "settle", "stop", "reacquire")
 LABELS = ("consistent", "paper")
-PREDICTIONS = ("target", "paper")
+#: The predictions: the derived eq. (8) (over an arc for a turning person), the paper's,
+#: and the derived one with the person's turn fading at ``turn_fade`` (a spiral).
+PREDICTIONS = ("target", "paper", "fade")
 GOALS = ("stand-off", "person")
 HORIZONS = ("fixed", "time-to-go", "continuous")
 
@@ -73,6 +75,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     ``labels="paper"`` uses the paper's assignment of alpha and theta_e (eqs.
     11-12 as printed); ``prediction="paper"`` the paper's xi + xi_dot n T.
     Both exist to demonstrate the errata; the defaults are the derived forms.
+    ``prediction="fade"`` is the derived prediction with the person's turn
+    fading at the parameter ``turn_fade`` (:func:`turning_goal`): only this
+    variant builds the spiral, so that the others do not carry its graph
+    (``turn_fade`` is an input of every variant, read only by this one).
 
     ``goal="person"`` aims at the predicted person, as the paper does;
     ``"stand-off"`` at the point d_stop in front of them along the desired
@@ -98,8 +104,8 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     inputs = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
               "omega_prev": previous[1], **p}
     g = predicted_goal(inputs, labels, prediction, goal, horizon)
-    if prediction == "target":  # a turning person: the goal along the arc
-        g = turning_goal(inputs, omega_t, g, labels, goal, horizon)
+    if prediction != "paper":  # a turning person: the goal along the arc, or the spiral
+        g = turning_goal(inputs, omega_t, g, labels, goal, horizon, fade=prediction == "fade")
     e, alpha, theta_e, sigma, vt = (g[n] for n in ("e", "alpha", "theta_e", "sigma", "vt"))
     distance, bearing, tau = g["distance"], g["bearing"], g["tau"]
 
@@ -161,7 +167,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         tau = x["tau"]
 
     # Eq. (8): the goal is that point predicted tau ahead.
-    if prediction == "target":
+    if prediction != "paper":
         xs1, xs2 = G.predict_goal(s1, s2, vtx, vty, tau)
     else:
         xs1, xs2 = G.predict_goal_paper(s1, s2, vtx, vty, x["v_prev"], x["omega_prev"], tau)
@@ -185,7 +191,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
             "s1": s1, "s2": s2}
 
 
-def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go"):
+def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go", fade=False):
     """The goal of eq. (8) for a person turning at ``omega_t``, on casadi symbols.
 
     ``x``: the policy's inputs by name; ``straight``: :func:`predicted_goal`'s
@@ -198,9 +204,10 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     the person's velocity there. For a person who keeps turning at omega_t
     the goal is then at rest in F_W, as for the straight walker.
 
-    With ``turn_fade`` > 0 the turn is predicted to fade, omega_t
-    exp(-turn_fade t): the point and the person along that spiral
-    (``fade_predict``, ``turning.fade_time_to_go``). With ``horizon =
+    With ``fade`` (the policy's ``prediction="fade"``) the turn is predicted
+    to fade, omega_t exp(-turn_fade t): the point and the person along that
+    spiral (``fade_predict``, ``turning.fade_time_to_go``), in place of the
+    arc (with turn_fade = 0 the arc, by the spiral's quadrature). With ``horizon =
     "continuous"`` the horizon is the first meeting where there is one, else
     the least-lag time (``turning.arc_goal_horizon``,
     ``turning.fade_goal_horizon``), and the stand-off point and the heading are
@@ -215,24 +222,19 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
         s1, s2 = G.standoff_point(xi1, xi2, sigma_now, x["d_stop"] + x["stop_margin"])
     else:
         s1, s2 = xi1, xi2
-    u1, u2 = G.turn_standoff_velocity(xi1, xi2, vtx, vty, omega_t, s1, s2)
-    fade = x["turn_fade"]
-    if horizon in ("time-to-go", "continuous"):
-        # where no meeting exists within tau_max: tau_max, or (continuous) the least-lag time
-        arc = turning.arc_goal_horizon() if continuous else turning.arc_time_to_go()
+    timed = horizon in ("time-to-go", "continuous")  # else the fixed horizon tau
+    # where no meeting exists within tau_max: tau_max, or (continuous) the least-lag time
+    if fade:  # a turn that fades at turn_fade (1/s): the stand-off point and the person along the spiral
+        rate = x["turn_fade"]
         spiral = turning.fade_goal_horizon() if continuous else turning.fade_time_to_go()
-        tau_arc = arc(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"])
-        tau_fade = spiral(xi1, xi2, vtx, vty, omega_t, fade, s1, s2, x["v_plan"], x["tau_max"])
-        tau = ca.if_else(fade > 0, tau_fade, tau_arc)
+        tau = spiral(xi1, xi2, vtx, vty, omega_t, rate, s1, s2, x["v_plan"], x["tau_max"]) if timed else x["tau"]
+        xs1, xs2, _, _, w1, w2 = G.fade_predict(xi1, xi2, vtx, vty, omega_t, rate, s1, s2, tau)
     else:
-        tau = x["tau"]
-    xs1, xs2, _, _ = G.turn_predict(s1, s2, u1, u2, omega_t, tau)
-    _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
-    # a turn that fades at turn_fade (1/s): the stand-off point and the person along the spiral
-    f1, f2, _, _, g1, g2 = G.fade_predict(xi1, xi2, vtx, vty, omega_t, fade, s1, s2, tau)
-    fading = fade > 0
-    xs1, xs2 = ca.if_else(fading, f1, xs1), ca.if_else(fading, f2, xs2)
-    w1, w2 = ca.if_else(fading, g1, w1), ca.if_else(fading, g2, w2)
+        u1, u2 = G.turn_standoff_velocity(xi1, xi2, vtx, vty, omega_t, s1, s2)
+        arc = turning.arc_goal_horizon() if continuous else turning.arc_time_to_go()
+        tau = arc(s1, s2, u1, u2, omega_t, x["v_plan"], x["tau_max"]) if timed else x["tau"]
+        xs1, xs2, _, _ = G.turn_predict(s1, s2, u1, u2, omega_t, tau)
+        _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
 
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
     if continuous:  # the slow-walker blend, as predicted_goal's, with the walking direction there
