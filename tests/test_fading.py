@@ -259,3 +259,185 @@ def test_a_fading_turn_still_catches_the_circle_walker():
     assert m["arrived"] and abs(m["approach_angle_error_deg"]) < 2.0
     assert metrics.max_goal_step(ep) < 0.5
     assert m["min_distance_robot_moving_m"] > config.d_stop
+
+
+# ---------------------------------------------------------------- against independent computations
+def test_the_spiral_is_the_integrated_walk():
+    """The person, their stand-off point and their velocities after tau against scipy's
+    integration (DOP853, tolerances 1e-12) of the walk itself: heading' = omega_t exp(-lambda t),
+    position' = the velocity turned by the heading, with no closed form for the heading used."""
+    from scipy.integrate import solve_ivp
+
+    rng = np.random.default_rng(31)
+    for _ in range(25):
+        xi, v = rng.uniform(-5, 5, 2), rng.uniform(-1.5, 1.5, 2)
+        s = xi + rng.uniform(-1.5, 1.5, 2)
+        w, lam, h = rng.uniform(-1.2, 1.2), rng.uniform(0, 2), rng.uniform(0.05, 4)
+
+        def walk(t, y):
+            c, d = math.cos(y[2]), math.sin(y[2])
+            return [c * v[0] - d * v[1], d * v[0] + c * v[1], w * math.exp(-lam * t)]
+
+        end = solve_ivp(walk, (0, h), [*xi, 0.0], method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+        R = np.array([[math.cos(end[2]), -math.sin(end[2])], [math.sin(end[2]), math.cos(end[2])]])
+        got = _fade(*xi, *v, w, lam, *s, h)
+        np.testing.assert_allclose(_fade(*xi, *v, w, lam, *xi, h)[:2], end[:2], atol=1e-6)  # the 8-point rule
+        np.testing.assert_allclose(got[:2], end[:2] + R @ (s - xi), atol=1e-6)
+        np.testing.assert_allclose(got[4:], R @ v, atol=1e-10)
+        J = np.array([[0.0, -1.0], [1.0, 0.0]])
+        np.testing.assert_allclose(got[2:4], R @ v + w * math.exp(-lam * h) * J @ R @ (s - xi), atol=1e-10)
+
+
+def _gap(xi, u, w, lam, s, vm, t):
+    p = _fade(*xi, *u, w, lam, *s, t)
+    return math.hypot(p[0], p[1]) - vm * t
+
+
+def test_fade_time_to_go_is_the_bisected_first_root():
+    """Where the first meeting is a simple root (the gap falls through 0 at 0.05 m/s or
+    faster), the Newton search's tau against bisection (60 halvings) of the gap's first
+    sign change, found on a 0.01 s scan: within 1e-8 s."""
+    rng = np.random.default_rng(32)
+    grid = np.linspace(0.0, 10.0, 1001)
+    mapped = G.fade_predict.map(grid.size)
+    checked = 0
+    for _ in range(2000):
+        if checked == 40:
+            break
+        xi, u, vm = _scene(rng)
+        s = xi + rng.uniform(-1, 1, 2)
+        w, lam = rng.uniform(-1.5, 1.5), rng.uniform(0, 2)
+        out = np.array(mapped(*(np.full(grid.size, q) for q in (*xi, *u, w, lam, *s)), grid))
+        gap = (np.hypot(out[0], out[1]) - vm * grid).ravel()
+        if not (gap[1:] <= 0).any() or gap[0] <= 0:
+            continue
+        k = int(np.argmax(gap <= 0))
+        lo, hi = grid[k - 1], grid[k]
+        slope = (gap[k] - gap[k - 1]) / (hi - lo)
+        dips = [gap[i] for i in range(1, k - 1) if gap[i - 1] > gap[i] <= gap[i + 1]]
+        if slope > -0.05 or min(dips, default=1.0) < 0.05:  # near a double root: no simple first crossing
+            continue
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if _gap(xi, u, w, lam, s, vm, mid) > 0 else (lo, mid)
+        assert float(FADE_TTG(*xi, *u, w, lam, *s, vm, 10.0)) == pytest.approx((lo + hi) / 2, abs=1e-8)
+        checked += 1
+    assert checked == 40
+
+
+# ---------------------------------------------------------------- the fade as a variant of the policy
+def test_the_default_policy_builds_no_spiral(monkeypatch):
+    """Without the fade the policy's graph is the one built with no fading code at all (every
+    fading function replaced by one that fails when called), the same instructions; it does
+    not depend on the input turn_fade. Only prediction="fade" builds the spiral."""
+    from interception.control import policy as P
+
+    def absent(*args, **kwargs):
+        raise AssertionError("the default policy built the spiral")
+
+    for horizon in P.HORIZONS:
+        want = P.policy(horizon=horizon)
+        with monkeypatch.context() as m:
+            for name in ("fade_time_to_go", "fade_goal_horizon"):
+                m.setattr(tn, name, absent)
+            m.setattr(G, "fade_predict", absent)
+            got = P.policy.__wrapped__(horizon=horizon)
+        assert got.n_instructions() == want.n_instructions()
+        assert want.sparsity_jac(want.name_in().index("turn_fade"), 0).nnz() == 0
+        fading = P.policy(prediction="fade", horizon=horizon)
+        assert fading.sparsity_jac(fading.name_in().index("turn_fade"), 0).nnz() > 0
+        assert fading.name_in() == want.name_in()
+
+
+def test_turn_fade_selects_the_variant():
+    from interception.control.controller import InterceptionController
+
+    assert ControllerConfig().policy_prediction == "target"
+    assert ControllerConfig(turn_fade=0.5).policy_prediction == "fade"
+    assert ControllerConfig(prediction="paper").policy_prediction == "paper"
+    assert InterceptionController(ControllerConfig(turn_fade=0.5))._function.name().startswith("policy_consistent_fade")
+    assert "fade" not in InterceptionController(ControllerConfig())._function.name()
+
+
+def test_turn_fade_with_the_papers_prediction_is_refused():
+    with pytest.raises(ValueError, match=r"turn_fade must be 0 with prediction 'paper'"):
+        ControllerConfig(prediction="paper", turn_fade=0.5)
+    with pytest.raises(ValueError, match=r"prediction must be one of target, paper, got 'fade'"):
+        ControllerConfig(prediction="fade")
+
+
+@pytest.mark.parametrize("horizon", ["time-to-go", "continuous"])
+def test_the_fading_goal_is_the_spiral_at_its_horizon(horizon):
+    """The variant's goal of a turning person: the stand-off point along the spiral
+    (``fade_predict``) at the horizon of ``fade_time_to_go`` / ``fade_goal_horizon``,
+    composed here from the generated functions by hand."""
+    from interception.control.controller import InterceptionController
+
+    config = ControllerConfig(horizon_mode=horizon, turn_fade=0.7)
+    ctrl = InterceptionController(config)
+    horizon_of = FADE_GOAL if horizon == "continuous" else FADE_TTG
+    rng = np.random.default_rng(33)
+    for _ in range(30):
+        xi = [*rng.uniform(3, 8, 1), *rng.uniform(-4, 4, 1), *rng.uniform(-1.2, 1.2, 2)]
+        w = rng.uniform(-1, 1)
+        c = ctrl(*xi, omega_t=w)
+        # the straight goal's stand-off point (the blended one with the continuous horizon)
+        d = config.d_stop + config.stop_margin
+        _, bearing, _, sigma_walk, vt = (float(q) for q in G.error_coordinates(*xi, config.beta))
+        if horizon == "continuous":
+            weight = float(G.walking_weight(xi[2], xi[3], config.v_walk_min))
+            s = [float(q) for q in G.blended_standoff_point(xi[0], xi[1], sigma_walk, bearing, weight, d)[:2]]
+        else:
+            sigma = bearing if vt < config.v_walk_min else sigma_walk
+            s = [float(q) for q in G.standoff_point(xi[0], xi[1], sigma, d)]
+        tau = float(horizon_of(*xi, w, 0.7, *s, config.v_plan, config.tau_max))
+        goal = _fade(*xi, w, 0.7, *s, tau)[:2]
+        assert c.horizon == pytest.approx(tau, abs=1e-12)
+        np.testing.assert_allclose(c.e * np.array([math.cos(c.alpha), math.sin(c.alpha)]), goal, atol=1e-9)
+
+
+FADE_EPISODES = [("straight", "time-to-go", 0), ("sine-high", "time-to-go", 1), ("circle", "continuous", 2),
+                 ("sine-low", "continuous", 3)]
+
+
+@pytest.mark.parametrize("walker, horizon, seed", FADE_EPISODES)
+def test_the_batch_engine_runs_the_fade_as_the_readable_path(walker, horizon, seed):
+    """Whole episodes with the IMM and a fading turn (camera, seeded): every row and metric
+    of the batch engine (casadi's virtual machine) equal to simulation.simulate's to 1e-9."""
+    from test_batch import assert_same_episode, assert_same_metrics, reference
+
+    from interception.batch import batch
+
+    s = scenarios_get(walker)
+    s = s.replace(seed=seed, estimation=s.estimation.replace(model="imm"))
+    config = s.controller.replace(horizon_mode=horizon, turn_fade=0.5)
+    task = (s, config, False)
+    assert batch.variant(batch._task(task))[1] == "fade"
+    got, = batch.run_batch([task], "vm", rows=True)
+    want, failure = reference(s, config)
+    assert_same_episode(got, want)
+    result, = batch.run([task], "vm")
+    assert_same_metrics(result, want.metrics, failure, want.sensing["tracked_fraction"])
+
+
+def test_the_batch_engine_runs_the_fade_on_a_recorded_person():
+    from test_batch import assert_same_episode, reference
+
+    from interception.batch import batch
+    from interception.people import pedestrians
+    from interception.simulation import scenarios
+
+    name = "eth_hotel"
+    person = pedestrians.people(name, 12.0)[0]
+    s = scenarios.recorded(name, person, seed=person, min_duration=12.0)
+    s = s.replace(estimation=s.estimation.replace(model="imm"))
+    config = s.controller.replace(turn_fade=0.5)
+    got, = batch.run_batch([(s, config, False)], "vm", rows=True)
+    want, _ = reference(s, config)
+    assert_same_episode(got, want)
+
+
+def scenarios_get(name):
+    from interception.simulation import scenarios
+
+    return scenarios.get(name)

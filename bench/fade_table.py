@@ -1,0 +1,110 @@
+"""Table I and the recorded people for the sensing's models, horizons and a fading turn.
+
+Usage: python bench/fade_table.py [--seeds N] [--processes N] [--rows NAME[@RATE],...] [--json FILE]
+
+For each row (a sensing model, the horizon mode, the fade rate of the predicted turn,
+``ControllerConfig.turn_fade``): Table I's four walkers with the camera and the filter
+(seeds 0 .. N-1, as ``interception table``) and every person of both shipped recordings
+with a track of 12 s or more (seed = person id, as ``interception pedestrians``).
+Prints the mean |approach-angle error| over the arrived runs and the success rate per
+walker, the people intercepted per recording, and over every run and person the closest
+true distance while the robot moves towards them and the time it drove on a track the
+camera did not see.
+"""
+
+import argparse
+import json
+
+import numpy as np
+
+from interception.comparison import experiments
+from interception.people import pedestrians
+from interception.simulation import scenarios
+
+#: name: (sensing model, horizon mode, turn_fade 1/s)
+ROWS = {
+    "cv": ("cv", "time-to-go", 0.0),
+    "cv-continuous": ("cv", "continuous", 0.0),
+    "imm": ("imm", "time-to-go", 0.0),
+    "imm-continuous": ("imm", "continuous", 0.0),
+    "imm-fade": ("imm", "time-to-go", 0.5),
+    "imm-fade-continuous": ("imm", "continuous", 0.5),
+}
+MIN_DURATION = 12.0
+
+
+def tasks(model, horizon, fade, seeds):
+    """(group, task) of every episode of one row."""
+    out = []
+
+    def add(group, scenario):
+        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
+        config = scenario.controller.replace(horizon_mode=horizon, turn_fade=fade)
+        out.append((group, (scenario, config, False)))
+
+    for walker in scenarios.TABLE_I:
+        for seed in range(seeds):
+            add(walker, scenarios.get(walker).replace(seed=seed))
+    for name in pedestrians.RECORDINGS:
+        for p in pedestrians.people(name, MIN_DURATION):
+            add(name, scenarios.recorded(name, p, seed=p, min_duration=MIN_DURATION))
+    return out
+
+
+def row_settings(row):
+    """ROWS[row], or for "NAME@RATE" ROWS[NAME] with the fade rate RATE (1/s)."""
+    name, _, rate = row.partition("@")
+    model, horizon, fade = ROWS[name]
+    return model, horizon, float(rate) if rate else fade
+
+
+def measure(row, seeds, processes):
+    labelled = tasks(*row_settings(row), seeds)
+    results = experiments.run_tasks([t for _, t in labelled], processes, row, progress=False)
+    groups = {}
+    for (group, _), r in zip(labelled, results):
+        groups.setdefault(group, []).append(r)
+    summary = {}
+    for group, runs in groups.items():
+        arrived = [abs(r["approach_angle_error_deg"]) for r in runs
+                   if r["arrived"] and r["approach_angle_error_deg"] is not None]
+        summary[group] = {"runs": len(runs), "intercepted": sum(bool(r["intercepted"]) for r in runs),
+                          "angle_error_deg": float(np.mean(arrived)) if arrived else None}
+    moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
+    summary["closest_moving_m"] = min(moving)
+    summary["blind_driving_s"] = max(r["blind_driving_s"] for r in results)
+    return summary
+
+
+def text(row, s):
+    cells = []
+    for walker in scenarios.TABLE_I:
+        g = s[walker]
+        angle = "-" if g["angle_error_deg"] is None else f"{g['angle_error_deg']:.1f} deg"
+        cells.append(f"{angle}, {100 * g['intercepted'] / g['runs']:.0f} %")
+    cells += [f"{s[n]['intercepted']} / {s[n]['runs']}" for n in pedestrians.RECORDINGS]
+    cells.append(f"{s['closest_moving_m']:.2f} m")
+    return f"| {row} | " + " | ".join(cells) + " |"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--rows", default=",".join(ROWS),
+                        help="comma-separated names of ROWS, each optionally NAME@RATE: another fade rate, 1/s")
+    parser.add_argument("--json", metavar="FILE")
+    args = parser.parse_args()
+    out = {}
+    print("| row | " + " | ".join([*scenarios.TABLE_I, *pedestrians.RECORDINGS, "closest while moving"]) + " |",
+          flush=True)
+    for row in args.rows.split(","):
+        out[row] = measure(row, args.seeds, args.processes)
+        print(text(row, out[row]), f"(blind driving {out[row]['blind_driving_s']:.2f} s)", flush=True)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(out, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
