@@ -262,6 +262,12 @@ SPECS = SPECS + (
           _p("d_stop", prediction.d_standoff, "m")),
          (_p("s1", prediction.blended_standoff_point[0], "m"), _p("s2", prediction.blended_standoff_point[1], "m"),
           _p("sigma", prediction.blended_heading, "rad"))),
+    Spec("reach_weight", "(8), (12), out of reach",
+         "Weight of the line of sight in the desired heading where the point cannot be met: 0 where "
+         "the speed needed to meet it (min over tau of |xi + v_t^R tau| / tau) is at most v_max, "
+         "rising linearly to 1 where it is (1 + reach_width) v_max.",
+         RELATIVE + (_p("v_max", v_max, "m/s"), _p("reach_width", prediction.reach_width, "1")),
+         (_p("w_reach", prediction.reach_weight, "1"),)),
     Spec("world_point", "(2)",
          "A point given in F_R (the robot at pose x, y, theta) in F_W.",
          POSE + (RELATIVE[0], RELATIVE[1]),

@@ -125,3 +125,36 @@ assert sp.simplify(blended_standoff_point.subs(walk_weight_symbol, 1)
 #: The desired heading of the blend: the direction of the blended unit vectors
 #: (sigma_walk at w = 1, sigma_sight at w = 0).
 blended_heading = sp.atan2(_blend[1], _blend[0])
+
+# ----------------------------------------------------------- out of reach
+# Where the point cannot be met (D < 0), the goal of the least-lag time lies
+# beside the robot and passes it faster than the robot can follow; eq. (14),
+# which brings the robot onto its goal along the desired heading sigma (eq. 12),
+# then asks for a turn of up to pi within a few decimetres: omega saturates, the
+# common factor scales v to a fraction of v_max, and the robot turns on the spot
+# beside the person's path while they walk into the stop band. No point of the
+# predicted path can be reached before the point aimed at gets there, so the
+# desired heading cannot be had either: out of reach, the robot is brought onto
+# the goal along its line of sight (as for a slow walker, the same law), by a
+# weight that rises with how far out of reach the point is.
+
+reach_width = sp.Symbol("reach_width", positive=True)
+#: The slowest speed at which a robot leaving now can meet the point:
+#: min over tau > 0 of |xi + v_t^R tau| / tau. For a point that comes closer
+#: (xi . v_t^R < 0) the minimum is at tau = -|xi|^2 / (xi . v_t^R) and its square is
+#: |v_t^R|^2 - (xi . v_t^R)^2 / |xi|^2, the point's speed across the line of sight;
+#: for one that does not, the infimum is |v_t^R| (tau -> oo). With a0 = |xi|^2,
+#: a1 = 2 xi . v_t^R and a2 = |v_t^R|^2 - v_max^2 of the meeting condition:
+needed_speed_squared = a2 + v_max ** 2 - sp.Max(-a1 / 2, 0) ** 2 / sp.Max(a0, sp.Float(1e-300))
+_ratio = sp.expand(((kin.xi + kin.vR * tau).T * (kin.xi + kin.vR * tau))[0] / tau ** 2)
+_closest = -a0 / (a1 / 2)
+assert sp.simplify(sp.diff(_ratio, tau).subs(tau, _closest)) == 0
+assert sp.simplify(_ratio.subs(tau, _closest) - (a2 + v_max ** 2 - (a1 / 2) ** 2 / a0)) == 0
+#: The point comes closer and the robot at v_max just meets it (needed speed v_max)
+#: exactly where the meeting condition has its double root: needed^2 - v_max^2 = -D / (4 a0).
+assert sp.simplify((a2 - (a1 / 2) ** 2 / a0) + discriminant / (4 * a0)) == 0
+#: The speed needed against the speed planned, rho = v_need / v_max (<= 1: the point can be
+#: met), and the weight of the line of sight in the desired heading: 0 where the point
+#: can be met, rising linearly to 1 at rho = 1 + reach_width. Continuous in (xi, v_t^R).
+reach_ratio = sp.sqrt(sp.Max(needed_speed_squared, 0)) / v_max
+reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width, 0), 1)

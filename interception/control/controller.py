@@ -90,9 +90,10 @@ class ControllerConfig:
 
     beta: float = 0.0  #: approach angle, eq. (12), rad; head-on for |beta| < pi/2
     predict: bool = True  #: predict the target (eq. 8); False aims at where it is now
-    #: "time-to-go" (to reach the goal at v_plan), "continuous" (the same, continuous where the goal
-    #: cannot be met) or "fixed" (n T)
-    horizon_mode: str = "time-to-go"
+    #: "continuous" (the time to reach the goal at v_plan, continued continuously where the goal
+    #: cannot be met), "time-to-go" (the same, tau_max where it cannot be met: the goal leaps)
+    #: or "fixed" (n T)
+    horizon_mode: str = "continuous"
     horizon: int = 50  #: n of eq. (8) for the fixed horizon, samples
     v_plan: float = 0.8  #: speed assumed for the time to go, m/s (below v_max: the robot also turns)
     tau_max: float = 10.0  #: longest prediction, s
@@ -138,6 +139,10 @@ class ControllerConfig:
     #: The closed loop narrows it to its camera's (camera.detection_interval: one frame
     #: period and the latency, 1/15 s for the default 15 Hz camera)
     unseen_after: float = 0.1
+    #: with the continuous horizon, where the goal cannot be met: the desired heading turns to the
+    #: goal's line of sight as the speed needed to meet it rises from v_plan to (1 + reach_width)
+    #: v_plan (generated ``reach_weight``); > 0
+    reach_width: float = 0.02
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -173,6 +178,7 @@ class ControllerConfig:
         check.choice("allow_reverse", self.allow_reverse, (True, False))
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
+        check.positive("reach_width", self.reach_width)
 
     @property
     def tau(self):
@@ -264,7 +270,7 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
-                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after]
+                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.reach_width]
         self._fast = _Buffered(self._function, tail=self._parameters, after=len(_policy.AIM) + len(_policy.TURN),
                                engine=self.engine)
 

@@ -17,7 +17,7 @@ from interception.estimation import turning
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit",
-              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after")
+              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after", "reach_width")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
@@ -42,7 +42,7 @@ HORIZONS = ("fixed", "time-to-go", "continuous")
 
 
 @functools.cache
-def policy(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+def policy(labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
     """The policy as a casadi Function.
 
     Inputs: the relative estimate (xi1, xi2, vtx_R, vty_R), the previous
@@ -81,10 +81,13 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     the goal (generated ``time_to_go``; ``tau_max`` where it cannot be met, a
     leap of the goal at that boundary): for a target of constant velocity that
     goal then moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem
-    1 covers. ``"continuous"`` is the same where the goal can be met, and
-    elsewhere the least-lag time (generated ``goal_horizon``), with the
+    1 covers. ``"continuous"``, the default, is the same where the goal can be
+    met, and elsewhere the least-lag time (generated ``goal_horizon``), with the
     slow-walker switch blended (``walking_weight``): a goal continuous in the
-    estimate, not yet the default (see the book's prediction chapter).
+    estimate. Where the goal cannot be met its desired heading turns
+    continuously to the goal's line of sight (generated ``reach_weight``, over
+    ``reach_width``), so that the robot drives onto it rather than turning on
+    the spot beside the person's path (see the book's prediction chapter).
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -124,7 +127,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     )
 
 
-def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
     """The goal of eq. (8) and its error coordinates (10)-(12), on casadi symbols.
 
     ``x``: the policy's inputs by name (a dict; only those the variant reads);
@@ -174,7 +177,12 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     if continuous:
         e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
         _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing
-        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w, 0)[2]
+        # where the point cannot be met, no more the heading of eq. (12) but the goal's
+        # line of sight, by a weight continuous in the estimate (0 where it can be met;
+        # and without prediction, tau_max = 0, where nothing is planned to be met)
+        reach = G.reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"])
+        reach = ca.if_else(x["tau_max"] > 0, reach, 0)
+        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w * (1 - reach), 0)[2]
         # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
         _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     else:
@@ -184,7 +192,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
 
 
-def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go"):
+def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="continuous"):
     """The goal of eq. (8) for a person turning at ``omega_t``, on casadi symbols.
 
     ``x``: the policy's inputs by name; ``straight``: :func:`predicted_goal`'s

@@ -85,6 +85,7 @@ DOCS = {
     "stop_margin": "allowance for the error of the estimated distance, m",
     "v_person_max": "fastest a person may close beyond their estimate while unseen, m/s",
     "unseen_after": "nominal interval between detections, s",
+    "reach_width": "out of reach: the heading turns to the goal's line of sight over this ratio of speeds",
     "q": "intensity of the person's white acceleration per axis, m^2/s^3",
     "gate": "NIS threshold of the chi-square gate",
     "sigma_velocity0": "initial velocity standard deviation per axis, m/s",
@@ -107,6 +108,7 @@ BOUNDS = {
     "v_plan": (0.0, True, None, False), "tau_max": (0.0, False, None, False),
     "brake": (0.0, True, "1 / T", True), "stop_margin": (0.0, False, None, False),
     "v_person_max": (0.0, False, None, False), "unseen_after": (0.0, False, None, False),
+    "reach_width": (0.0, True, None, False),
     "q": (0.0, False, None, False), "gate": (0.0, True, None, False),
     "sigma_velocity0": (0.0, True, None, False), "reinit_after": (0.0, True, None, False),
     "max_rejections": (1.0, False, None, False),
@@ -151,7 +153,7 @@ def _call(function, sources, what):
 
 
 @functools.cache
-def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
                   process="derived", measurement="range-bearing"):
     """One control step as a casadi Function.
 
