@@ -12,7 +12,7 @@ of processes.
 
 Table I compares the controller with and without prediction. "With
 prediction" is the default controller (the stand-off goal, predicted with the
-continuous time-to-go horizon); "without" is the same with ``predict=False`` (aimed at
+time-to-go horizon); "without" is the same with ``predict=False`` (aimed at
 the stand-off point in front of where the person is now). The paper's own
 design (aimed at the predicted person, fixed horizon n T with n = 50, 1 s at
 50 Hz; the paper does not give its n) is reported beside it as design

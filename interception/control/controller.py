@@ -90,10 +90,9 @@ class ControllerConfig:
 
     beta: float = 0.0  #: approach angle, eq. (12), rad; head-on for |beta| < pi/2
     predict: bool = True  #: predict the target (eq. 8); False aims at where it is now
-    #: "continuous" (the time to reach the goal at v_plan, continued continuously where the goal
-    #: cannot be met), "time-to-go" (the same, tau_max where it cannot be met: the goal leaps)
-    #: or "fixed" (n T)
-    horizon_mode: str = "continuous"
+    #: "time-to-go" (to reach the goal at v_plan; tau_max where it cannot be met: the goal leaps),
+    #: "continuous" (the same, continued continuously where the goal cannot be met) or "fixed" (n T)
+    horizon_mode: str = "time-to-go"
     horizon: int = 50  #: n of eq. (8) for the fixed horizon, samples
     v_plan: float = 0.8  #: speed assumed for the time to go, m/s (below v_max: the robot also turns)
     tau_max: float = 10.0  #: longest prediction, s

@@ -42,7 +42,7 @@ HORIZONS = ("fixed", "time-to-go", "continuous")
 
 
 @functools.cache
-def policy(labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
+def policy(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
     """The policy as a casadi Function.
 
     Inputs: the relative estimate (xi1, xi2, vtx_R, vty_R), the previous
@@ -81,13 +81,14 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     the goal (generated ``time_to_go``; ``tau_max`` where it cannot be met, a
     leap of the goal at that boundary): for a target of constant velocity that
     goal then moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem
-    1 covers. ``"continuous"``, the default, is the same where the goal can be
-    met, and elsewhere the least-lag time (generated ``goal_horizon``), with the
+    1 covers. ``"continuous"`` is the same where the goal can be met, and
+    elsewhere the least-lag time (generated ``goal_horizon``), with the
     slow-walker switch blended (``walking_weight``): a goal continuous in the
     estimate. Where the goal cannot be met its desired heading turns
     continuously to the goal's line of sight (generated ``reach_weight``, over
     ``reach_width``), so that the robot drives onto it rather than turning on
-    the spot beside the person's path (see the book's prediction chapter).
+    the spot beside the person's path; not the default (see the book's
+    prediction chapter).
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -127,7 +128,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     )
 
 
-def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
+def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
     """The goal of eq. (8) and its error coordinates (10)-(12), on casadi symbols.
 
     ``x``: the policy's inputs by name (a dict; only those the variant reads);
@@ -192,7 +193,7 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt}
 
 
-def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="continuous"):
+def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go"):
     """The goal of eq. (8) for a person turning at ``omega_t``, on casadi symbols.
 
     ``x``: the policy's inputs by name; ``straight``: :func:`predicted_goal`'s

@@ -18,7 +18,7 @@ Common settings (the :class:`~interception.ControllerConfig` and
 scenario): the robot is an indoor service base of the
 Pioneer / TurtleBot class, v_max = 1.0 m/s (a brisk walk; faster is unsafe
 among people) and omega_max = 1.5 rad/s; control at 50 Hz (T = 0.02 s);
-gains k1 = 1.5 /s, k2 = 6 /s; the continuous time-to-go horizon (at most 10 s) aimed at
+gains k1 = 1.5 /s, k2 = 6 /s; the time-to-go horizon (at most 10 s) aimed at
 the stand-off point d_stop = 1 m in front of the person; a pan-tilt camera at
 15 Hz with a 60 deg field of view, 15 m range, 5 cm + 3 % depth noise, 0.01 rad
 bearing noise, 5 % misses and 2 % false detections, and the EKF with the
