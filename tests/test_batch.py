@@ -104,6 +104,8 @@ def test_one_batch_with_different_settings_per_episode(engine):
         (base.replace(seed=16, estimation=e.replace(filter=e.filter.replace(process="paper", q=0.8))), c),
         (base.replace(seed=17, estimation=e.replace(filter=e.filter.replace(measurement="cartesian"))), c),
         (scenarios.get("sine-high").replace(seed=18, duration=15.0), c.replace(T=0.04)),
+        # the continuous horizon and its out-of-reach heading (reach_width reaches its input)
+        (scenarios.get("circle").replace(seed=19, duration=15.0), c.replace(horizon_mode="continuous", reach_width=0.05)),
     ]
     tasks = [(s, config, False) for s, config in cases]
     results = batch.run(tasks, engine)

@@ -130,3 +130,71 @@ def test_simulate_json_reports_the_largest_goal_step(capsys):
     ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
     assert r["max_goal_step_m"] == pytest.approx(np.max(_goal_steps(ep)), abs=1e-9)
     assert 0.0 < r["max_goal_step_m"] < 0.05  # a straight walker, perfect sensing: the goal drifts
+
+
+# ------------------------------------------------------------- out of reach
+def test_reach_weight_is_zero_where_the_point_can_be_met_and_rises_with_the_speed_needed():
+    """The generated reach_weight against an independent computation: the speed
+    needed to meet the point, min over tau of |xi + v tau| / tau by a dense scan."""
+    rng = np.random.default_rng(3)
+    taus = np.geomspace(1e-3, 1e7, 400001)  # far enough for the infimum |v| of a point walking away
+    width, v_plan = 0.2, 0.8
+    for _ in range(400):
+        xi, v = rng.uniform(-6, 6, 2), rng.uniform(-1.6, 1.6, 2)
+        w = float(G.reach_weight(*xi, *v, v_plan, width))
+        needed = np.min(np.hypot(xi[0] + v[0] * taus, xi[1] + v[1] * taus) / taus)
+        assert w == pytest.approx(np.clip((needed / v_plan - 1) / width, 0, 1), abs=2e-3)
+        a2, a1, a0 = v @ v - v_plan ** 2, 2 * xi @ v, xi @ xi
+        if a2 < 0 or (a1 < 0 and a1 ** 2 >= 4 * a2 * a0):  # the meeting condition has a root
+            assert w == 0.0
+
+
+def test_out_of_reach_heading_does_not_move_the_goal():
+    """The out-of-reach weight turns the desired heading only: the goal (e, alpha) is the
+    same for every reach_width, and the heading sigma differs where the point is out of reach."""
+    estimate = (0.6, 1.4, -1.15, -0.35)  # a stand-off point passing the robot at 1.2 m/s, out of reach
+    a, b = (InterceptionController(ControllerConfig(horizon_mode="continuous", reach_width=r))(*estimate)
+            for r in (0.02, 50.0))
+    assert (a.e, a.alpha, a.horizon) == pytest.approx((b.e, b.alpha, b.horizon), abs=1e-12)
+    assert abs(a.sigma - b.sigma) > 0.3
+
+
+def test_continuous_horizon_catches_the_circle_walker_with_perfect_sensing():
+    """Before the out-of-reach heading the robot turned on the spot at omega_max beside
+    the person's path (v 0.15-0.23 m/s, 0.31 m off it) and arrived 15.2 deg off
+    (tolerance 15 deg); it now drives onto the goal and arrives 9.3 deg off."""
+    s = scenarios.get("circle")
+    ep = simulation.simulate(s, s.controller.replace(horizon_mode="continuous"), sensing=s.sensing(perfect=True))
+    assert ep.metrics["intercepted"]
+    assert abs(ep.metrics["approach_angle_error_deg"]) < 12.0
+
+
+def test_continuous_horizon_is_no_worse_than_the_time_to_go_on_table_i():
+    """Camera + EKF, Table I's 20 seeds, with prediction: success of the continuous
+    horizon at least that of the time to go on every walker (measured: 100, 100, 40, 70 %
+    against 100, 100, 20, 70 %; circle was 0 % before the out-of-reach heading)."""
+    from interception.comparison import experiments
+
+    for walker in scenarios.TABLE_I:
+        s = scenarios.get(walker)
+        wins = {}
+        for mode in ("time-to-go", "continuous"):
+            tasks = [(s.replace(seed=seed), s.controller.replace(horizon_mode=mode), False) for seed in range(20)]
+            wins[mode] = sum(r["intercepted"] for r in experiments.run_tasks(tasks, processes=1, progress=False))
+        assert wins["continuous"] >= wins["time-to-go"], (walker, wins)
+
+
+#: The largest step of the continuous goal between control steps on the Table I walkers with
+#: perfect sensing, m (measured 0.01, 0.03, 0.47, 0.11; the time to go leaps by 10.9 and 11.4 m).
+MAX_GOAL_STEP_PERFECT = 0.5
+
+
+@pytest.mark.parametrize("walker", scenarios.TABLE_I)
+def test_simulate_json_goal_step_of_the_continuous_horizon_is_bounded(walker, capsys):
+    import json
+
+    from interception.cli import main
+
+    assert main(["simulate", "--target", walker, "--horizon", "continuous", "--perfect-sensing", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert 0.0 < r["max_goal_step_m"] < MAX_GOAL_STEP_PERFECT
