@@ -95,8 +95,8 @@ class ControllerConfig:
 
     beta: float = 0.0  #: approach angle, eq. (12), rad; head-on for |beta| < pi/2
     predict: bool = True  #: predict the target (eq. 8); False aims at where it is now
-    #: "time-to-go" (to reach the goal at v_plan), "continuous" (the same, continuous where the goal
-    #: cannot be met) or "fixed" (n T)
+    #: "time-to-go" (to reach the goal at v_plan; tau_max where it cannot be met: the goal leaps),
+    #: "continuous" (the same, continued continuously where the goal cannot be met) or "fixed" (n T)
     horizon_mode: str = "time-to-go"
     horizon: int = 50  #: n of eq. (8) for the fixed horizon, samples
     v_plan: float = 0.8  #: speed assumed for the time to go, m/s (below v_max: the robot also turns)
@@ -148,6 +148,10 @@ class ControllerConfig:
     #: turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
     #: (the default policy, which builds no spiral). Only with the derived prediction ("target").
     turn_fade: float = 0.0
+    #: with the continuous horizon, where the goal cannot be met: the desired heading turns to the
+    #: goal's line of sight as the speed needed to meet it rises from v_plan to (1 + reach_width)
+    #: v_plan (generated ``reach_weight``); > 0
+    reach_width: float = 0.02
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -183,6 +187,7 @@ class ControllerConfig:
         check.choice("allow_reverse", self.allow_reverse, (True, False))
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
+        check.positive("reach_width", self.reach_width)
         check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
         if self.turn_fade > 0 and self.prediction != "target":
             raise ValueError(f"turn_fade must be 0 with prediction {self.prediction!r} (a fading turn is "
@@ -284,7 +289,8 @@ class InterceptionController:
         self._parameters = [c.beta, c.tau, c.k1, c.k2, c.v_max, c.omega_max, c.d_stop,
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
-                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.turn_fade]
+                            float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.turn_fade,
+                            c.reach_width]
         after = len(_policy.AIM) + len(_policy.TURN)
         self._fast = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine)
         # omega_t = 0 (a straight walker, the constant-velocity filter's case): the policy's goal is
