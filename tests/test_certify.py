@@ -343,3 +343,87 @@ def test_picard_decides_the_box_the_crude_reach_left_undecided():
     V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
     c = B.centre(box)
     assert V1(*c, 0.04, *params) < 0.5 * (c[0] ** 2 + c[1] ** 2 + c[2] ** 2)
+
+
+# ------------------------------------------------------------------ branching rules
+from derivations.certify import branching as BR  # noqa: E402
+
+
+@pytest.mark.parametrize("rule", BR.RULES)
+def test_each_branching_rule_certifies_true_inequalities(rule):
+    """sin(x) < x on [0.1, 3] and 2 x y - x^2 - y^2 < 1/20 on [-1, 1]^2, whatever side is split."""
+    g = lambdify_arb([x], [sp.sin(x) - x])
+    out = BR.prove_below(lambda a: g(a)[0], [(0.1, 3.0)], rule=rule, max_depth=60)
+    assert out.status == "certified" and out.proven_volume == pytest.approx(2.9)
+    f = lambdify_arb([x, y], [2 * x * y - x ** 2 - y ** 2 - sp.Rational(1, 20)])
+    out = BR.prove_below(lambda a, b: f(a, b)[0], [(-1.0, 1.0), (-1.0, 1.0)], rule=rule, max_depth=40)
+    assert out.status == "certified" and out.proven_volume == pytest.approx(4.0)
+    assert out.proven + out.splits == 2 * out.splits + 1  # a binary tree: every box is proven or split
+
+
+@settings(max_examples=examples(30))
+@given(a=st.floats(-2, 2), b=st.floats(-2, 2), w=st.floats(0.01, 1), margin=st.floats(0, 0.1),
+       k=st.floats(0.1, 10))
+def test_lookahead_never_certifies_a_false_inequality_and_its_violations_are_real(a, b, w, margin, k):
+    """x y + k (y - b)^2 / w < c on a box where x y reaches c at a corner (anisotropic, so the rule
+    prefers some sides): never certified, and each reported violating point is one."""
+    box = [(a, a + w), (b, b + w)]
+    corner = max(((x0, y0) for x0 in (a, a + w) for y0 in (b, b + w)),
+                 key=lambda p: p[0] * p[1] + k * (p[1] - b) ** 2 / w)
+    c = corner[0] * corner[1] + k * (corner[1] - b) ** 2 / w - margin
+    expr = x * y + sp.Float(repr(k), 30) * (y - sp.Float(repr(b), 30)) ** 2 / sp.Float(repr(w), 30)
+    f = lambdify_arb([x, y], [expr - sp.Float(repr(c), 30)])
+    out = BR.prove_below(lambda p, q: f(p, q)[0], box, rule="lookahead", max_depth=14)
+    assert out.status in ("failed", "undecided")
+    for (px, py), _ in out.violations:
+        value = mpmath.mpf(px) * mpmath.mpf(py) + mpmath.mpf(k) * (mpmath.mpf(py) - mpmath.mpf(b)) ** 2 / mpmath.mpf(w)
+        assert value >= mpmath.mpf(c)
+
+
+def test_the_widest_rule_is_the_period_certificate_box_for_box():
+    """``branching.prove_period`` with the widest rule examines the same boxes as
+    ``sampled.prove_period`` and decides each alike (its bound is negative exactly where
+    ``box_period`` holds): the same counts and proven volume, at the budget and below it."""
+    fns, params = _fns(), (1.5, 6.0, 1.0, 1.5)
+    region = SC.region(0.05, 15.0, 2.0, (0.2, 0.1))
+    for boxes, n in ((region, 600), ([[(1.0, 2.0), (0.3, 0.6), (-0.5, 0.5), (0.0, 1.0)]], 3000)):
+        a = SC.prove_period(fns, params, boxes, 0.04, max_boxes=n, max_depth=32)
+        b = BR.prove_period(fns, params, boxes, 0.04, rule="widest", max_boxes=n, max_depth=32)
+        for k in ("T_max", "boxes_proven", "boxes_undecided", "splits", "proven_volume_fraction"):
+            assert a[k] == b[k], k
+
+
+@settings(max_examples=examples(20), deadline=None)
+@given(e=st.floats(0.05, 3), al=st.floats(-3.1, 3.1), th=st.floats(-3.1, 3.1), vt=st.floats(0, 2),
+       w=st.floats(1e-3, 0.2), t=st.sampled_from((0.02, 0.04, 0.08)))
+def test_the_period_bound_is_negative_exactly_where_the_box_is_proven(e, al, th, vt, w, t):
+    fns, params = _fns(), (1.5, 6.0, 1.0, 1.5)
+    box = [(e, e * (1 + w)), (al, al + w), (th, th + w), (vt, vt + w)]
+    assert (BR.period_bound(fns, params, box, t) < 0) == (SC.box_period(fns, params, box, t, target=t) == t)
+
+
+def test_the_lookahead_period_certificate_is_sound():
+    """Where the lookahead rule certifies a period, sampled states of the region never increase V
+    over it (the exact flow in floating point); at a period where V does grow from a state of a
+    box (inside the smaller N: e = 0.05 m, alpha = 0.027, T = 0.08 s), it certifies nothing."""
+    fns, params = _fns(), (1.5, 6.0, 1.0, 1.5)
+    region = [[(1.0, 2.0), (0.3, 0.6), (-0.5, 0.5), (0.0, 1.0)]]
+    cert = BR.prove_period(fns, params, region, 0.04, max_boxes=3000)
+    assert cert["T_max"] == 0.04 and cert["boxes_undecided"] == 0
+    assert cert["proven_volume_fraction"] == pytest.approx(1.0)
+    V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
+    rng = np.random.default_rng(2)
+    n = 20000
+    e, al, th, vt = (rng.uniform(lo, hi, n) for lo, hi in region[0])
+    V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
+    assert np.all(V1(e, al, th, vt, 0.04, *params) < V0)
+    # a state where V grows over 0.08 s, and a small box around it
+    rng = np.random.default_rng(3)
+    e, al, th, vt = (rng.uniform(lo, hi, n) for lo, hi in ((0.05, 0.07), (0.0, 0.05), (-3.1, 3.1), (0.0, 2.0)))
+    grew = V1(e, al, th, vt, 0.08, *params) > 0.5 * (e ** 2 + al ** 2 + th ** 2) * (1 + 1e-12)
+    assert np.any(grew)
+    i = int(np.argmax(grew))
+    p = (e[i], al[i], th[i], vt[i])
+    box = [(p[0], p[0] * 1.01), (p[1], p[1] + 0.01), (p[2], p[2] + 0.01), (p[3], min(p[3] + 0.01, 2.0))]
+    out = BR.prove_period(fns, params, [box], 0.08, max_boxes=400, max_depth=12)
+    assert out["T_max"] == 0.0 and out["boxes_undecided"] >= 1

@@ -68,7 +68,7 @@ def test_every_claim_of_the_record_is_reported(quick_report):
 def test_exit_status_is_one_only_when_an_established_claim_regresses(monkeypatch, tmp_path):
     made = [C.claim("a", "A.", "proof", "proven"), C.claim("b", "B.", "test", "passed"),
             C.claim("c", "C.", "certificate", "certified")]
-    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True: [dict(m) for m in made])
+    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True, log=None: [dict(m) for m in made])
     monkeypatch.setattr(report, "RECORD", tmp_path / "record.json")
     (tmp_path / "record.json").write_text(json.dumps({"a": "proven", "b": "passed", "c": "certified"}))
     assert report.main(out=lambda s: None) == 0
@@ -294,7 +294,7 @@ def test_a_saved_report_is_read_only_for_the_inputs_it_was_made_from(monkeypatch
         (tmp_path / top).mkdir()
         (tmp_path / top / "a.py").write_text(f"# {top}\n")
     made = [C.claim("a", "A.", "proof", "proven")]
-    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True: [dict(m) for m in made])
+    monkeypatch.setattr(C, "run", lambda thorough=False, run_tests=True, log=None: [dict(m) for m in made])
     monkeypatch.setattr(report, "inputs_key", lambda root=None, _k=report.inputs_key: _k(tmp_path))
     monkeypatch.setattr(report, "RECORD", tmp_path / "record.json")
     (tmp_path / "record.json").write_text(json.dumps({"a": "proven"}))
@@ -400,3 +400,64 @@ def test_V_never_grows_just_below_each_certified_period_of_the_table(i, e, al, t
         al = math.copysign(a0, al if al else 1.0)
     V0 = 0.5 * (e ** 2 + al ** 2 + th ** 2)
     assert _V1(e, al, th, vt, frac * r["T_max"], r["k1"], r["k2"], d["v_max"], d["omega_max"]) <= V0 * (1 + 1e-12)
+
+
+# ------------------------------------------------------------------ the thorough record
+_THOROUGH = json.loads(report.THOROUGH.read_text()) if report.THOROUGH.exists() else None
+_CERTIFICATES = ("sampled-loop-certificate", "moving-goal-level", "motion-limits")
+
+
+def test_the_thorough_record_is_current():
+    """``thorough.json`` was made by the certificates as they are now (the hash of the printed ball
+    functions, of the certifier's sources and of the budget) with the thorough budget; rerun
+    ``interception verify --thorough --write-record`` when this fails."""
+    assert _THOROUGH is not None, "derivations/certify/thorough.json is missing"
+    budget = C.BUDGETS["thorough"]
+    assert _THOROUGH["budget"] == json.loads(json.dumps(budget))
+    assert _THOROUGH["key"] == C.certificate_key(budget), "the certificates changed since thorough.json was made"
+    assert [c["id"] for c in _THOROUGH["claims"]] == list(_CERTIFICATES)
+
+
+def test_the_certificate_key_covers_the_budget_and_the_certifier(monkeypatch, tmp_path):
+    budget = C.BUDGETS["thorough"]
+    key = C.certificate_key(budget)
+    assert C.certificate_key({**budget, "level_boxes": budget["level_boxes"] + 1}) != key
+    here, copy = pathlib.Path(C.__file__).parent, tmp_path / "certify"
+    copy.mkdir()
+    for name in C.CERTIFIER_CODE:  # the same sources elsewhere give the same key; a change, another
+        (copy / name).write_bytes((here / name).read_bytes())
+    monkeypatch.setattr(C, "__file__", str(copy / "claims.py"))
+    assert C.certificate_key(budget) == key
+    for name in C.CERTIFIER_CODE:
+        original = (copy / name).read_bytes()
+        (copy / name).write_bytes(original + b"\n# changed\n")
+        assert C.certificate_key(budget) != key, name
+        (copy / name).write_bytes(original)
+
+
+def test_the_thorough_record_agrees_with_itself_and_the_record():
+    """Each attempt of the sampled loop is certified exactly when every box is proven, T_max is the
+    last certified period before the first that is not, the level table has a row per (e_min,
+    delta) of the budget, and every certificate established in record.json is so in the thorough
+    record too."""
+    claims = {c["id"]: c for c in _THOROUGH["claims"]}
+    budget = _THOROUGH["budget"]
+    f = claims["sampled-loop-certificate"]["figures"]
+    t_max = 0.0
+    for a in f["attempts"]:
+        assert a["certified"] == (a["boxes_undecided"] == 0)
+        if a["certified"]:
+            assert a["proven_volume_fraction"] == pytest.approx(1.0)
+            t_max = a["T"]
+    assert [a["T"] for a in f["attempts"]] == budget["period_targets"][:len(f["attempts"])]
+    assert all(a["certified"] for a in f["attempts"][:-1])
+    assert f["T_max"] == t_max
+    assert [[r["k1"], r["k2"]] for r in f["table"]] == [list(g) for g in budget["period_gains"]]
+    d = C.defaults()
+    rows = claims["moving-goal-level"]["figures"]["table"]
+    assert [(r["e_min"], r["delta"]) for r in rows] == [
+        (max(d["e_switch"], lo), delta) for lo in budget["level_e_lo"] for delta in sorted(budget["deltas"])]
+    record = report.load_record()
+    for i in _CERTIFICATES:
+        if record.get(i) in report.ESTABLISHED:
+            assert claims[i]["status"] in report.ESTABLISHED, i

@@ -11,7 +11,11 @@ Every expression comes from ``derivations`` (sympy), so this module needs the
 ``verify`` extra (sympy and python-flint); the runtime never imports it.
 """
 
+import hashlib
+import json
 import math
+import pathlib
+import sys
 import time
 
 import numpy as np
@@ -27,18 +31,41 @@ BUDGETS = {
                                                                      (1.5, 3.0), (1.5, 12.0)),
               "samples": 20_000, "policy_samples": 2_000, "deltas": (0.0, 0.05),
               "level_e_lo": (0.0,)},
-    "thorough": {"period_boxes": 200_000, "period_depth": 36, "period_targets": (0.02, 0.04, 0.06, 0.08, 0.1, 0.12),
-                 "period_gains": ((0.75, 6.0), (3.0, 6.0), (1.5, 3.0), (1.5, 12.0)),
-                 "period_gain_targets": (0.01, 0.02, 0.04, 0.06, 0.08, 0.1), "level_boxes": 200_000,
+    # One run must finish within an hour on two shared cores (a fifth of a core under load): at
+    # about 1.6 ms of CPU per period box and 2 ms per level box, 200,000 boxes per period attempt
+    # and per level row and 400,000 falsification samples per gain pair (95 s each) did not, so
+    # those budgets are lowered; T_max over the gains is the record periods.json (see "note").
+    "thorough": {"period_boxes": 60_000, "period_depth": 36, "period_targets": (0.02, 0.04, 0.06, 0.08, 0.1, 0.12),
+                 "period_gains": (),
+                 "period_gain_targets": (0.01, 0.02, 0.04, 0.06, 0.08, 0.1), "level_boxes": 4_000,
                  "gains": tuple((k1, k2) for k1 in (0.5, 1.0, 1.5, 2.0, 3.0) for k2 in (2.0, 4.0, 6.0, 9.0, 12.0)),
-                 "samples": 400_000, "policy_samples": 50_000,
+                 "samples": 20_000, "policy_samples": 50_000,
                  "deltas": (0.0, 0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5),
-                 "level_e_lo": (0.0, 0.5, 1.0)},
+                 "level_e_lo": (0.0, 0.5, 1.0),
+                 "note": ("budgets lowered so that one run finishes within an hour on two shared cores under load "
+                          "(about a fifth of a core): period_boxes 200,000 -> 60,000 per period tried (at 1.6 ms "
+                          "per box), level_boxes 200,000 -> 4,000 per row (the moving-goal level dominated: 30 rows "
+                          "at about 2 ms per box, 3.3 h), samples 400,000 -> 20,000 per gain pair (95 s per pair at "
+                          "400,000), and no gains table (period_gains; T_max over the gains is the record "
+                          "derivations/certify/periods.json); the depth limit, the periods, the deltas, the "
+                          "distances and the gain pairs are the full thorough ones")},
 }
 
 
 #: The largest distance to the goal of the moving-goal certificate, m.
 LEVEL_E_MAX = 3.0
+
+
+def say(log, message):
+    """Report progress through ``log`` (a callable taking a line), if given."""
+    if log is not None:
+        log(message)
+
+
+def stderr_log(start=None):
+    """A progress log to stderr, each line stamped with the wall time since ``start``."""
+    start = time.perf_counter() if start is None else start
+    return lambda message: print(f"[{time.perf_counter() - start:7.1f} s] {message}", file=sys.stderr, flush=True)
 
 
 def claim(id, statement, method, status, **figures):
@@ -157,7 +184,7 @@ def _run_tests(node_ids):
 PERIOD_REGION = {"excluded": (0.5, 0.3), "e_max": 15.0, "vt_max": 2.0}
 
 
-def certified_period(fns, params, targets, boxes, depth, region):
+def certified_period(fns, params, targets, boxes, depth, region, log=None):
     """The largest of the (ascending) ``targets`` certified over ``region``, trying each in turn
     until one is not; returns (T_max, the figures of each attempt)."""
     t_max, tried = 0.0, []
@@ -169,13 +196,15 @@ def certified_period(fns, params, targets, boxes, depth, region):
                       "boxes_undecided": cert["boxes_undecided"], "splits": cert["splits"],
                       "proven_volume_fraction": cert["proven_volume_fraction"],
                       "worst_undecided": cert["worst_undecided"][:3], "cpu_seconds": round(time.process_time() - start, 1)})
+        say(log, f"sampled loop (k1, k2) = {tuple(params[:2])}, T = {t}: {'certified' if ok else 'not certified'}, "
+                 f"{cert['boxes_proven'] + cert['splits']} boxes, {tried[-1]['cpu_seconds']} s CPU")
         if not ok:
             break
         t_max = t
     return t_max, tried
 
 
-def sampled_loop(budget):
+def sampled_loop(budget, log=None):
     import sympy as sp
     from derivations import sampled as S
 
@@ -187,11 +216,12 @@ def sampled_loop(budget):
     fns = SC.functions()
     start = time.process_time()
     t_max, tried = certified_period(fns, params, budget["period_targets"], budget["period_boxes"],
-                                    budget["period_depth"], region)
+                                    budget["period_depth"], region, log)
     gains_table = []
     for k1, k2 in budget["period_gains"]:
         t, runs = certified_period(fns, (k1, k2, d["v_max"], d["omega_max"]), budget["period_gain_targets"],
-                                   budget["period_boxes"], budget["period_depth"], region)
+                                   budget.get("period_gain_boxes", budget["period_boxes"]), budget["period_depth"],
+                                   region, log)
         gains_table.append({"k1": k1, "k2": k2, "T_max": t, "boxes": sum(r["boxes_proven"] + r["splits"] for r in runs)})
     seconds = time.process_time() - start
     where = (f"e in [{e_min}, {e_max}] m (e >= e_switch: eq. 14 runs), alpha, theta_e in [-pi, pi], "
@@ -212,6 +242,7 @@ def sampled_loop(budget):
     for k1, k2 in budget["gains"]:
         rows.append({"k1": k1, "k2": k2, **_first_increase(V1, (k1, k2, d["v_max"], d["omega_max"]),
                                                                budget["samples"], rng, e_min, e_max, vt_max, excluded)})
+        say(log, f"sampled loop falsification (k1, k2) = {(k1, k2)}: T_increase = {rows[-1]['T_increase']}")
     default_row = next((r for r in rows if (r["k1"], r["k2"]) == (d["k1"], d["k2"])), rows[0])
     ok = default_row["T_increase"] is None or default_row["T_increase"] > d["T"]
     second = claim(
@@ -244,7 +275,7 @@ def _first_increase(V1, params, n, rng, e_min, e_max, vt_max, excluded):
 
 
 # ------------------------------------------------------------------ claim 2: the moving goal
-def moving_goal(budget):
+def moving_goal(budget, log=None):
     from derivations import lyapunov as lyap
     from derivations import sampled as S
     from derivations.arb import lambdify_arb
@@ -275,6 +306,8 @@ def moving_goal(budget):
                          "e_bound": r, "alpha_bound": min(math.pi, r), "theta_e_bound": min(math.pi, r),
                          "boxes": out.proven + out.failed + out.undecided + out.splits,
                          "exhausted_budget": bool(out.undecided)})
+            say(log, f"moving goal e_min = {e_min}, delta = {delta}: c = {c:.6g}, {rows[-1]['boxes']} boxes, "
+                     f"{time.perf_counter() - start:.1f} s")
     seconds = time.perf_counter() - start
     return [claim(
         "moving-goal-level",
@@ -471,15 +504,53 @@ def motion_limits_tested(n=200, seed=5):
         max_V_increase_per_step_limited=growth["limited"], max_V_increase_per_step_unlimited=growth["unlimited"])]
 
 
-def run(thorough=False, run_tests=True):
-    """Every claim, in the order of the report."""
+def run(thorough=False, run_tests=True, log=None):
+    """Every claim, in the order of the report; ``log``: a callable told of each step's progress."""
     budget = BUDGETS["thorough" if thorough else "quick"]
     out = []
-    out += sampled_loop(budget)
-    out += moving_goal(budget)
+    out += sampled_loop(budget, log)
+    out += moving_goal(budget, log)
+    say(log, "safety")
     out += safety(budget)
+    say(log, "motion limits")
     out += motion_limits(budget)
     out += motion_limits_tested()
+    say(log, "proofs and errata")
     out += proofs()
     out += errata(run_tests=run_tests)
+    say(log, "done")
     return out
+
+
+# ------------------------------------------------------------------ the thorough record's key
+#: The certifier's files that decide the certificates' figures, besides the printed functions.
+CERTIFIER_CODE = ("boxes.py", "enclose.py", "sampled.py", "claims.py", "../arb.py")
+
+
+def certificate_sources():
+    """The printed ball functions the three certificates evaluate (claims 1, 2 and 4)."""
+    from derivations import lyapunov as lyap
+    from derivations import rate_limits as RL
+    from derivations import sampled as S
+    from derivations.arb import lambdify_arb
+    from derivations.symbols import alpha, e, theta_e
+
+    sources = list(SC.functions()["sources"])
+    sources.append(lambdify_arb(S.moving_goal_args, [S.moving_goal_worst], "worst").source)
+    sources.append(lambdify_arb((e, alpha, theta_e), [lyap.V], "V").source)
+    sources.append(lambdify_arb(RL.growth_args, [RL.growth_rate], "growth", key="rate_limits").source)
+    return sources
+
+
+def certificate_key(budget):
+    """SHA-256 of what the certificates' figures depend on: the printed ball functions, the
+    certifier's sources (``CERTIFIER_CODE``) and the budget. The thorough record
+    (``thorough.json``) carries the key it was made with; a test checks that it is current."""
+    h = hashlib.sha256()
+    for src in certificate_sources():
+        h.update(src.encode() + b"\0")
+    here = pathlib.Path(__file__).parent
+    for name in CERTIFIER_CODE:
+        h.update(name.encode() + b"\0" + (here / name).read_bytes() + b"\0")
+    h.update(json.dumps(budget, sort_keys=True).encode())
+    return h.hexdigest()

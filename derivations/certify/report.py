@@ -104,12 +104,14 @@ def _fmt(v):
     return str(v)
 
 
-def write_thorough(claims, budget=None, path=None):
-    """Store the certificates' figures (and the budget they had) as the committed thorough figures."""
+def write_thorough(claims, budget=None, path=None, key=None):
+    """Store the certificates' figures, the budget they had and the key of what made them
+    (:func:`.claims.certificate_key`) as the committed thorough figures."""
     from . import claims as C
 
+    budget = budget or C.BUDGETS["thorough"]
     kept = [c for c in claims if c["method"] == "certificate"]
-    doc = {"budget": budget or C.BUDGETS["thorough"], "claims": kept}
+    doc = {"key": key or C.certificate_key(budget), "budget": budget, "claims": kept}
     pathlib.Path(path or THOROUGH).write_text(json.dumps(doc, indent=1, default=float) + "\n")
 
 
@@ -122,7 +124,9 @@ def main(as_json=False, thorough=False, write_record=False, out=None, save=None)
 
     out = out or print
     key = inputs_key() if save else None
-    claims = C.run(thorough=thorough)
+    # the key of the thorough record is taken before the run, from the sources the run reads
+    certificates = C.certificate_key(C.BUDGETS["thorough"]) if thorough and write_record else None
+    claims = C.run(thorough=thorough, log=C.stderr_log() if thorough else None)
     record = load_record()
     regressed = regressions(claims, record)
     doc = {"claims": claims, "profile": "thorough" if thorough else "quick", "regressed": regressed}
@@ -139,5 +143,5 @@ def main(as_json=False, thorough=False, write_record=False, out=None, save=None)
     if write_record:
         RECORD.write_text(json.dumps(record_of(claims), indent=2, sort_keys=True) + "\n")
         if thorough:
-            write_thorough(claims)
+            write_thorough(claims, key=certificates)
     return 1 if regressed else 0
