@@ -1,24 +1,27 @@
 """Branching rules: which side of a box that is not proven to split.
 
 :func:`.boxes.split` halves the widest side (relative to the starting box). A
-bound's overestimate is not spread evenly over the sides: on the sampled
-loop's boxes near the excluded neighbourhood it is the width in e and alpha
-(the 1/e and sin(alpha)/e terms of eqs. 10-12) that keeps a box from being
-proven, while halving theta_e or v_t barely moves the bound. The rules here
-choose the side by the bound itself:
+bound's overestimate is not spread evenly over the sides, so the rules here
+may choose the side by the bound itself:
 
 * ``"widest"``: the widest side, as :func:`.boxes.split` (the reference);
-* ``"lookahead"``: try the split across each side (of those not much
-  narrower than the widest), and keep the one that proves the most halves,
-  then leaves the least positive bound (the halves' bounds are kept and
-  reused when the halves are examined, so a split costs at most 2 (n - 1)
-  extra evaluations).
+* ``"lookahead"``: try the split across each side (of those within
+  :data:`ASPECT` of the widest), score the halves with the cheaper bound
+  without the mean value form, and keep the split that proves the most
+  halves, then leaves the least positive bound; a half that score proves is
+  proven, the others get the full bound when they are examined.
 
 The choice decides only where a box is split; each half is then proven or
 not by the same rigorous bound, the halves cover the box, and nothing is
 dropped, so the certificate's soundness does not depend on the rule.
 :func:`prove_below` is the generic branch and bound; :func:`prove_period` the
 sampled-loop certificate of :func:`.sampled.prove_period` with a rule.
+
+Measured at T = 0.02 s on the region outside N = {e < 0.2 m, |alpha| < 0.1 rad}:
+the lookahead certifies its parts near N with a fifth to a thirteenth of the
+boxes, but over the whole region at 60,000 boxes it proves less of the volume
+than the widest rule (96.3 % against 97.95 %) at about twice the CPU per box
+(book, verification chapter); the claims keep the widest rule.
 """
 
 import math
