@@ -303,7 +303,9 @@ def build_parser():
                                      "falsification pass; report each claim with its method, status and figures. "
                                      "Exit 1 if a claim proven or certified in the committed record is not now.")
     ver.add_argument("--json", action="store_true", help="print one JSON object {\"claims\": [...]}")
-    ver.add_argument("--thorough", action="store_true", help="larger box budgets and samples (minutes)")
+    ver.add_argument("--thorough", action="store_true",
+                     help="longer periods, more goal speeds, distances and gain pairs, a deeper depth limit "
+                          "(half an hour)")
     ver.add_argument("--write-record", action="store_true", help="store the statuses as the new record")
     ver.add_argument("--save", metavar="FILE.json",
                      help="also write the JSON report, keyed by the hash of its inputs, to FILE.json "
