@@ -148,30 +148,38 @@ RECEDING = dict(
 )
 
 
-def _receding(speed, beta, distance, offset, heading, facing):
-    start = distance * np.array([np.cos(heading + offset), np.sin(heading + offset)])
+def _walking(name, speed, beta, distance, bearing, heading, facing):
+    """A robot at the origin facing ``facing``, a person ``distance`` away at ``bearing``
+    walking straight along ``heading`` at ``speed``; long enough for the robot to catch up."""
+    start = distance * np.array([np.cos(bearing), np.sin(bearing)])
     duration = 30.0 + 3.0 * distance / max(V_MAX - speed, 0.1)
-    return Scenario("away", "", (0.0, 0.0, facing), StraightWalker(start=tuple(start), heading=heading,
-                                                                    speed=max(speed, 1e-6)),
+    return Scenario(name, "", (0.0, 0.0, facing), StraightWalker(start=tuple(start), heading=heading,
+                                                                  speed=max(speed, 1e-6)),
                     ControllerConfig(beta=beta), duration=duration)
+
+
+def _assert_reached(scenario, perfect, closest):
+    """The episode arrives (with the camera, or loses the track: never drives on blind), and the
+    robot's own motion never brings it within ``closest`` of the person."""
+    [r] = batch.run([(scenario, scenario.controller, perfect)])
+    assert r["arrived"] or (not perfect and r["failure"] == "lost track"), r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= closest
+
+
+def _receding(speed, beta, distance, offset, heading, facing):
+    return _walking("away", speed, beta, distance, heading + offset, heading, facing)
 
 
 @settings(max_examples=examples(20))
 @given(**RECEDING)
 def test_every_receding_person_is_reached_perfect(speed, beta, distance, offset, heading, facing):
-    scenario = _receding(speed, beta, distance, offset, heading, facing)
-    [r] = batch.run([(scenario, scenario.controller, True)])
-    assert r["arrived"], r
-    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
+    _assert_reached(_receding(speed, beta, distance, offset, heading, facing), True, 0.95)
 
 
 @settings(max_examples=examples(10))
 @given(**RECEDING, seed=st.integers(0, 1000))
 def test_every_receding_person_is_reached_camera(speed, beta, distance, offset, heading, facing, seed):
-    scenario = _receding(speed, beta, distance, offset, heading, facing).replace(seed=seed)
-    [r] = batch.run([(scenario, scenario.controller, False)])
-    assert r["arrived"] or r["failure"] == "lost track", r
-    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
+    _assert_reached(_receding(speed, beta, distance, offset, heading, facing).replace(seed=seed), False, 0.95)
 
 
 # ---------------------------------------------------------------- arriving from the side
@@ -262,25 +270,16 @@ SIDE = dict(
 
 
 def _side(speed, beta, distance, bearing, heading, facing):
-    start = distance * np.array([np.cos(bearing), np.sin(bearing)])
-    duration = 30.0 + 3.0 * distance / (V_MAX - speed)
-    return Scenario("side", "", (0.0, 0.0, facing), StraightWalker(start=tuple(start), heading=heading, speed=speed),
-                    ControllerConfig(beta=beta), duration=duration)
+    return _walking("side", speed, beta, distance, bearing, heading, facing)
 
 
 @settings(max_examples=examples(15))
 @given(**SIDE)
 def test_every_person_is_reached_from_the_side_perfect(speed, beta, distance, bearing, heading, facing):
-    scenario = _side(speed, beta, distance, bearing, heading, facing)
-    [r] = batch.run([(scenario, scenario.controller, True)])
-    assert r["arrived"], r
-    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 1.0
+    _assert_reached(_side(speed, beta, distance, bearing, heading, facing), True, 1.0)
 
 
 @settings(max_examples=examples(8))
 @given(**SIDE, seed=st.integers(0, 1000))
 def test_every_person_is_reached_from_the_side_camera(speed, beta, distance, bearing, heading, facing, seed):
-    scenario = _side(speed, beta, distance, bearing, heading, facing).replace(seed=seed)
-    [r] = batch.run([(scenario, scenario.controller, False)])
-    assert r["arrived"] or r["failure"] == "lost track", r
-    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95
+    _assert_reached(_side(speed, beta, distance, bearing, heading, facing).replace(seed=seed), False, 0.95)

@@ -115,9 +115,8 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
     sensing = sensing or PerfectSensing()
     if controller is None:
         config = fitted_to_sensing(config, sensing)
-    sensing.reset(scenario.seed)
-    if controller is None:
         controller = InterceptionController(config)
+    sensing.reset(scenario.seed)
     controller.reset()
     T = config.T
     steps = int(round((duration or scenario.duration) / T))
