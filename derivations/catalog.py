@@ -434,3 +434,33 @@ SPECS = SPECS + (
 )
 
 BY_NAME = {s.name: s for s in SPECS}
+
+# ---------------------------------------------------------------- the horizons over a turn
+from . import turning_horizon as th  # noqa: E402  (appended)
+
+_POINT = (_p("p1", th.p1, "m"), _p("p2", th.p2, "m"), _p("u1", th.u1, "m/s"), _p("u2", th.u2, "m/s"))
+
+SPECS = SPECS + (
+    Spec("turn_gap", "(8), horizon along a turn",
+         "The gap g = |p| - v_max tau between a point at p moving at u (F_R) and the reach of a robot that "
+         "left at v_max tau ago, and its rate dg/dtau = p.u / |p| - v_max; |p| = sqrt(max(|p|^2, 1e-300)).",
+         _POINT + (_p("v_max", v_max, "m/s"), _p("tau", tau, "s")),
+         (_p("g", th.guarded_gap, "m"), _p("dg", th.guarded_gap_rate, "m/s"))),
+    Spec("turn_gap_rate_bound", "(8), horizon along a turn",
+         "L = |v_t^R| + |omega_t| |s - xi| + v_max: a bound on |dg/dtau| for the point s fixed in the walking "
+         "frame of a person at xi turning at omega_t, on an arc or a fading turn (s = xi: the person).",
+         RELATIVE + (TURN_STATE[4], _p("s1", fading.s1, "m"), _p("s2", fading.s2, "m"), _p("v_max", v_max, "m/s")),
+         (_p("L", th.gap_rate_bound, "m/s"),)),
+    Spec("least_lag_criterion", "(8), least-lag horizon along a turn",
+         "For a point at p moving at u after tau: k = 2 tau p.u - |p|^2 - (v_max tau)^2 = tau^2 d(f / tau)/dtau, "
+         "f = |p|^2 - (v_max tau)^2, zero at the least-lag time; and the lag f / tau (tau at least 1e-9 s).",
+         _POINT + (_p("v_max", v_max, "m/s"), _p("tau", tau, "s")),
+         (_p("k", th.lag_criterion, "m^2"), _p("lag", th.lag, "m^2/s"))),
+    Spec("least_lag_start", "(8), least-lag horizon",
+         "The least-lag time sqrt(a0 / a2) of a point at xi moving straight at v_t^R, clipped to tau_max "
+         "(tau_max where a2 <= a0 / tau_max^2, 0 at xi = 0): the start of the Newton steps over a turn.",
+         RELATIVE + (_p("v_max", v_max, "m/s"), _p("tau_max", prediction.tau_max, "s")),
+         (_p("tau", th.lag_start, "s"),)),
+)
+
+BY_NAME = {s.name: s for s in SPECS}
