@@ -1,10 +1,12 @@
 """The turning walker at run time: its filter pieces and the time to go over an arc.
 
 Every formula is a generated function (``turn_*``, derived in
-``derivations/turning.py``); this module arranges their scalar outputs into
-matrices, embeds the constant-velocity model of eq. (7) in the turning
-walker's state, and builds the time to go over an arc, which has no closed
-form, as a fixed sequence of casadi operations.
+``derivations/turning.py``; the gap, its rate bound and the least-lag
+criterion of the horizons in ``derivations/turning_horizon.py``); this module
+arranges their scalar outputs into matrices, embeds the constant-velocity
+model of eq. (7) in the turning walker's state, and builds the horizons over
+a turn, which have no closed form, as a fixed sequence of steps on those
+functions (how many, and the clamps: the iteration, not a formula).
 
 State order: x = [v_tx^R, v_ty^R, xi1, xi2, omega_t].
 """
@@ -81,8 +83,8 @@ def arc_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
     omega_t = 0 it is ``time_to_go``.
 
     The gap g(tau) = |p(tau)| - v_max tau between the point p (``turn_predict``)
-    and the robot's reach changes at most at L = |v_t^R| + v_max, so g has no
-    root before tau + g(tau) / L. From tau = 0, ``safe_steps`` such steps
+    and the robot's reach (``turn_gap``) changes at most at L = |v_t^R| + v_max
+    (``turn_gap_rate_bound`` with s = xi), so g has no root before tau + g(tau) / L. From tau = 0, ``safe_steps`` such steps
     approach the first root from below, never passing it (also for a person
     faster than the robot, who can be caught only during a window); then
     ``newton_steps`` Newton steps on g, each at least the safe step and at most
@@ -98,7 +100,7 @@ def arc_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
     """
     names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "v_max", "tau_max"]
     xi1, xi2, v1, v2, w, v_max, tau_max = (ca.SX.sym(n) for n in names)
-    L = ca.sqrt(v1 ** 2 + v2 ** 2) + v_max
+    L = G.turn_gap_rate_bound(xi1, xi2, v1, v2, w, xi1, xi2, v_max)
     tau = _first_meeting(lambda tau_: G.turn_predict(xi1, xi2, v1, v2, w, tau_), v_max, tau_max, L,
                          safe_steps, newton_steps)
     return ca.Function("arc_time_to_go", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
@@ -112,11 +114,12 @@ def fade_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
     as :func:`arc_time_to_go`, for the stand-off point s of a person at xi
     turning at omega_t exp(-lambda_turn u) (the generated ``fade_predict``).
     The point's speed is at most |v_t^R| + |omega_t| |s - xi|, which bounds
-    the rate of the gap. With omega_t = 0 it is the time to go of eq. (8).
+    the rate of the gap (``turn_gap_rate_bound``). With omega_t = 0 it is the
+    time to go of eq. (8).
     """
     names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "lambda_turn", "s1", "s2", "v_max", "tau_max"]
     xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max = (ca.SX.sym(n) for n in names)
-    L = ca.sqrt(v1 ** 2 + v2 ** 2) + ca.fabs(w) * ca.sqrt((s1 - xi1) ** 2 + (s2 - xi2) ** 2) + v_max
+    L = G.turn_gap_rate_bound(xi1, xi2, v1, v2, w, s1, s2, v_max)
     tau = _first_meeting(lambda tau_: G.fade_predict(xi1, xi2, v1, v2, w, lam, s1, s2, tau_)[:4], v_max, tau_max,
                          L, safe_steps, newton_steps)
     return ca.Function("fade_time_to_go", [xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max], [tau], names, ["tau"])
@@ -125,17 +128,10 @@ def fade_time_to_go(safe_steps=SAFE_STEPS, newton_steps=NEWTON_STEPS):
 def _first_meeting(point, v_max, tau_max, L, safe_steps, newton_steps):
     """The first tau in [0, tau_max] with |p(tau)| = v_max tau, on casadi symbols:
     ``point(tau)`` gives (p1, p2, u1, u2), the point and its velocity; ``L`` bounds
-    the rate of the gap (see :func:`arc_time_to_go`)."""
-
-    def gap(tau_):
-        """(g, dg/dtau) at tau."""
-        p1, p2, u1, u2 = point(tau_)
-        norm = ca.sqrt(ca.fmax(p1 ** 2 + p2 ** 2, 1e-300))
-        return norm - v_max * tau_, (p1 * u1 + p2 * u2) / norm - v_max
-
+    the rate of the gap ``turn_gap`` (see :func:`arc_time_to_go`)."""
     tau = ca.SX(0)
     for k in range(safe_steps + newton_steps):
-        g, dg = gap(tau)
+        g, dg = G.turn_gap(*point(tau), v_max, tau)
         if k < safe_steps:
             step = ca.fmax(g, 0) / L
         else:  # also back, if a step went past the root
@@ -155,19 +151,16 @@ def _least_lag(point, v_max, tau_max, steps=LAG_STEPS):
 
     The stationary point of f(tau) / tau, f = |p(tau)|^2 - (v_max tau)^2 (the
     criterion of ``derivations/prediction.py``'s ``least_lag_time``): the
-    root of k(tau) = 2 tau p.p' - |p|^2 - (v_max tau)^2, which for a point
-    moving straight at u is (|u|^2 - v_max^2) tau^2 - |p(0)|^2 and gives
-    sqrt(a0 / a2). From that closed form for the point's present velocity,
-    ``steps`` Newton steps on k (k' by casadi's differentiation of the graph),
-    each kept in [0, tau_max]. Returns (tau, f(tau) / tau)."""
+    root of k(tau) = 2 tau p.p' - |p|^2 - (v_max tau)^2 (``least_lag_criterion``,
+    which also gives the lag f / tau), which for a point moving straight is
+    a2 tau^2 - a0 and gives sqrt(a0 / a2). From that closed form for the
+    point's present velocity (``least_lag_start``), ``steps`` Newton steps on
+    k (k' by casadi's differentiation of the graph), each kept in
+    [1e-3 tau_max, tau_max]. Returns (tau, f(tau) / tau)."""
     t = ca.SX.sym("t")
-    p1, p2, u1, u2 = point(t)
-    k = 2 * t * (p1 * u1 + p2 * u2) - p1 ** 2 - p2 ** 2 - (v_max * t) ** 2
+    k, lag = G.least_lag_criterion(*point(t), v_max, t)
     dk = ca.jacobian(k, t)
-    lag = (p1 ** 2 + p2 ** 2) / ca.fmax(t, 1e-9) - v_max ** 2 * t
-    q1, q2, w1, w2 = point(ca.SX(0))
-    a2 = w1 ** 2 + w2 ** 2 - v_max ** 2
-    tau = ca.fmin(ca.sqrt((q1 ** 2 + q2 ** 2) / ca.fmax(a2, (q1 ** 2 + q2 ** 2) / tau_max ** 2 + 1e-12)), tau_max)
+    tau = G.least_lag_start(*point(ca.SX(0)), v_max, tau_max)
     for _ in range(steps):
         kk, dd = ca.substitute([k, dk], [t], [tau])
         # k' = 2 tau (|p'|^2 + p.p'' - v_max^2) > 0 near the minimum; elsewhere stay put
@@ -184,8 +177,7 @@ def _goal_time(point, v_max, tau_max, L):
     root, the two agree: the double root is the lag's minimum, 0. Near it the
     search converges slowly (from below), hence the test on the lag too."""
     met_at = _first_meeting(point, v_max, tau_max, L, SAFE_STEPS, NEWTON_STEPS)
-    p1, p2, _, _ = point(met_at)
-    met = ca.sqrt(p1 ** 2 + p2 ** 2) - v_max * met_at <= MET
+    met = G.turn_gap(*point(met_at), v_max, met_at)[0] <= MET
     lag_at, lag = _least_lag(point, v_max, tau_max)
     return ca.if_else(ca.logic_or(met, lag <= 0), met_at, lag_at)
 
@@ -197,7 +189,7 @@ def arc_goal_horizon():
     (:func:`_least_lag`); with omega_t = 0 the generated ``goal_horizon``."""
     names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "v_max", "tau_max"]
     xi1, xi2, v1, v2, w, v_max, tau_max = (ca.SX.sym(n) for n in names)
-    L = ca.sqrt(v1 ** 2 + v2 ** 2) + v_max
+    L = G.turn_gap_rate_bound(xi1, xi2, v1, v2, w, xi1, xi2, v_max)
     tau = _goal_time(lambda tau_: G.turn_predict(xi1, xi2, v1, v2, w, tau_), v_max, tau_max, L)
     return ca.Function("arc_goal_horizon", [xi1, xi2, v1, v2, w, v_max, tau_max], [tau], names, ["tau"])
 
@@ -209,7 +201,7 @@ def fade_goal_horizon():
     within tau_max, else the least-lag time (:func:`_least_lag`)."""
     names = ["xi1", "xi2", "vtx_R", "vty_R", "omega_t", "lambda_turn", "s1", "s2", "v_max", "tau_max"]
     xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max = (ca.SX.sym(n) for n in names)
-    L = ca.sqrt(v1 ** 2 + v2 ** 2) + ca.fabs(w) * ca.sqrt((s1 - xi1) ** 2 + (s2 - xi2) ** 2) + v_max
+    L = G.turn_gap_rate_bound(xi1, xi2, v1, v2, w, s1, s2, v_max)
     tau = _goal_time(lambda tau_: G.fade_predict(xi1, xi2, v1, v2, w, lam, s1, s2, tau_)[:4], v_max, tau_max, L)
     return ca.Function("fade_goal_horizon", [xi1, xi2, v1, v2, w, lam, s1, s2, v_max, tau_max], [tau], names,
                        ["tau"])
