@@ -2,14 +2,20 @@
 iterations written out by hand: the gap, its rate bound and the least-lag
 criterion typed here as plain casadi expressions, independently of the
 generated functions the runtime calls. The runtime keeps only the iteration,
-so the two agree to rounding (1e-12 s) on drawn scenes, people slower and
-faster than the robot, turning and fading.
+so the two agree to 1e-12 s on drawn scenes, people slower and faster than
+the robot, turning and fading; where a scene is ill-conditioned (a meeting
+near a double root, a point exactly as fast as the robot) the two forms'
+different rounding may move the result further, and there they agree within
+what the hand-written iteration itself moves when its inputs move by a few
+units in the last place.
 """
 
 import functools
+import math
 
 import casadi as ca
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from conftest import examples
@@ -91,19 +97,45 @@ scenes = st.tuples(coordinate, coordinate, speed, speed, turn, st.floats(0, 2), 
                    st.floats(0.3, 1.5), st.sampled_from([10.0, 3.0, 20.0]))
 
 
-def _both(name, scene):
+#: Units in the last place by which the inputs move in :func:`rounding_spread`.
+ULPS = 4
+
+
+def rounding_spread(f, args):
+    """How far f moves when one of its inputs moves by ULPS units in the last place."""
+    base, spread = float(f(*args)), 0.0
+    for i, a in enumerate(args):
+        for direction in (-np.inf, np.inf):
+            moved = a
+            for _ in range(ULPS):
+                moved = np.nextafter(moved, direction)
+            spread = max(spread, abs(float(f(*args[:i], moved, *args[i + 1:])) - base))
+    return spread
+
+
+def assert_agree(name, args):
+    got, want = float(getattr(tn, name)()(*args)), float(reference(name)(*args))
+    if abs(got - want) > AGREE:
+        assert abs(got - want) <= rounding_spread(reference(name), args), (name, args, got, want)
+
+
+def _args(name, scene):
     xi1, xi2, v1, v2, w, lam, d1, d2, v_max, tau_max = scene
-    args = ((xi1, xi2, v1, v2, w, lam, xi1 + d1, xi2 + d2, v_max, tau_max) if name.startswith("fade")
+    return ((xi1, xi2, v1, v2, w, lam, xi1 + d1, xi2 + d2, v_max, tau_max) if name.startswith("fade")
             else (xi1, xi2, v1, v2, w, v_max, tau_max))
-    return float(getattr(tn, name)()(*args)), float(reference(name)(*args))
 
 
 @settings(max_examples=examples(300))
 @given(scene=scenes)
 def test_the_horizons_are_the_iterations_on_the_hand_written_formulas(scene):
     for name in HORIZONS:
-        got, want = _both(name, scene)
-        assert abs(got - want) <= AGREE, (name, got, want)
+        assert_agree(name, _args(name, scene))
+
+
+def test_rounding_spread_is_small_where_the_scene_is_well_conditioned():
+    """The allowance of ``assert_agree`` is no blanket: on a simple first meeting it is far below 1e-12."""
+    args = (6.0, 2.0, 0.3, -0.4, 0.5, 1.0, 10.0)
+    assert rounding_spread(reference("arc_time_to_go"), args) < 1e-13
 
 
 def test_the_horizons_agree_on_many_seeded_scenes():
@@ -118,4 +150,68 @@ def test_the_horizons_agree_on_many_seeded_scenes():
         args = (*xi, *v, w, lam, *s, v_max, tau_max) if name.startswith("fade") else (*xi, *v, w, v_max, tau_max)
         got = np.array(getattr(tn, name)().map(n)(*args)).ravel()
         want = np.array(reference(name).map(n)(*args)).ravel()
-        assert np.max(np.abs(got - want)) <= AGREE, name
+        for i in np.flatnonzero(np.abs(got - want) > AGREE):
+            assert_agree(name, tuple(float(a[i]) for a in args))
+
+
+# ---------------------------------------------------------------- the generated pieces of the iterations
+person = st.tuples(coordinate, coordinate, speed, speed)
+
+
+@settings(max_examples=examples(200))
+@given(scene=person, v_max=st.floats(0.3, 1.5), tau_max=st.floats(1.0, 30.0))
+def test_the_lag_criterion_vanishes_at_the_start_for_a_straight_walker(scene, v_max, tau_max):
+    """For a point moving straight (eq. 8), k(sqrt(a0 / a2)) = 0: the start is the least-lag time, and
+    it is the least-lag branch of the closed-form goal_horizon where no meeting exists."""
+    xi1, xi2, v1, v2 = scene
+    start = float(G.least_lag_start(*scene, v_max, tau_max))
+    assert 0.0 <= start <= tau_max
+    a0, a2 = xi1 ** 2 + xi2 ** 2, v1 ** 2 + v2 ** 2 - v_max ** 2
+    if a0 < 1e-6 or a2 < 1e-3 or math.sqrt(a0 / a2) >= tau_max:
+        return
+    k, _ = (float(o) for o in G.least_lag_criterion(xi1 + v1 * start, xi2 + v2 * start, v1, v2, v_max, start))
+    assert abs(k) <= 1e-12 * (a0 + abs(a2) * start ** 2)
+    assert start == pytest.approx(math.sqrt(a0 / a2), rel=1e-12)
+    if float(G.time_to_go(*scene, v_max, tau_max)) == tau_max:  # no meeting: the least-lag time
+        assert start == pytest.approx(float(G.goal_horizon(*scene, v_max, tau_max)), rel=1e-12)
+
+
+def _fade_point(scene, w, lam, offset, t):
+    xi1, xi2, v1, v2 = scene
+    return [float(o) for o in G.fade_predict(*scene, w, lam, xi1 + offset[0], xi2 + offset[1], t)[:4]]
+
+
+@settings(max_examples=examples(200))
+@given(scene=person, w=turn, lam=st.floats(0, 2), offset=st.tuples(offset, offset), v_max=st.floats(0.3, 1.5),
+       t=st.floats(0, 20))
+def test_the_gap_its_rate_and_the_rate_bound(scene, w, lam, offset, v_max, t):
+    """g = |p| - v_max tau and |dg/dtau| <= L on the stand-off point of a fading turn, and on the
+    person on the arc (offset 0), where dg/dtau is also checked against a central difference of
+    the gap (the arc's position is exact; the fading turn's is a quadrature)."""
+    xi1, xi2 = scene[:2]
+    s = (xi1 + offset[0], xi2 + offset[1])
+    p = _fade_point(scene, w, lam, offset, t)
+    g, dg = (float(o) for o in G.turn_gap(*p, v_max, t))
+    assert g == pytest.approx(math.hypot(p[0], p[1]) - v_max * t, abs=1e-12 * (1 + abs(g)))
+    assert abs(dg) <= float(G.turn_gap_rate_bound(*scene, w, *s, v_max)) * (1 + 1e-12)
+    L = float(G.turn_gap_rate_bound(*scene, w, xi1, xi2, v_max))
+    arc = [float(o) for o in G.turn_predict(*scene, w, t)]
+    dg = float(G.turn_gap(*arc, v_max, t)[1])
+    assert abs(dg) <= L * (1 + 1e-12)
+    if math.hypot(arc[0], arc[1]) > 0.1:
+        h = 1e-6
+        ahead, behind = (float(G.turn_gap(*G.turn_predict(*scene, w, t + d), v_max, t + d)[0]) for d in (h, -h))
+        assert dg == pytest.approx((ahead - behind) / (2 * h), abs=1e-5 * (1 + L))
+
+
+@settings(max_examples=examples(200))
+@given(scene=person, w=turn, v_max=st.floats(0.3, 1.5), t=st.floats(0.5, 20))
+def test_the_lag_criterion_is_the_slope_of_the_lag(scene, w, v_max, t):
+    """k = tau^2 d(f / tau)/dtau along an arc, against a central difference of the lag."""
+    p = [float(o) for o in G.turn_predict(*scene, w, t)]
+    k, _ = (float(o) for o in G.least_lag_criterion(*p, v_max, t))
+    h = 1e-5
+    ahead, behind = (float(G.least_lag_criterion(*G.turn_predict(*scene, w, t + d), v_max, t + d)[1])
+                     for d in (h, -h))
+    scale = (p[0] ** 2 + p[1] ** 2) / t + v_max ** 2 * t
+    assert k / t ** 2 == pytest.approx((ahead - behind) / (2 * h), abs=1e-5 * (1 + scale))
