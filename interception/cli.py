@@ -237,6 +237,9 @@ def build_parser():
     swp.add_argument("--engine", choices=("auto", "compiled", "vm"), default="auto",
                      help="compiled C (auto: when a compiler works) or casadi's virtual machine")
     swp.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
+    swp.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
     swp.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
@@ -612,7 +615,7 @@ def _sweep(args):
     sweep.check_output(args.output)
     rows, info = sweep.run(args.target or [scenarios.DEFAULT], specs, args.seeds, args.random, args.sample_seed,
                            args.perfect_sensing, args.engine, args.processes, args.scheduler,
-                           progress=not args.quiet)
+                           progress=not args.quiet, model=_prediction_model(args))
     sweep.write(rows, args.output)
     report = sweep.summary(rows, list(specs))
     if args.json:

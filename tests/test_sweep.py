@@ -128,3 +128,35 @@ def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(batch, "DASK_TIMEOUT", "1s")
     with pytest.raises(ValueError, match="scheduler: cannot connect to"):
         batch._dask_client("tcp://127.0.0.1:9")
+
+
+def test_the_prediction_model_is_the_sensings():
+    """With model="imm" the rows are the readable loop's episodes with the IMM, and not the EKF's."""
+    rows, info = sweep.run(["circle"], {}, seeds=2, engine="auto", progress=False, model="imm")
+    assert info["prediction_model"] == "imm"
+    cv, _ = sweep.run(["circle"], {}, seeds=2, engine="auto", progress=False)
+    for row, straight in zip(rows, cv):
+        scenario = scenarios.get("circle").replace(seed=row["seed"])
+        scenario = scenario.replace(estimation=scenario.estimation.replace(model="imm"))
+        episode = simulation.simulate(scenario, scenario.controller, sensing=scenario.sensing())
+        for key in ("arrival_time_s", "min_distance_m", "path_length_m", "heading_error_deg"):
+            assert math.isclose(row[key], episode.metrics[key], abs_tol=1e-9), key
+        assert row["path_length_m"] != straight["path_length_m"]
+    with pytest.raises(ValueError, match="model must be one of cv, ct, imm, got 'kalman'"):
+        sweep.run(["circle"], {}, seeds=1, model="kalman")
+    with pytest.raises(ValueError, match="with perfect sensing it must be 'cv'"):
+        sweep.run(["circle"], {}, seeds=1, perfect=True, model="ct")
+
+
+def test_cli_prediction_model(tmp_path, capsys):
+    assert main(["sweep", "--target", "circle", "--seeds", "1", "--prediction-model", "ct", "--output",
+                 str(tmp_path / "r.csv"), "--processes", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["prediction_model"] == "ct" and report["episodes"] == 1
+    assert main(["sweep", "--prediction-model", "imm", "--perfect-sensing"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--prediction-model imm is the camera's estimator" in err[0], err
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--prediction-model", "kalman"])
+    assert exc.value.code == 2
+    assert "argument --prediction-model: invalid choice: 'kalman'" in capsys.readouterr().err

@@ -3,8 +3,10 @@
 A sweep varies some of ``PARAMETERS`` (gains, horizon, approach angle, speeds,
 camera noise, the filter's q) over one or more scenarios, runs every
 combination with seeds 0 .. N-1 (the same seeds for every combination, so
-comparisons are paired) through :func:`~interception.batch.batch.run`, and returns one row per
-episode: the scenario, the seed, the parameter values and the episode's
+comparisons are paired) through :func:`~interception.batch.batch.run`, with the camera's
+estimator of the person's motion ``model`` (``cv``: eq. 7's EKF, ``ct``: the
+turning walker's, ``imm``: both, whose turn rate the goal is predicted with),
+and returns one row per episode: the scenario, the seed, the parameter values and the episode's
 metrics. The rows go to a CSV file (or Parquet, when pyarrow is installed and
 the file name ends in ``.parquet``); :func:`summary` aggregates them overall
 and per combination, with :func:`~interception.simulation.metrics.aggregate`.
@@ -23,6 +25,8 @@ import time
 
 import numpy as np
 
+from interception import validation as check
+from interception.estimation.imm import SENSING_MODELS
 from interception.simulation import metrics
 from interception.simulation import scenarios
 from interception.batch import batch
@@ -167,17 +171,23 @@ def apply(scenario, values):
 
 
 def run(targets=(scenarios.DEFAULT,), specs=None, seeds=10, random=None, sample_seed=0, perfect=False,
-        engine="auto", processes=1, scheduler=None, progress=True):
+        engine="auto", processes=1, scheduler=None, progress=True, model="cv"):
     """Run a sweep; returns ``(rows, info)``: one row per episode (``target``,
     ``seed``, the parameters, ``RESULTS``) and ``{"combinations", "episodes",
-    "elapsed_s", "episodes_per_s", ...}``."""
+    "elapsed_s", "episodes_per_s", "prediction_model", ...}``. ``model``: the
+    camera's estimator of the person's motion (``EstimationConfig.model``); only
+    ``cv`` with ``perfect``, which has no estimator."""
     specs = specs or {}
     if int(seeds) != seeds or seeds < 1:
         raise ValueError(f"seeds must be a whole number >= 1, got {seeds!r}")
+    check.choice("model", model, SENSING_MODELS)
+    if perfect and model != "cv":
+        raise ValueError(f"model {model!r} is the camera's estimator; with perfect sensing it must be 'cv'")
     combos = combinations(specs, random, sample_seed)
     tasks, keys = [], []
     for target in targets:
         base = scenarios.get(target)
+        base = base.replace(estimation=base.estimation.replace(model=model))
         for values in combos:
             scenario, config = apply(base, values)
             for seed in range(int(seeds)):
@@ -190,7 +200,7 @@ def run(targets=(scenarios.DEFAULT,), specs=None, seeds=10, random=None, sample_
             for (target, seed, values), r in zip(keys, results)]
     info = {"targets": list(targets), "parameters": list(specs), "combinations": len(combos), "seeds": int(seeds),
             "episodes": len(rows), "elapsed_s": elapsed, "episodes_per_s": len(rows) / elapsed if elapsed else None,
-            "sensing": "perfect" if perfect else "camera-ekf",
+            "sensing": "perfect" if perfect else "camera-ekf", "prediction_model": model,
             "where": f"Dask scheduler {scheduler}" if scheduler is not None else f"{processes} processes"}
     return rows, info
 
@@ -253,8 +263,10 @@ def text(info, report, output):
     o = report["overall"]
     a, e = o["arrival_time_s"], o["approach_angle_error_deg"]
     rate = info["episodes_per_s"]
+    model = info.get("prediction_model", "cv")
+    sensing = info["sensing"] + ("" if model == "cv" else f", {model} model")
     lines = [f"sweep: {info['episodes']} episodes ({info['combinations']} combinations x {info['seeds']} seeds x "
-             f"{len(info['targets'])} scenarios, {info['sensing']}) in {info['elapsed_s']:.1f} s"
+             f"{len(info['targets'])} scenarios, {sensing}) in {info['elapsed_s']:.1f} s"
              + (f" ({rate:.0f} episodes/s, {info['where']})" if rate else "") + f"; rows in {output}"]
     if o["episodes"]:
         lines.append(f"  success rate {100 * o['success_rate']:.1f} %; closest approach {o['min_distance_m']:.3f} m")
