@@ -15,12 +15,15 @@ and in C, side by side in one run (by hand: `.venv/bin/python bench/bench_step.p
   through buffers;
 * a robot loop's step in Python on a running filter: the filter's predict +
   update, its estimate and track, and the controller call on them, with
-  filterpy, with the fast filter as it was (the track's bearings, sigma_pos
-  and the last confirmed position's move as plain casadi calls, the policy in
-  casadi's virtual machine), and as it is (those from the filter's buffers,
-  the filter's steps and the policy compiled to C: ``FastTargetEKF(config,
+  filterpy, with the fast filter as it was (``FastTargetEKFBefore``: a
+  buffer call for the predict, one for the update, one for the track's
+  bearings and sigma_pos, each result copied out) and as it is (the predict
+  held and fused with the update into one call that also gives the track's
+  outputs, on one flat state vector read and written in place), both with
+  the filter's steps and the policy compiled to C (``FastTargetEKF(config,
   "compiled")``, ``InterceptionController(config, engine="compiled")``);
-  the EKF rows above restore the filter's state before each step;
+  the EKF rows above restore the filter's state before each step, the
+  "running" rows do not;
 * both in one step: the C library's step from Python
   (``interception.export.c.Step``, casadi's virtual machine through a buffer),
   and in C (``interception export c``, built with the Makefile's flags, timed
@@ -42,21 +45,106 @@ from timing import best
 
 from interception.estimation import ekf_step
 from interception import ControllerConfig, InterceptionController, build
-from interception.estimation.ekf import FastTargetEKF, FilterConfig, TargetEKF, TrackMemory
+from interception.estimation.ekf import NO_TRACK, FastTargetEKF, FilterConfig, TargetEKF, _Call
 from interception.export import c
 from interception.control.controller import MAX_POSITION, MAX_SPEED, MAX_TURN_RATE, NO_BEARING, Command
 from interception.control.policy import MODES
 
 
-class FastTargetEKFBefore(FastTargetEKF):
-    """FastTargetEKF as it was: its track's bearings and sigma_pos, and the move of
-    the last confirmed position in each predict, as plain casadi calls."""
+class _SplitMoments:
+    """x, P and the last confirmed position in three arrays, as FastTargetEKFBefore keeps them."""
 
-    track = TargetEKF.track
-    bearing = TrackMemory.bearing
-    confirmed_bearing = TrackMemory.confirmed_bearing
-    sigma_pos = TargetEKF.sigma_pos
-    _move_confirmed = TrackMemory._move_confirmed
+    __slots__ = ("flat_x", "flat_P", "held", "holding")
+
+    def __init__(self):
+        self.flat_x, self.flat_P, self.held, self.holding = np.zeros(4), np.eye(4).ravel(order="F"), np.zeros(2), False
+
+    x = property(lambda self: self.flat_x.reshape(4, 1), lambda self, value: self.flat_x.__setitem__(
+        slice(None), np.ravel(value)))
+    P = property(lambda self: self.flat_P.reshape(4, 4, order="F"), lambda self, value: self.flat_P.__setitem__(
+        slice(None), np.ravel(value, order="F")))
+
+
+class FastTargetEKFBefore(TargetEKF):
+    """FastTargetEKF as it was: a call for the predict (and the move of the last
+    confirmed position), one for the gated update, one for the track's bearings
+    and sigma_pos, each copied out of its buffers; TargetEKF's checks and
+    bookkeeping around them."""
+
+    def __init__(self, config=None, engine="vm"):
+        self._moments = _SplitMoments()
+        super().__init__(config)
+        c, m = self.config, self._moments
+        state = {"x": m.flat_x, "P": m.flat_P, "held": m.held}
+
+        def call(function):
+            return _Call(build.compiled(function, engine), **state)
+        self._fast_predict = call(ekf_step.coast_function(c.process))
+        self._fast_update = call(ekf_step.update_function(c.measurement))
+        self._fast_track = call(ekf_step.track_function())
+        self._fast_predict.args[5][0] = c.q
+        self._fast_update.args[3][:] = c.noise
+
+    def _new_filter(self):
+        self._kf = self._moments
+        self._kf.x, self._kf.P = np.zeros((4, 1)), np.eye(4)
+
+    @property
+    def confirmed_position(self):
+        m = self._moments
+        return (float(m.held[0]), float(m.held[1])) if m.holding else None
+
+    @confirmed_position.setter
+    def confirmed_position(self, value):
+        m = self._moments
+        m.holding = value is not None
+        if m.holding:
+            m.held[:] = value
+
+    def _move_confirmed(self, v, omega, T):
+        if self._moments.holding:
+            self._moments.held[:] = self._fast_predict.res[2]
+
+    def _track_call(self):
+        f = self._fast_track
+        f()
+        return f.res[0][0], f.res[1][0], f.res[2][0]
+
+    def track(self):
+        bearing, held_bearing, sigma = self._track_call()
+        has_track, since, window = self.has_track, self.since_accepted, self.config.confirm_window
+        holding = self._moments.holding
+        if (has_track and since <= window) or (self.initialised and not holding):
+            aim = float(bearing)
+        else:
+            aim = float(held_bearing) if holding else NO_TRACK
+        confirmed = has_track and self.hits >= self.config.confirm_hits and since <= window
+        return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
+                "sigma_pos": float(sigma) if self.initialised else NO_TRACK, "reacquire_bearing": aim}
+
+    _checked_z = FastTargetEKF._checked_z
+
+    def _propagate(self, v, omega, T):
+        f, kf = self._fast_predict, self._kf
+        a = f.args
+        a[2][0], a[3][0], a[4][0] = v, omega, T
+        f()
+        kf.flat_x[:] = f.res[0]
+        kf.flat_P[:] = f.res[1]
+
+    def _gated(self, z, R):
+        f = self._fast_update
+        f.args[2][0], f.args[2][1] = z
+        f()
+        return float(f.res[2][0]), float(f.res[3][0]), None
+
+    def _correct(self, z, innovation):
+        f, kf = self._fast_update, self._kf
+        if not f.res[4][0]:
+            raise ValueError("the update would make P indefinite; it was not applied")
+        kf.flat_x[:] = f.res[0]
+        kf.flat_P[:] = f.res[1]
+
 
 class ControllerBefore:
     """InterceptionController.__call__ as it was: the full policy (its turning goal
@@ -214,11 +302,11 @@ def main():
                                                                                        omega_t=omega_t)
     compiled.reset()
     compiled_before = ControllerBefore(ControllerConfig(), engine)
-    before, now = FastTargetEKFBefore(FilterConfig()), FastTargetEKF(FilterConfig(), engine)
+    before, now = FastTargetEKFBefore(FilterConfig(), engine), FastTargetEKF(FilterConfig(), engine)
     for f in (before, now):
         f.restore(start)
     for _ in range(20):  # the same numbers, to rounding
-        want, got = loop_step(before)(), loop_step(now, compiled)()
+        want, got = loop_step(before, compiled_before)(), loop_step(now, compiled)()
         assert want.mode == got.mode and np.allclose(want[:2], got[:2], rtol=0, atol=1e-12)
         assert np.allclose(list(before.track().values()), list(now.track().values()), rtol=0, atol=1e-12)
 
@@ -233,6 +321,17 @@ def main():
             return f.estimate(), f.track()
         return step
 
+    def running_step(f):
+        """The filter's part of a loop's step on a running filter (no restore)."""
+        f.restore(start)
+
+        def step():
+            f.predict(0.5, 0.2, 0.02)
+            status = f.update([6.05, 0.41]).status
+            return f.estimate(), f.track(), status
+        return step
+
+    running = [running_step(cls(FilterConfig(), engine)) for cls in (FastTargetEKFBefore, FastTargetEKF)]
     config = FilterConfig()
     step = ekf_step.NumpyFunction(ekf_step.step_function())
     x, P = ekf.x, ekf.P
@@ -259,8 +358,8 @@ def main():
                                               repeat=7, number=2000)),
         ("loop step: controller + TargetEKF (filterpy)", best(loop_step(TargetEKF(FilterConfig())), repeat=7,
                                                               number=500)),
-        ("loop step: controller + FastTargetEKF, before", best(loop_step(FastTargetEKFBefore(FilterConfig())),
-                                                               repeat=7, number=2000)),
+        ("loop step: controller + FastTargetEKF, before", best(loop_step(FastTargetEKFBefore(FilterConfig(), engine),
+                                                                         compiled), repeat=7, number=2000)),
         ("loop step: controller + FastTargetEKF, now", best(loop_step(FastTargetEKF(FilterConfig(), engine), compiled),
                                                             repeat=7, number=2000)),
         (f"controller: InterceptionController call, {engine}", best(lambda: compiled(6.0, 3.0, 0.0, -1.2),
@@ -277,7 +376,10 @@ def main():
                                                                      number=2000)),
         ("EKF: FastTargetEKF predict + update + track, now", best(track_step(FastTargetEKF, engine), repeat=7,
                                                                   number=2000)),
+        ("EKF, running: predict, update, estimate, track, before", best(running[0], repeat=7, number=2000)),
+        ("EKF, running: predict, update, estimate, track, now", best(running[1], repeat=7, number=2000)),
     ]
+    assert [r()[2] for r in running] == ["accepted"] * 2  # the rows above timed accepted updates
     per_step = best(episode_steps, repeat=7)
     rows.append(("EKF + controller: export.c.Step from Python", (per_step[0] / len(log), per_step[1] / len(log))))
     with tempfile.TemporaryDirectory() as work:
@@ -308,6 +410,8 @@ def main():
           f"{times['loop step: controller + FastTargetEKF, the call as it was'] / loop_now:.1f}x")
     print(f"EKF + track, before / now:                  "
           f"{times['EKF: FastTargetEKF predict + update + track, before'] / times['EKF: FastTargetEKF predict + update + track, now']:.1f}x")
+    running = "EKF, running: predict, update, estimate, track"
+    print(f"EKF, running, before / now:                 {times[f'{running}, before'] / times[f'{running}, now']:.1f}x")
     if seconds is not None:
         python_step = times["EKF + controller: export.c.Step from Python"]
         print(f"EKF + controller, Python buffer / C:        {python_step / seconds:.1f}x")

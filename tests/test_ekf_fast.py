@@ -7,6 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import examples
+
 from interception.estimation import ekf_step
 from interception.simulation import simulation
 from interception.simulation import scenarios
@@ -166,3 +168,97 @@ def test_the_positive_definiteness_flag_is_sylvesters(entries, shift):
     S = ca.SX.sym("M", 4, 4)
     flag = ca.Function("flag", [S], [ekf_step._leading_minors_positive(S)])
     assert bool(flag(M)) == bool(eigenvalues[0] > 0)
+
+
+def test_a_loop_step_is_one_generated_call(monkeypatch):
+    """A robot loop's step on a live track (predict, update, estimate, track) evaluates
+    one generated function: the predict is held and fused with the update, whose
+    call also gives the track's bearings and sigma_pos; a missed detection's step
+    is the predict's call alone."""
+    from interception.estimation import ekf as ekf_module
+
+    calls = []
+    evaluate = ekf_module._Call.__call__
+    monkeypatch.setattr(ekf_module._Call, "__call__", lambda self: (calls.append(self), evaluate(self))[1])
+    f = FastTargetEKF()
+    f.update([6.0, 0.4])
+    for k in range(6):
+        f.predict(0.5, 0.2, 0.02)
+        f.update([6.0 - 0.01 * k, 0.4])
+        f.estimate(), f.track()
+    calls.clear()
+    f.predict(0.5, 0.2, 0.02)
+    assert f.update([5.93, 0.4]).status == "accepted"
+    f.estimate(), f.track()
+    assert len(calls) == 1
+    calls.clear()
+    f.predict(0.5, 0.2, 0.02)
+    f.update(None)
+    f.estimate(), f.track()
+    assert len(calls) == 1
+
+
+operations = st.lists(st.one_of(
+    st.tuples(st.just("predict"), st.floats(-1.0, 1.0), st.floats(-1.5, 1.5), st.sampled_from([0.02, 0.05])),
+    st.tuples(st.just("update"), st.floats(3.0, 8.0), st.floats(-0.5, 0.5)),
+    st.tuples(st.just("miss")), st.tuples(st.just("read")), st.tuples(st.just("snapshot")),
+    st.tuples(st.just("restore")), st.tuples(st.just("confirm")), st.tuples(st.just("set_state"))),
+    min_size=1, max_size=60)
+
+
+@settings(max_examples=examples(60), deadline=None)
+@given(operations, st.sampled_from(["range-bearing", "cartesian"]))
+def test_the_held_predict_is_the_readable_filter_in_any_order_of_use(ops, measurement):
+    """The fast filter holds a predict until it is next used: in any order of
+    predicts, updates, misses, reads (x, P, estimate, track, bearings), snapshots
+    and restores, confirmations and set states, it is TargetEKF to 1e-12."""
+    config = FilterConfig(measurement=measurement)
+    slow, fast = TargetEKF(config), FastTargetEKF(config)
+    saved = {}
+
+    def same():
+        assert slow.initialised == fast.initialised and slow.has_track == fast.has_track
+        assert (slow.estimate() is None) == (fast.estimate() is None)
+        if slow.initialised:
+            assert np.max(np.abs(slow.x - fast.x)) <= TOLERANCE
+            assert np.max(np.abs(slow.P - fast.P)) <= TOLERANCE
+            assert np.allclose(slow.estimate(), fast.estimate(), rtol=0, atol=TOLERANCE)
+        assert slow.track() == pytest.approx(fast.track(), abs=TOLERANCE)
+        for name in ("bearing", "confirmed_bearing", "reacquire_bearing", "sigma_pos"):
+            if slow.initialised or name != "bearing":
+                assert getattr(slow, name) == pytest.approx(getattr(fast, name), abs=TOLERANCE), name
+        held = slow.confirmed_position, fast.confirmed_position
+        assert (held[0] is None) == (held[1] is None)
+        if held[0] is not None:
+            assert np.allclose(*held, rtol=0, atol=TOLERANCE)
+
+    fast.update([5.0, 0.2] if measurement == "range-bearing" else [5.0, 1.0])
+    slow.update([5.0, 0.2] if measurement == "range-bearing" else [5.0, 1.0])
+    for op in ops:
+        name = op[0]
+        if name == "predict":
+            for f in (slow, fast):
+                f.predict(*op[1:])
+        elif name == "update":
+            depth, bearing = op[1:]
+            z = [depth, bearing] if measurement == "range-bearing" else [depth * np.cos(bearing),
+                                                                          depth * np.sin(bearing)]
+            a, b = slow.update(z), fast.update(z)
+            assert a.status == b.status
+            assert np.isclose(a.nis, b.nis, rtol=TOLERANCE, atol=TOLERANCE, equal_nan=True)
+        elif name == "miss":
+            assert slow.update(None).status == fast.update(None).status == "missed"
+        elif name == "read":
+            same()
+        elif name == "snapshot":
+            saved = {"slow": slow.snapshot(), "fast": fast.snapshot()}
+        elif name == "restore" and saved:
+            slow.restore(saved["slow"])
+            fast.restore(saved["fast"])
+        elif name == "confirm" and slow.has_track:
+            slow.confirm()
+            fast.confirm()
+        elif name == "set_state":
+            for f in (slow, fast):
+                f.set_state([0.3, -0.8, 4.0, 1.0], np.diag([0.5, 0.5, 0.04, 0.06]))
+    same()

@@ -281,13 +281,16 @@ class TargetEKF(TrackMemory):
     # ------------------------------------------------------------ state
     def reset(self):
         """Forget the track."""
-        self._kf = _Filter(dim_x=4, dim_z=2)
+        self._new_filter()
         self.initialised = False
         self.since_accepted = 0.0  #: time since the last accepted detection, s
         self.rejections = 0  #: rejected detections since the last accepted one
         self.hits = 0  #: accepted detections (at most confirm_hits) with no gap over confirm_window
         #: (xi1, xi2) of the last confirmed detection in F_R, moved with the robot only; None before one
         self.confirmed_position = None
+
+    def _new_filter(self):
+        self._kf = _Filter(dim_x=4, dim_z=2)
 
     @property
     def x(self):
@@ -495,15 +498,19 @@ class TargetEKF(TrackMemory):
 
 
 class _Moments:
-    """x (4 x 1) and P (4 x 4) as filterpy's filter has them, kept in the flat
-    column-major arrays ``flat_x``, ``flat_P`` that the generated steps read in
-    place; ``held``, the last confirmed position (TrackMemory), and whether there is one."""
+    """x (4 x 1) and P (4 x 4) as filterpy's filter has them, kept in one flat
+    vector ``flat`` (``ekf_step.FUSED_STATE``: x, P column-major, then ``held``,
+    the last confirmed position of TrackMemory) that the generated steps read in
+    place; ``flat_x``, ``flat_P`` and ``held`` are views of it; ``holding``:
+    whether there is a last confirmed position."""
 
-    __slots__ = ("flat_x", "flat_P", "held", "holding")
+    __slots__ = ("flat", "flat_x", "flat_P", "held", "holding")
 
     def __init__(self):
-        self.flat_x, self.flat_P = np.zeros(4), np.eye(4).ravel(order="F")
-        self.held, self.holding = np.zeros(2), False
+        self.flat = np.zeros(ekf_step.FUSED_STATE)
+        self.flat_x, self.flat_P, self.held = self.flat[0:4], self.flat[4:20], self.flat[20:22]
+        self.flat_P[:] = np.eye(4).ravel(order="F")
+        self.holding = False
 
     @property
     def x(self):
@@ -541,16 +548,23 @@ class _Call:
         self._evaluate()
 
 
+_MISSED = Update("missed", float("nan"))
+
+
 class FastTargetEKF(TargetEKF):
     """:class:`TargetEKF` with its predict and update through the generated EKF
-    steps (:func:`~interception.estimation.ekf_step.covariance_predict_function`,
-    :func:`~interception.estimation.ekf_step.update_function`: filterpy's algebra, operation
-    for operation) evaluated on preallocated buffers: a few microseconds a step
-    instead of filterpy's hundred or more. Everything else (gating, clutter test,
-    confirmation, loss, checks) is TargetEKF's; the numbers equal its filterpy
-    path to rounding (the tests hold them to 1e-12). ``TargetEKF`` stays the
-    readable reference. ``engine``: where the steps are evaluated, casadi's
-    virtual machine (``"vm"``) or compiled to C (``"compiled"``, ``"auto"``:
+    steps (:func:`~interception.estimation.ekf_step.fused_step_function`,
+    :func:`~interception.estimation.ekf_step.fused_coast_function`: filterpy's
+    algebra, operation for operation) evaluated on preallocated buffers: one
+    call of a few microseconds a control step instead of filterpy's hundred or
+    more. A predict is held until the filter is next used, so that a predict
+    and the update that follows it are one call (predict, gate, clutter test,
+    update, the last confirmed position and the track's outputs); what the
+    filter decides (gating, clutter test, confirmation, loss, checks) is
+    TargetEKF's, and the numbers equal its filterpy path to rounding (the tests
+    hold them to 1e-12). ``TargetEKF`` stays the readable reference.
+    ``engine``: where the steps are evaluated, casadi's virtual machine
+    (``"vm"``) or compiled to C (``"compiled"``, ``"auto"``:
     :func:`~interception.build.compiled`).
 
     Examples
@@ -564,68 +578,104 @@ class FastTargetEKF(TargetEKF):
     """
 
     def __init__(self, config=None, engine="vm"):
+        self._moments = _Moments()
+        self._pending = False  # a predict held for the next call (its command in self._command)
+        self._info = None  # the last call's ekf_step.FUSED_INFO, while it describes the state
         super().__init__(config)
         c = self.config
         m = self._moments
-        state = {"x": m.flat_x, "P": m.flat_P, "held": m.held}  # read in place
+        self._command, self._z, self._confirm = np.zeros(3), np.zeros(2), np.zeros(1)
+        self._bound = np.array([self._clutter])
+        noise = np.array(c.noise) if c.measurement == "range-bearing" else self._R_default.ravel(order="F")
+        self._noise = noise
+        shared = {"s": m.flat, "command": self._command, "q": np.array([c.q]), "z": self._z,
+                  "noise": noise, "R": noise, "gate": np.array([self._gate]), "bound": self._bound,
+                  "confirm": self._confirm}
 
         def call(function):
-            return _Call(build.compiled(function, engine), **state)
-        # the predict moves the last confirmed position in the same call (TrackMemory._move_confirmed)
-        self._fast_predict = call(ekf_step.coast_function(c.process))
-        self._fast_update = call(ekf_step.update_function(c.measurement))
-        self._fast_track = call(ekf_step.track_function())
-        self._fast_predict.args[5][0] = c.q
-        if c.measurement == "range-bearing":
-            self._fast_update.args[3][:] = c.noise
+            return _Call(build.compiled(function, engine), **shared)
+        self._fast_coast = call(ekf_step.fused_coast_function(c.process))
+        self._fast_step = call(ekf_step.fused_step_function(c.process, c.measurement))
+        self._fast_correct = call(ekf_step.fused_step_function(c.process, c.measurement, predict=False))
+        self._fast_track = _Call(build.compiled(ekf_step.track_function(), engine), x=m.flat_x, P=m.flat_P,
+                                 held=m.held)
+        self._cartesian = c.measurement == "cartesian"
 
-    def reset(self):
-        if not hasattr(self, "_moments"):
-            self._moments = _Moments()
-        super().reset()
-        self._kf = self._moments  # the same arrays, which the buffers read
-        self._kf.x, self._kf.P = np.zeros((4, 1)), np.eye(4)
+    # ------------------------------------------------------------ state
+    def _new_filter(self):
+        m = self._moments
+        self._pending, self._info = False, None
+        m.flat_x[:] = 0.0
+        m.flat_P[:] = np.eye(4).ravel(order="F")
+
+    @property
+    def _kf(self):
+        """The moments, with a held predict applied (what TargetEKF's methods read and set)."""
+        if self._pending:
+            self._settle()
+        return self._moments
+
+    def _settle(self):
+        """Apply the held predict."""
+        f = self._fast_coast
+        f()
+        self._moments.flat[:] = f.res[0]
+        self._info, self._pending = f.res[1], False
 
     @property
     def confirmed_position(self):
-        m = self._moments
+        m = self._kf
         return (float(m.held[0]), float(m.held[1])) if m.holding else None
 
     @confirmed_position.setter
     def confirmed_position(self, value):
-        if not hasattr(self, "_moments"):
-            self._moments = _Moments()
-        m = self._moments
+        m = self._kf
         m.holding = value is not None
         if m.holding:
             m.held[:] = value
+        self._info = None
 
-    def _move_confirmed(self, v, omega, T):
-        """The point moved by :meth:`_propagate`'s call (the same step of the robot)."""
-        m = self._moments
-        if m.holding:
-            m.held[:] = self._fast_predict.res[2]
+    def set_state(self, x, P):
+        super().set_state(x, P)
+        self._info = None
 
-    def _track_call(self):
-        f = self._fast_track
-        f()
-        return f.res[0][0], f.res[1][0], f.res[2][0]
+    def restore(self, snapshot):
+        self._pending = False
+        super().restore(snapshot)
+        self._info = None
+
+    def estimate(self):
+        if not self.initialised:
+            return None
+        vx, vy, x1, x2 = self._kf.flat_x.tolist()
+        return (x1, x2, vx, vy)
+
+    def _track_info(self):
+        """(bearing, held_bearing, sigma_pos) of the current state: from the last call, or computed."""
+        if self._pending:
+            self._settle()
+        info = self._info
+        if info is None:
+            f = self._fast_track
+            f()
+            return f.res[0][0], f.res[1][0], f.res[2][0]
+        return info[0], info[1], info[2]
 
     @property
     def bearing(self):
-        return float(self._track_call()[0])
+        return float(self._track_info()[0])
 
     @property
     def confirmed_bearing(self):
-        return float(self._track_call()[1]) if self._moments.holding else NO_TRACK
+        return float(self._track_info()[1]) if self._kf.holding else NO_TRACK
 
     @property
     def sigma_pos(self):
-        return float(self._track_call()[2]) if self.initialised else NO_TRACK
+        return float(self._track_info()[2]) if self.initialised else NO_TRACK
 
     def track(self):
-        """:meth:`TargetEKF.track`, the bearings and sigma_pos from one call."""
-        bearing, held_bearing, sigma = self._track_call()
+        """:meth:`TargetEKF.track`, the bearings and sigma_pos from the last call."""
+        bearing, held_bearing, sigma = self._track_info()
         has_track = self.has_track
         since = self.since_accepted
         window = self.config.confirm_window
@@ -640,6 +690,64 @@ class FastTargetEKF(TargetEKF):
         return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
                 "sigma_pos": float(sigma), "reacquire_bearing": aim}
 
+    # ------------------------------------------------------------ filter steps
+    def predict(self, v, omega, T):
+        """:meth:`TargetEKF.predict`, held until the filter is next used (then one call with the update)."""
+        if not (type(v) is float and type(omega) is float and type(T) is float  # else TargetEKF's checks
+                and -math.inf < v < math.inf and -math.inf < omega < math.inf and 0.0 < T < math.inf):
+            v, omega = check.number("v", v), check.number("omega", omega)
+            T = check.positive("T", T)
+        if not self.initialised:
+            return
+        if self._pending:
+            self._settle()
+        command = self._command
+        command[0], command[1], command[2] = v, omega, T
+        self._pending = True
+        self.since_accepted += T
+
+    def update(self, z, R=None):
+        """:meth:`TargetEKF.update`: with a live track, the held predict and the gated
+        update in one call (:func:`~interception.estimation.ekf_step.fused_step_function`)."""
+        if z is None:
+            return _MISSED
+        z = self._checked_z(z)
+        cartesian = self._cartesian
+        if R is not None and not cartesian:
+            raise ValueError("R must be None for range-bearing measurements (the noise model gives it)")
+        R_given = self._cartesian_R(R) if cartesian else None
+        if not self.initialised or self.lost:
+            status = "reinitialised" if self.initialised else "initialised"
+            if self._pending:
+                self._settle()
+            self._initialise(z, R_given)
+            self._keep_confirmed()
+            return Update(status, float("nan"))
+        c = self.config
+        hits = 1 if self.since_accepted > c.confirm_window else min(self.hits + 1, c.confirm_hits)
+        self._confirm[0] = hits >= c.confirm_hits  # the track is confirmed by this update, if it is applied
+        self._z[0], self._z[1] = z[0], z[1]
+        if cartesian:
+            self._noise[:] = R_given.ravel(order="F")
+            self._bound[0] = self._clutter_bound(z)
+        f = self._fast_step if self._pending else self._fast_correct
+        f()
+        m = self._moments
+        m.flat[:] = f.res[0]
+        info = f.res[1]
+        self._info, self._pending = info, False
+        nis = float(info[3])
+        if not info[5]:
+            self.rejections += 1
+            return Update("rejected", nis)
+        if not info[6]:  # cannot happen with R > 0 (Joseph form); never keep such a P
+            raise ValueError("the update would make P indefinite; it was not applied")
+        self.hits = hits
+        self.since_accepted, self.rejections = 0.0, 0
+        if self._confirm[0]:
+            m.holding = True
+        return Update("accepted", nis)
+
     def _checked_z(self, z):
         """z as a pair of floats when it plainly is one (two finite numbers, a positive
         depth for range-bearing); anything else goes through TargetEKF's checks."""
@@ -648,30 +756,6 @@ class FastTargetEKF(TargetEKF):
                 z0, z1 = float(z[0]), float(z[1])
             except (TypeError, ValueError):
                 return super()._checked_z(z)
-            if math.isfinite(z0) and math.isfinite(z1) and (z0 > 0 or self.config.measurement == "cartesian"):
+            if math.isfinite(z0) and math.isfinite(z1) and (z0 > 0 or self._cartesian):
                 return (z0, z1)
         return super()._checked_z(z)
-
-    def _propagate(self, v, omega, T):
-        f, kf = self._fast_predict, self._kf
-        a = f.args
-        a[2][0], a[3][0], a[4][0] = v, omega, T
-        f()
-        kf.flat_x[:] = f.res[0]
-        kf.flat_P[:] = f.res[1]
-
-    def _gated(self, z, R):
-        f = self._fast_update
-        z_in = f.args[2]
-        z_in[0], z_in[1] = z
-        if R is not None:
-            f.args[3][:] = R.ravel(order="F")
-        f()
-        return float(f.res[2][0]), float(f.res[3][0]), None
-
-    def _correct(self, z, innovation):
-        f, kf = self._fast_update, self._kf
-        if not f.res[4][0]:  # cannot happen with R > 0 (Joseph form); never keep such a P
-            raise ValueError("the update would make P indefinite; it was not applied")
-        kf.flat_x[:] = f.res[0]
-        kf.flat_P[:] = f.res[1]

@@ -172,6 +172,73 @@ def update_function(measurement="range-bearing"):
                      ["x", "P", "z", noise_name], ["x_post", "P_post", "nis", "log_det_S", "definite"])
 
 
+#: The state a fused step reads and writes, one flat vector: x (4), P (16, column-major), and
+#: ``held`` (2), the last confirmed position in F_R (TrackMemory.confirmed_position).
+FUSED_STATE = 22
+#: What a fused step reports beside the state: the track's ``bearing``, ``held_bearing`` and
+#: ``sigma_pos`` at the new state (:func:`track_function`); then, of an update, ``nis``,
+#: ``log_det_S``, ``accepted`` (1: the detection passes the gate and the clutter test) and
+#: ``definite`` (1: the posterior P is positive definite).
+FUSED_INFO = ("bearing", "held_bearing", "sigma_pos", "nis", "log_det_S", "accepted", "definite")
+
+
+def _split_state(s):
+    return s[0:4], ca.reshape(s[4:20], 4, 4), s[20:22]
+
+
+def _track_info(x, P, held):
+    return track_function()(x, P, held)
+
+
+@functools.cache
+def fused_coast_function(process="derived"):
+    """TargetEKF.predict as one call on the flat state (``FUSED_STATE``):
+    (s, command = (v, omega, T), q) -> (s_next, info), :func:`coast_function`
+    and, at the predicted state, :func:`track_function` (the first three of
+    ``FUSED_INFO``)."""
+    s, command, q = ca.SX.sym("s", FUSED_STATE), ca.SX.sym("command", 3), ca.SX.sym("q")
+    x, P, held = _split_state(s)
+    x_next, P_next, held_next = coast_function(process)(x, P, *ca.vertsplit(command), q, held)
+    s_next = ca.vertcat(x_next, ca.vec(P_next), held_next)
+    info = ca.vertcat(*_track_info(x_next, P_next, held_next))
+    return _function(f"ekf_fused_coast_{process}", [s, command, q], [s_next, info], ["s", "command", "q"],
+                     ["s_next", "info"])
+
+
+@functools.cache
+def fused_step_function(process="derived", measurement="range-bearing", predict=True):
+    """TargetEKF.predict (``predict``; else none) and the gated update of a live
+    track as one call on the flat state (``FUSED_STATE``):
+    (s, command = (v, omega, T), q, z, noise or R, gate, bound, confirm) -> (s_next, info).
+
+    The update is :func:`update_function` at the predicted state; it is applied
+    when the detection passes the gate and the clutter test, TargetEKF.update's
+    ``not (nis > gate or nis + log_det_S > bound)`` (``bound``: the clutter test's
+    bound for this z, TargetEKF._clutter_bound), and P stays positive definite;
+    else s_next is the predicted state. With the update applied and ``confirm``
+    1 (the track is confirmed by it), ``held`` becomes the posterior position
+    (TrackMemory._keep_confirmed). ``info``: ``FUSED_INFO`` at s_next.
+    """
+    s, command, q, z = ca.SX.sym("s", FUSED_STATE), ca.SX.sym("command", 3), ca.SX.sym("q"), ca.SX.sym("z", 2)
+    noise_name = "noise" if measurement == "range-bearing" else "R"
+    noise = ca.SX.sym(noise_name, 3) if measurement == "range-bearing" else ca.SX.sym(noise_name, 2, 2)
+    gate, bound, confirm = ca.SX.sym("gate"), ca.SX.sym("bound"), ca.SX.sym("confirm")
+    x, P, held = _split_state(s)
+    if predict:
+        x, P, held = coast_function(process)(x, P, *ca.vertsplit(command), q, held)
+    x_post, P_post, nis, log_det_S, definite = update_function(measurement)(x, P, z, noise)
+    accepted = ca.logic_not(ca.logic_or(nis > gate, nis + log_det_S > bound))
+    applied = ca.logic_and(accepted, definite)
+    x_next = ca.if_else(applied, x_post, x)
+    P_next = ca.if_else(applied, P_post, P)
+    held_next = ca.if_else(ca.logic_and(applied, confirm), x_post[2:4], held)
+    s_next = ca.vertcat(x_next, ca.vec(P_next), held_next)
+    info = ca.vertcat(*_track_info(x_next, P_next, held_next), nis, log_det_S, accepted, definite)
+    name = f"ekf_fused_{'step' if predict else 'update'}_{process}_{measurement.replace('-', '_')}"
+    return _function(name, [s, command, q, z, noise, gate, bound, confirm], [s_next, info],
+                     ["s", "command", "q", "z", noise_name, "gate", "bound", "confirm"], ["s_next", "info"])
+
+
 @functools.cache
 def step_function(process="derived", measurement="range-bearing"):
     """One EKF step, predict + gated update, as one casadi Function.
