@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from interception.simulation import metrics
 from interception.simulation import camera
@@ -23,6 +25,9 @@ from interception.batch import batch
 from interception import build
 from interception.simulation.camera import Camera, CameraConfig
 from interception.simulation.sensing import CameraEKF
+from interception.control.controller import InterceptionController
+
+from conftest import examples
 
 TOLERANCE = 1e-9
 ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance", "track",
@@ -342,3 +347,32 @@ def test_inputs_written_over_an_earlier_batch_are_the_episodes_own(engine):
     for (scenario, _, perfect), got in zip(then, batch.run_batch(then, engine)):
         want, failure = reference(scenario, perfect=perfect)
         assert_same_metrics(got, want.metrics, failure, None if perfect else want.sensing["tracked_fraction"])
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(st.floats(5.0, 60.0), st.sampled_from([0.0, 0.03, 0.1]), st.floats(0.3, 2.0), st.floats(0.0, 3.0),
+       st.floats(0.5, 3.0), st.floats(0.5, math.pi), st.floats(0.0, 0.5), st.booleans())
+def test_the_engine_narrows_the_controller_to_the_camera_as_simulate_does(rate, latency, fov, pan_limit, omega_max,
+                                                                        view_limit, unseen_after, perfect):
+    """batch.parameters' view_limit and unseen_after are those of the configuration
+    simulate runs (simulation.fitted_to_sensing, camera.fitted_controller), and the
+    other controller parameters are the configuration's own."""
+    s = scenarios.get("straight")
+    cam = s.estimation.camera.replace(rate=rate, latency=latency, fov=fov, pan_limit=pan_limit)
+    config = s.controller.replace(omega_max=omega_max, view_limit=view_limit, unseen_after=unseen_after)
+    if camera.view_limit(cam, omega_max) <= 0:  # a camera no controller can keep the person in: refused alike
+        with pytest.raises(ValueError, match="view_limit"):
+            camera.fitted_controller(config, cam)
+        return
+    s = s.replace(estimation=s.estimation.replace(camera=cam), controller=config)
+    sensing = s.sensing(perfect)
+    fitted = simulation.fitted_to_sensing(config, sensing)
+    assert fitted == (config if perfect else camera.fitted_controller(config, cam))
+    p = batch.parameters(batch._task((s, config, perfect)))
+    names = episode_step._policy.PARAMETERS
+    got = dict(zip(names, p[:len(names)]))
+    want = dict(zip(names, InterceptionController(fitted).parameters))
+    assert got == want
+    if not perfect:
+        assert got["view_limit"] == min(view_limit, camera.view_limit(cam, omega_max))
+        assert got["unseen_after"] == min(unseen_after, 1.0 / rate + latency)

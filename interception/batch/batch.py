@@ -184,21 +184,22 @@ def frame_steps(T, rate, n):
 
 
 def parameters(task):
-    """The episode's ``PARAMETERS`` vector (``view_limit`` and ``unseen_after`` narrowed to
-    the camera's, as simulate does)."""
-    p = _parameters(task.config, task.scenario.estimation, tuple(task.scenario.robot_start[:2])).copy()
-    if not task.perfect:
-        i = PARAMETERS.slice("view_limit").start
-        p[i] = min(p[i], camera.view_limit(task.scenario.estimation.camera, task.config.omega_max))
-        p[_LAG] = latency_steps(task.config.T, task.scenario.estimation.camera.latency, steps(task))
-        i = PARAMETERS.slice("unseen_after").start
-        p[i] = min(p[i], camera.detection_interval(task.scenario.estimation.camera))
+    """The episode's ``PARAMETERS`` vector: the controller's fitted to the camera
+    (:func:`~interception.simulation.camera.fitted_controller`, as simulate does), and the lag."""
+    e = task.scenario.estimation
+    p = _parameters(task.config, e, tuple(task.scenario.robot_start[:2]), task.perfect)
+    if task.perfect or e.camera.latency == 0:
+        return p
+    p = p.copy()
+    p[_LAG] = latency_steps(task.config.T, e.camera.latency, steps(task))
     return p
 
 
 @functools.lru_cache(maxsize=4096)
-def _parameters(c, e, start_xy):
+def _parameters(c, e, start_xy, perfect):
     cam, f = e.camera, e.filter_config()
+    if not perfect:
+        c = camera.fitted_controller(c, cam)
     p = dict(zip(_policy.PARAMETERS, InterceptionController(c).parameters))
     p.update({n: getattr(cam, n) for n in episode_step.CAMERA})
     p.update(q=f.q, gate=f.gate, sigma_velocity0=f.sigma_velocity0, reinit_after=f.reinit_after,
@@ -207,7 +208,9 @@ def _parameters(c, e, start_xy):
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
              start_xy=start_xy, lag=0, **_imm_parameters(e))
-    return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+    p = np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+    p.setflags(write=False)
+    return p
 
 
 def _imm_parameters(e):

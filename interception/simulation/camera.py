@@ -201,6 +201,15 @@ def view_limit(config, omega_max):
     return float(min(np.pi, config.pan_limit + config.fov / 2 - omega_max / config.rate))
 
 
+def fitted_controller(config, camera):
+    """The controller configuration ``config`` narrowed to what the camera ``camera``
+    (a :class:`CameraConfig`) allows, as the closed loop runs it: ``view_limit`` to
+    :func:`view_limit` (the controller keeps the person in view) and ``unseen_after``
+    to :func:`detection_interval` (a track older than that counts as late)."""
+    return config.replace(view_limit=min(config.view_limit, view_limit(camera, config.omega_max)),
+                          unseen_after=min(config.unseen_after, detection_interval(camera)))
+
+
 def scan_direction(bearing, pan, previous):
     """The side (+1 or -1) of the person relative to the pan, or ``previous`` when straight ahead."""
     side = float(np.sign(float(G.wrap_angle(bearing - pan))))

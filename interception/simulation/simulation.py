@@ -18,6 +18,7 @@ import numpy as np
 
 from interception import generated as G
 from interception.simulation import metrics
+from interception.simulation.camera import CameraConfig, fitted_controller
 from interception.control.controller import FRESH_TRACK, ControllerConfig, InterceptionController
 
 #: How long the robot may take to face the person after arriving, s.
@@ -69,17 +70,15 @@ class Episode:
 
 def fitted_to_sensing(config, sensing):
     """``config`` narrowed to what the sensing's camera allows, as the closed loop runs it:
-    ``view_limit`` to what the camera can see (``sensing.view_limit``,
-    :func:`interception.simulation.camera.view_limit`), so that the controller keeps the
-    person in view, and ``unseen_after`` to its interval between detections
-    (``sensing.detection_interval``, :func:`interception.simulation.camera.detection_interval`),
-    so that a track older than that counts as late. Unchanged for a sensing without a
-    camera. Build another controller from it to run it in the same loop:
+    :func:`interception.simulation.camera.fitted_controller` of the camera's configuration
+    (``view_limit`` to what the camera can see, so that the controller keeps the person
+    in view, and ``unseen_after`` to its interval between detections, so that a track
+    older than that counts as late). Unchanged for a sensing without a camera. Build
+    another controller from it to run it in the same loop:
     ``interceptors.controller(name, fitted_to_sensing(config, sensing))``."""
-    if hasattr(sensing, "view_limit"):
-        config = config.replace(view_limit=min(config.view_limit, sensing.view_limit(config.omega_max)))
-    if hasattr(sensing, "detection_interval"):
-        config = config.replace(unseen_after=min(config.unseen_after, sensing.detection_interval()))
+    camera_config = getattr(getattr(sensing, "config", None), "camera", None)
+    if isinstance(camera_config, CameraConfig):
+        return fitted_controller(config, camera_config)
     return config
 
 
