@@ -176,6 +176,46 @@ def test_batch_equals_the_python_path_with_camera_latency(engine):
 
 
 # ---------------------------------------------------------------- the shared random numbers
+def test_a_step_with_latency_at_which_no_detection_arrives_is_the_full_steps_at_a_fraction_of_its_cost():
+    """The batch engine's step with latency at which no detection arrives (once
+    acquired) predicts the current filter once instead of recomputing it over
+    the ring: along an episode with misses and outliers (lags 3 and 5), at every
+    such step, the same next state and row as the full step to 1e-12, in
+    under half its instructions."""
+    variant_steps = {}
+    for latency, seed in ((0.05, 61), (0.1, 62)):
+        s = _late(scenarios.get("sine-high").replace(seed=seed), latency)
+        s = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(p_miss=0.2,
+                                                                                         p_outlier=0.1)))
+        task = batch._task((s, None, False))
+        key = batch.variant(task)
+        if key not in variant_steps:
+            variant_steps[key] = (episode_step.step_function(*key[:-1]),
+                                  episode_step.step_function(*key[:-1], quiet=True))
+        full, quiet = variant_steps[key]
+        n = batch.steps(task) + 1
+        inputs = np.zeros((n, episode_step.INPUTS.size))
+        batch.fill_inputs(task, inputs)
+        p = batch.parameters(task)
+        lag = int(p[batch._LAG])
+        state = batch.initial_state(task, key[6])
+        compared = arrivals = 0
+        for k in range(n):
+            nxt, row = (a.full().ravel() for a in full(state, inputs[k], p))
+            if state[episode_step.LATE_STATE.slice("acquired")][0] == 1:
+                if float(episode_step.arriving_detection(state, lag)) == 0:
+                    q_nxt, q_row = (a.full().ravel() for a in quiet(state, inputs[k], p))
+                    assert np.max(np.abs(q_nxt - nxt)) <= 1e-12 and np.max(np.abs(q_row - row)) <= 1e-12, k
+                    compared += 1
+                else:
+                    arrivals += 1
+            state = nxt
+            if state[episode_step.STATE.slice("done")][0]:
+                break
+        assert compared > 100 and arrivals > 30
+    assert quiet.n_instructions() < full.n_instructions() / 2
+
+
 def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):
     """Record every draw the camera takes in a closed-loop episode: they are the
     rows of ``episode_draws`` for the same seed, in order."""

@@ -336,26 +336,40 @@ def chunk_function(variant, rows=False):
     they are selected for, so that casadi drops the step's own test of them.
     Each is the step evaluated at the same values (a zero's sign aside, which
     casadi's folding of ``x + 0`` keeps).
+
+    With camera latency the second is instead the step at which no detection
+    arrives (``episode_step.arriving_detection``; about two steps in three at
+    15 Hz), once acquired: the filter one predict on from the last step, where
+    the step recomputes it from the filter at the frame's step with up to
+    ``LAG`` predicts over the ring's commands (the same operations).
     """
-    step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
+    controller = interceptor_function(variant[-1])
+    step = episode_step.step_function(*variant[:-1], controller=controller)
     layout = episode_step.state_layout(variant[6])
     s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", INPUTS), ("p", PARAMETERS)))
     name = step.name().replace("episode_step", "rows" if rows else "chunk")
 
-    def stepped(state, inputs, label):
-        state_next, row = step(state, inputs, p)
+    def stepped(state, inputs, label, function=step):
+        state_next, row = function(state, inputs, p)
         return ca.Function(f"{name}_{label}", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
 
     # both are evaluated only within the episode: done 0 and live 1, which drops the step's test of them
     s_on, u_on = _fixed(s, STATE.slice("done"), 0), _fixed(u, INPUTS.slice("live"), 1)
     live = stepped(s_on, u_on, "live")
-    coast = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
-    idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
-    select = ca.Function.conditional(f"{name}_select", [live, coast], idle)  # index 0: live, 1: coast, else idle
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
+    acquired = S[layout.slice("acquired")] == 1
+    if variant[6] == "camera-ekf-latency":
+        # a step at which no detection arrives: one predict of the current filter, not the ring's
+        quiet = episode_step.step_function(*variant[:-1], controller=controller, quiet=True)
+        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
+        reduced = ca.logic_and(acquired, episode_step.arriving_detection(S, P[PARAMETERS.slice("lag")]) == 0)
+    else:
+        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
+        reduced = ca.logic_and(acquired, U[INPUTS.slice("frame")] == 0)
+    idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
+    select = ca.Function.conditional(f"{name}_select", [live, other], idle)  # 0: live, 1: coast or quiet, else idle
     ended = ca.logic_not(ca.logic_and(S[STATE.slice("done")] == 0, U[INPUTS.slice("live")] == 1))
-    coasting = ca.logic_and(S[layout.slice("acquired")] == 1, U[INPUTS.slice("frame")] == 0)
-    index = ca.if_else(ended, 2, ca.if_else(coasting, 1, 0))
+    index = ca.if_else(ended, 2, ca.if_else(reduced, 1, 0))
     one = ca.Function(f"{name}_one", [S, U, P], select.call([index, S, U, P]))
     S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
     out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])

@@ -340,7 +340,7 @@ def _coast(f, applied, p, process):
     return dict(f, x=x, P=ca.reshape(P, 16, 1), since=f["since"] + p["T"], confirmed_xy=moved)
 
 
-def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measurement):
+def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measurement, quiet=False):
     """:func:`_filter` for a camera whose detections reach the filter ``lag``
     steps after their frame (CameraEKF with latency, which replays them).
 
@@ -349,7 +349,13 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
     step 0, which is used at once); the current filter is it predicted over the
     commands of steps k + 1 .. j, as the reference predicts again after
     applying a late detection (and, between arrivals, one predict a step: the
-    same operations). The frame taken now joins the ring."""
+    same operations). The frame taken now joins the ring.
+
+    ``quiet``: the step of an acquired filter at which no detection arrives
+    (the batch engine selects it then): the filter at step k only predicts,
+    and the current filter is the last step's predicted once more, the
+    operations its recomputation from the ring would repeat, without the ring's
+    predicts."""
     lag, j, acquired = p["lag"], s["rows"], s["acquired"]
     commands, frames = ca.reshape(s["ring_applied"], 2, LAG), ca.reshape(s["ring_frames"], 3, LAG)
 
@@ -364,16 +370,19 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
     late["acquired"] = acquired
     # the lock-on at step 0; then, from k = 1, step k's frame (the filter stays at step 0 until then)
     use_z = [_where(acquired, arriving[1], z_depth), _where(acquired, arriving[2], z_bearing)]
-    stepped, _, _, _, _ = _filter(late, use_z[0], use_z[1], _where(acquired, arriving[0], detected),
-                                  _where(acquired, command, applied), p, process, measurement)
+    arrives = 0 if quiet else _where(acquired, arriving[0], detected)
+    stepped, _, _, _, _ = _filter(late, use_z[0], use_z[1], arrives, _where(acquired, command, applied), p,
+                                  process, measurement)
     advance = ca.logic_or(ca.logic_not(acquired), j >= lag + 1)
     late = {n: _where(advance, stepped[n], late[n]) for n in _LATE}
-    # the current filter: predicted over steps max(k, 0) + 1 .. j
-    current = dict(late)
-    for i in range(LAG - 2, -1, -1):  # slot i is step j - 1 - i
-        coasted = _coast(current, commands[:, i], p, process)
-        use = ca.logic_and(i <= lag - 2, j - 1 - i >= 1)
-        current = {n: _where(use, coasted[n], current[n]) for n in _LATE}
+    if quiet:
+        current = {n: s[n] for n in _LATE}
+    else:  # the current filter: predicted over steps max(k, 0) + 1 .. j
+        current = dict(late)
+        for i in range(LAG - 2, -1, -1):  # slot i is step j - 1 - i
+            coasted = _coast(current, commands[:, i], p, process)
+            use = ca.logic_and(i <= lag - 2, j - 1 - i >= 1)
+            current = {n: _where(use, coasted[n], current[n]) for n in _LATE}
     coasted = _coast(current, applied, p, process)
     current = {n: _where(acquired, coasted[n], current[n]) for n in _LATE}
     current["acquired"] = stepped["acquired"]
@@ -386,9 +395,20 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
     return state, estimate, tracked, track, aim
 
 
-def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False):
+def arriving_detection(state, lag):
+    """Whether a detection reaches the filter at this step, for the state of the
+    step with latency (``LATE_STATE``; any casadi type) and the lag (1 .. LAG):
+    the detected flag of the ring's frame of ``lag`` steps ago."""
+    frames = LATE_STATE.slice("ring_frames").start
+    out = 0
+    for i in range(LAG):
+        out = out + (lag == i + 1) * state[frames + 3 * i]
+    return out
+
+
+def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False, quiet=False):
     """CameraEKF.estimate: point the camera, take the detection, run the filter
-    (``late``: the filter of a camera with latency, ``_late_filter``)."""
+    (``late``: the filter of a camera with latency, ``_late_filter``, ``quiet`` as there)."""
     acquired = s["acquired"]
     # Pointing (before the frame): at the predicted bearing of a fresh track, else
     # at the last confirmed bearing (keeping the scan's side), or sweeping while lost.
@@ -413,8 +433,12 @@ def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measure
     pan = _where(acquired, pan, lock_pan)
     direction = _where(acquired, direction, s["scan"])
 
-    state, estimate, tracked, track, aim = (_late_filter if late else _filter)(
-        s, z_depth, z_bearing, detected, s["applied"], p, process, measurement)
+    if late:
+        state, estimate, tracked, track, aim = _late_filter(s, z_depth, z_bearing, detected, s["applied"], p,
+                                                            process, measurement, quiet)
+    else:
+        state, estimate, tracked, track, aim = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
+                                                       measurement)
     state.update(pan=pan, scan=direction)
     return estimate, state, tracked, track, aim, _where(acquired, 0, invalid)
 
@@ -477,7 +501,8 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
 # ---------------------------------------------------------------- the step
 @functools.cache
 def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
-                  process="derived", measurement="range-bearing", sensing="camera-ekf", controller=None):
+                  process="derived", measurement="range-bearing", sensing="camera-ekf", controller=None,
+                  quiet=False):
     """The step as a casadi Function ``(state, inputs, parameters) -> (state_next, row)``.
 
     The structural choices (the policy's, the filter's models, the sensing)
@@ -487,10 +512,14 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     ``INPUTS``, ``PARAMETERS``, ``ROW``. ``controller``: a closed-form
     interceptor's casadi Function (``interception.interceptors``) in place
     of the policy, the episode of ``simulate(controller=...)`` with its
-    controller object (the MPC, a solver in Python, is not one).
+    controller object (the MPC, a solver in Python, is not one). ``quiet``
+    (``"camera-ekf-latency"`` only): the step at which no detection arrives,
+    of an acquired filter (``_late_filter``; :func:`arriving_detection` says when).
     """
     if sensing not in SENSING:
         raise ValueError(f"sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
+    if quiet and sensing != "camera-ekf-latency":
+        raise ValueError(f"quiet: a step of the sensing camera-ekf-latency only, got the sensing {sensing!r}")
     layout = state_layout(sensing)
     state, inputs, parameters = ca.SX.sym("state", layout.size), ca.SX.sym("inputs", INPUTS.size), \
         ca.SX.sym("parameters", PARAMETERS.size)
@@ -507,7 +536,8 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     if sensing in ("camera-ekf", "camera-ekf-latency"):
         estimate, sensed, tracked, track, aim, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
                                                                      u["occluded"], p, process, measurement,
-                                                                     late=sensing == "camera-ekf-latency")
+                                                                     late=sensing == "camera-ekf-latency",
+                                                                     quiet=quiet)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     elif sensing == "camera-imm":
@@ -575,5 +605,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     name = "_".join(("episode_step", labels, prediction, goal, horizon, process, measurement, sensing))
     if controller is not None:
         name = "_".join(("episode_step", controller.name(), process, measurement, sensing))
+    if quiet:
+        name += "_quiet"
     return ca.Function(name.replace("-", "_"), [state, inputs, parameters], [state_next, row],
                        ["state", "inputs", "parameters"], ["state_next", "row"])
