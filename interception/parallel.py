@@ -11,6 +11,7 @@ Usage::
     results = parallel_map(oracle.solve, scenarios, processes=2, progress=True, label="oracles")
 """
 
+import collections
 import concurrent.futures
 import math
 import multiprocessing
@@ -20,7 +21,7 @@ import numbers
 _FORKED = {}
 
 
-def parallel_map(fn, items, processes=1, progress=False, label="items", weight=None, chunksize=1):
+def parallel_map(fn, items, processes=1, progress=False, label="items", weight=None, chunksize=1, here=False):
     """``[fn(item) for item in items]``, computed in ``processes`` worker processes.
 
     Parameters
@@ -39,6 +40,10 @@ def parallel_map(fn, items, processes=1, progress=False, label="items", weight=N
         for example the number of episodes in a batch).
     chunksize : int
         Items per task sent to a worker, >= 1.
+    here : bool
+        This process takes tasks too, as one of the ``processes`` (``processes - 1``
+        workers): none waits idle while the others work, one fewer is started,
+        and its results need not travel.
 
     Returns
     -------
@@ -69,34 +74,61 @@ def parallel_map(fn, items, processes=1, progress=False, label="items", weight=N
                 results.append(fn(item))
                 bar and bar.update(weight(item))
             return results
-        return _in_workers(fn, items, tasks, processes, bar, weight)
+        return _in_workers(fn, items, tasks, processes, bar, weight, here)
     finally:
         bar and bar.close()
 
 
-def _in_workers(fn, items, tasks, processes, bar, weight):
+def _in_workers(fn, items, tasks, processes, bar, weight, here=False):
     fork = "fork" in multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if fork else None)
     results = [None] * len(items)
     token = id(items)
+    workers = processes - 1 if here else processes
     if fork:
         _FORKED[token] = (fn, items)
+
+    def done(task, out):
+        results[task.start:task.stop] = out
+        if bar:
+            bar.update(sum(weight(items[i]) for i in task))
     try:
-        with concurrent.futures.ProcessPoolExecutor(processes, mp_context=context) as pool:
-            futures = {(pool.submit(_forked, token, task.start, task.stop) if fork else
-                        pool.submit(_call, fn, items[task.start:task.stop])): task for task in tasks}
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+            def submit(task):
+                return pool.submit(_forked, token, task.start, task.stop) if fork else \
+                    pool.submit(_call, fn, items[task.start:task.stop])
             try:
-                for future in concurrent.futures.as_completed(futures):
-                    task = futures[future]
-                    results[task.start:task.stop] = future.result()
-                    if bar:
-                        bar.update(sum(weight(items[i]) for i in task))
+                if not here:
+                    futures = {submit(task): task for task in tasks}
+                    for future in concurrent.futures.as_completed(futures):
+                        done(futures[future], future.result())
+                else:
+                    _alongside(fn, items, tasks, workers, submit, done)
             except BaseException:
                 pool.shutdown(wait=True, cancel_futures=True)  # the first error ends the map
                 raise
     finally:
         _FORKED.pop(token, None)
     return results
+
+
+def _alongside(fn, items, tasks, workers, submit, done):
+    """The tasks shared between the workers and this process: each worker has at
+    most two queued (its next one is there when it finishes), this process takes
+    the next task itself, and collects what the workers finished in between."""
+    pending, queue = {}, collections.deque(tasks)
+    while queue or pending:
+        while queue and len(pending) < 2 * workers:
+            task = queue.popleft()
+            pending[submit(task)] = task
+        if queue:
+            task = queue.popleft()
+            done(task, [fn(item) for item in items[task.start:task.stop]])
+            finished = [f for f in pending if f.done()]
+        else:
+            finished, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
+        for future in finished:
+            done(pending.pop(future), future.result())
 
 
 def _forked(token, start, stop):

@@ -71,3 +71,23 @@ def test_progress_counts_the_weights(monkeypatch):
     assert out == [3, 3, 15]
     text = stream.getvalue()
     assert "batches" in text and "6/6" in text
+
+
+@pytest.mark.parametrize("processes, chunksize", [(2, 1), (3, 2)])
+def test_here_this_process_takes_tasks_beside_the_workers(processes, chunksize):
+    """With ``here`` the caller is one of the processes: the same results in order,
+    from this process and from workers, nothing left behind."""
+    items = list(range(40))
+    out = parallel_map(_square_and_pid, items, processes, chunksize=chunksize, here=True)
+    assert [r for r, _ in out] == [x * x for x in items]
+    pids = {pid for _, pid in out}
+    assert os.getpid() in pids and len(pids - {os.getpid()}) >= 1
+    assert len(pids) <= processes
+    assert parallel._FORKED == {}
+
+
+def test_here_an_error_in_this_process_or_a_worker_is_raised():
+    for items in ([3, 4, 5], [0, 1, 3, 4]):  # item 3: the worker's first task, then this process's
+        with pytest.raises(ArithmeticError, match="item 3"):
+            parallel_map(_fail_on_three, items, 2, here=True)
+    assert parallel._FORKED == {}
