@@ -394,8 +394,10 @@ def chunk(variant, rows=False, engine="auto"):
 
 @functools.lru_cache(maxsize=64)
 def rollout(variant, chunks, episodes, rows=False, engine="auto"):
-    """Whole episodes: ``chunks`` chunks (``mapaccum``) mapped over ``episodes``
-    (``map``), called through preallocated buffers."""
+    """Whole episodes: ``chunks`` chunks (``mapaccum``) of each of ``episodes``
+    episodes, one call an episode, through preallocated buffers (casadi's
+    ``map`` over the episodes would be the same evaluations, and takes a tenth
+    of a second to build for each number of episodes)."""
     c = chunk(variant, rows, engine)
     size = episode_step.state_layout(variant[6]).size
     # a chunk that starts after the episode's end is not evaluated (its steps would all be idle)
@@ -406,27 +408,34 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), ca.MX.sym("p", PARAMETERS.size)
     out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
-    episode = ca.Function(f"episode_{chunks}", [S0, U, P], outputs)
-    return _Buffered(episode.map(episodes) if episodes > 1 else episode)
+    return _Buffered(ca.Function(f"episode_{chunks}", [S0, U, P], outputs), episodes)
 
 
 class _Buffered:
-    """A casadi Function evaluated in place on numpy arrays (no conversion)."""
+    """A casadi Function evaluated in place on numpy arrays (no conversion), for
+    ``episodes`` sets of inputs side by side in ``args`` and of outputs in ``res``
+    (each set contiguous, as casadi's ``map`` lays them out), one call a set."""
 
-    def __init__(self, function):
+    def __init__(self, function, episodes=1):
         self.function = function
-        self._buffer, self._evaluate = function.buffer()
-        self.args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self.res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        for i, a in enumerate(self.args):
-            self._buffer.set_arg(i, memoryview(a))
-        for i, r in enumerate(self.res):
-            self._buffer.set_res(i, memoryview(r))
+        n_in = [function.nnz_in(i) for i in range(function.n_in())]
+        n_out = [function.nnz_out(i) for i in range(function.n_out())]
+        self.args = [np.zeros(n * episodes) for n in n_in]
+        self.res = [np.zeros(n * episodes) for n in n_out]
+        self._evaluations = []
+        for j in range(episodes):
+            buffer, evaluate = function.buffer()
+            for i, (a, n) in enumerate(zip(self.args, n_in)):
+                buffer.set_arg(i, memoryview(a[j * n:(j + 1) * n]))
+            for i, (r, n) in enumerate(zip(self.res, n_out)):
+                buffer.set_res(i, memoryview(r[j * n:(j + 1) * n]))
+            self._evaluations.append((buffer, evaluate))
         #: per episode, the key of the schedule's inputs written (fill_inputs)
-        self.written = [None] * function.size2_in(0)
+        self.written = [None] * episodes
 
     def __call__(self):
-        self._evaluate()
+        for _, evaluate in self._evaluations:
+            evaluate()
 
 
 # ---------------------------------------------------------------- running
@@ -458,34 +467,54 @@ def run_batch(tasks, engine="auto", rows=False):
 
 
 def run(tasks, engine="auto", processes=1, progress=False, label="episodes", scheduler=None):
-    """Results of many episodes, in order, in batches of ``BATCH`` episodes: in
-    this process, in ``processes`` worker processes, or, with ``scheduler`` (the
-    address of a Dask scheduler, or a ``dask.distributed`` Client or cluster),
-    on a Dask cluster: the same batches, each run by :func:`run_batch` on a worker."""
+    """Results of many episodes, in order, in batches of at most ``BATCH`` episodes
+    that share a compiled Function and an episode length (:func:`_batches`): in
+    this process, in ``processes`` processes (this one and ``processes - 1``
+    workers, :func:`~interception.parallel.parallel_map` with ``here``), or, with
+    ``scheduler`` (the address of a Dask scheduler, or a ``dask.distributed``
+    Client or cluster), on a Dask cluster: the same batches, each run by
+    :func:`run_batch` on a worker."""
     tasks = [_task(t) for t in tasks]
-    for key in set(_variants(tasks)):  # build (or load) before the workers start
+    grouped, order = _batches(tasks)
+    for (key, _), _ in grouped:  # build (or load) before the workers start
         chunk(key, False, engine)
-    batches = [tasks[i:i + BATCH] for i in range(0, len(tasks), BATCH)]
+    batches = [[tasks[i] for i in members] for _, members in grouped]
     processes = max(1, min(int(processes), len(batches) or 1))
     client = own = None
     if scheduler is not None:  # connect first: a bad address fails before anything starts
         client, own = _dask_client(scheduler)
     if client is None:
+        for (key, chunks), size in {(k, len(members)) for k, members in grouped}:  # here, once for all workers
+            rollout(key, chunks, size, False, engine)
         results = parallel_map(functools.partial(run_batch, engine=engine), batches, processes, progress, label,
-                               weight=len)
-        return [r for part in results for r in part]
-    bar = None
-    if progress:
-        from interception.progress import Bar
-        bar = Bar(len(tasks), label)
-    results = [None] * len(batches)
-    try:
-        _on_dask(client, batches, engine, results, bar)
-    finally:
-        if own:
-            client.close()
-        bar and bar.close()
-    return [r for part in results for r in part]
+                               weight=len, here=True)
+    else:
+        bar = None
+        if progress:
+            from interception.progress import Bar
+            bar = Bar(len(tasks), label)
+        results = [None] * len(batches)
+        try:
+            _on_dask(client, batches, engine, results, bar)
+        finally:
+            if own:
+                client.close()
+            bar and bar.close()
+    out = [None] * len(tasks)
+    for i, result in zip(order, (r for part in results for r in part)):
+        out[i] = result
+    return out
+
+
+def _batches(tasks):
+    """The tasks in batches of at most ``BATCH`` that share a compiled Function and
+    an episode length in chunks: ``[((variant, chunks), [task index, ...]), ...]``,
+    and the task indices in the order of the batches."""
+    groups = {}
+    for i, (task, key) in enumerate(zip(tasks, _variants(tasks))):
+        groups.setdefault((key, math.ceil((steps(task) + 1) / CHUNK)), []).append(i)
+    batches = [(key, members[j:j + BATCH]) for key, members in groups.items() for j in range(0, len(members), BATCH)]
+    return batches, [i for _, members in batches for i in members]
 
 
 def _dask_client(scheduler):
