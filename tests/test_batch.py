@@ -135,6 +135,27 @@ def test_worker_processes_give_the_same_results(engine, monkeypatch):
     assert batch.run(tasks, engine, processes=2) == batch.run(tasks, engine, processes=1)
 
 
+def test_batches_share_a_function_and_a_length_and_results_keep_the_tasks_order(engine, monkeypatch):
+    """Interleaved tasks of two compiled Functions and two lengths: each batch holds
+    tasks of one Function and one length (at most BATCH), every task once, and the
+    results, in the tasks' order, are those of each task run alone, in one process
+    and in two (this one and a worker)."""
+    monkeypatch.setattr(batch, "BATCH", 3)
+    base = scenarios.get("straight").replace(duration=6.0)
+    tasks = [batch._task((base.replace(seed=s, duration=6.0 if s % 4 < 2 else 9.0), None, s % 2 == 0))
+             for s in range(14)]
+    grouped, order = batch._batches(tasks)
+    assert sorted(order) == list(range(len(tasks)))
+    assert len({key for key, _ in grouped}) == 4
+    for (key, chunks), members in grouped:
+        assert 1 <= len(members) <= 3 and members == sorted(members)
+        assert {batch.variant(tasks[i]) for i in members} == {key}
+        assert {math.ceil((batch.steps(tasks[i]) + 1) / batch.CHUNK) for i in members} == {chunks}
+    alone = [batch.run_batch([t], engine)[0] for t in tasks]
+    assert batch.run(tasks, engine) == alone
+    assert batch.run(tasks, engine, processes=2) == alone
+
+
 # ---------------------------------------------------------------- camera latency
 def _late(scenario, latency):
     return scenario.replace(estimation=scenario.estimation.replace(
