@@ -69,6 +69,25 @@ def test_call_is_the_policy_bit_for_bit(engine, config, steps):
 
 def test_straight_walker_skips_the_arc():
     """omega_t = 0 selects the goal of eq. (8) exactly: the Function the call then
-    evaluates is a fraction of the full policy's."""
-    f = InterceptionController(ControllerConfig())._function
-    assert _vector(f, None, f.index_in("omega_t")).n_instructions() < _vector(f).n_instructions() / 4
+    evaluates (the policy without the turn) is a fraction of the full policy's."""
+    c = ControllerConfig()
+    full = policy.policy(c.labels, c.policy_prediction, c.goal, c.horizon_mode)
+    straight = policy.policy(c.labels, c.policy_prediction, c.goal, c.horizon_mode, turning=False)
+    assert _vector(straight).n_instructions() < _vector(full).n_instructions() / 4
+
+
+VARIANTS = [(labels, prediction, goal, horizon) for labels in policy.LABELS for prediction in policy.PREDICTIONS
+            for goal in policy.GOALS for horizon in policy.HORIZONS]
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(st.sampled_from(VARIANTS), st.lists(step, min_size=8, max_size=8), st.sampled_from([0.0, -0.0]))
+def test_the_policy_without_the_turn_is_the_full_policy_at_zero_turn_rate_bit_for_bit(variant, steps, zero):
+    """policy(turning=False) against the full policy at omega_t = +0.0 and -0.0:
+    every output, bit for bit (the sign of a zero too), at inputs with zeros of both signs."""
+    full, straight = policy.policy(*variant), policy.policy(*variant, turning=False)
+    parameters = InterceptionController(ControllerConfig()).parameters
+    for xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, _ in steps:
+        args = (xi1, xi2, vx, vy, 0.3, -0.0, 0.0, age, float(confirmed), sigma_pos, *parameters, aim)
+        want = [float(o) for o in full(*args, zero)]
+        assert same([float(o) for o in straight(*args, 0.7)], want)  # its omega_t ignored

@@ -295,8 +295,8 @@ class InterceptionController:
         self._fast = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine)
         # omega_t = 0 (a straight walker, the constant-velocity filter's case): the policy's goal is
         # eq. (8)'s exactly, and its arc (nine tenths of the instructions) need not be evaluated
-        self._straight = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine,
-                                   zero=self._function.index_in("omega_t"))
+        straight = _policy.policy(c.labels, c.policy_prediction, c.goal, c.horizon_mode, turning=False)
+        self._straight = _Buffered(straight, tail=self._parameters, after=after, engine=self.engine)
 
     @property
     def parameters(self):
@@ -388,66 +388,18 @@ def _bounded(name, value, bound, unit):
 
 
 @functools.lru_cache(maxsize=64)
-def _vector(function, order=None, zero=None):
+def _vector(function, order=None):
     """``function`` (scalar inputs and outputs) with all inputs in one vector, in
     ``order`` (input indices; None: as they are), and all outputs in one. The
     outputs' common subexpressions are evaluated once (``casadi.cse``): the
     same operations on the same operands, so the same numbers, in a third of the
-    instructions of the policy (whose turning goal repeats its straight one).
-
-    ``zero``: the index of an input fixed at 0 (its entry of the vector is
-    ignored), so that what that zero deselects (``if_else``) is not evaluated:
-    :func:`_at_zero`. The vector then has one entry more, at its end, which
-    must hold +0.0."""
+    instructions of the policy (whose turning goal repeats its straight one)."""
     order = range(function.n_in()) if order is None else order
     x = ca.SX.sym("x", function.n_in())
     args = [None] * function.n_in()
     for j, i in enumerate(order):
         args[i] = x[j]
-    y = ca.vertcat(*function.call(args))
-    if zero is not None:
-        plus_zero = ca.SX.sym("plus_zero")
-        y = _at_zero(ca.Function("full", [x], [y]), args[zero], x, plus_zero)
-        x = ca.vertcat(x, plus_zero)
-    return ca.Function(f"{function.name()}_vector", [x], [ca.cse(y)])
-
-
-def _at_zero(full, symbol, x, plus_zero):
-    """The outputs of the SXFunction ``full`` of ``x`` with the entry ``symbol``
-    of ``x`` at 0, to the last bit, without what that 0 deselects.
-
-    Re-evaluating ``full``'s instructions with a constant 0 lets casadi fold
-    ``omega_t == 0`` to 1 and drop ``if_else_zero(0, arc)``, but also
-    ``straight + 0`` to ``straight``, where IEEE arithmetic turns -0.0 into
-    +0.0 (a sign that atan2 reads). So an operand that folds to a zero, next
-    to one that does not, is the runtime zero ``plus_zero`` (or its negation)
-    instead: the operation is done as ``full`` does it."""
-    w = [None] * full.sz_w()
-    out = [None] * full.nnz_out(0)
-    index = [i for i in range(x.numel()) if ca.is_equal(x[i], symbol)][0]
-    for k in range(full.n_instructions()):
-        op, i, o = full.instruction_id(k), full.instruction_input(k), full.instruction_output(k)
-        if op == ca.OP_INPUT:
-            w[o[0]] = ca.SX(0.0) if i[1] == index else x[i[1]]
-        elif op == ca.OP_OUTPUT:
-            out[o[1]] = w[i[0]]
-        elif op == ca.OP_CONST:
-            w[o[0]] = ca.SX(full.instruction_constant(k))
-        elif len(i) == 1:
-            w[o[0]] = ca.SX.unary(op, w[i[0]])
-        else:
-            a, b = w[i[0]], w[i[1]]
-            if a.is_constant() != b.is_constant() and not (op == ca.OP_IF_ELSE_ZERO and a.is_constant()):
-                a, b = (_runtime(c, plus_zero) for c in (a, b))
-            w[o[0]] = ca.SX.binary(op, a, b)
-    return ca.vertcat(*out)
-
-
-def _runtime(c, plus_zero):
-    """A constant zero as the runtime zero of its sign (casadi folds operations on a constant 0)."""
-    if not (c.is_constant() and c.is_zero()):
-        return c
-    return plus_zero if math.copysign(1.0, float(c)) > 0 else -plus_zero
+    return ca.Function(f"{function.name()}_vector", [x], [ca.cse(ca.vertcat(*function.call(args)))])
 
 
 class _Buffered:
@@ -458,15 +410,14 @@ class _Buffered:
     last inputs (the parameters), set once; ``after``: how many inputs follow
     them (given with each call, after the head). The vector holds the inputs
     given with each call first, the tail after them, so that a call writes
-    them in one ``struct.pack_into`` (a third of numpy's indexed assignment).
-    ``zero``: an input fixed at 0 (:func:`_vector`), whose value given is ignored."""
+    them in one ``struct.pack_into`` (a third of numpy's indexed assignment)."""
 
-    def __init__(self, function, tail=(), after=0, engine="vm", zero=None):
+    def __init__(self, function, tail=(), after=0, engine="vm"):
         n = function.n_in()
         head = n - len(tail) - after
         free = (*range(head), *range(head + len(tail), n))
-        vector = _compiled_vector(function, (*free, *range(head, head + len(tail))), zero, engine)
-        self._args, self._res = np.zeros(vector.nnz_in(0)), np.zeros(function.n_out())  # (+0.0 beyond the tail)
+        vector = _compiled_vector(function, (*free, *range(head, head + len(tail))), engine)
+        self._args, self._res = np.zeros(vector.nnz_in(0)), np.zeros(function.n_out())
         self._args[len(free):n] = tail
         self.pack = struct.Struct(f"={len(free)}d").pack_into
         self.bytes = memoryview(self._args).cast("B")
@@ -483,9 +434,9 @@ class _Buffered:
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled_vector(function, order, zero, engine):
-    """:func:`_vector` of ``function`` (inputs in ``order``, ``zero``), evaluated by
+def _compiled_vector(function, order, engine):
+    """:func:`_vector` of ``function`` (inputs in ``order``), evaluated by
     ``engine`` (:func:`~interception.build.compiled`)."""
     from interception import build
 
-    return build.compiled(_vector(function, order, zero), engine)
+    return build.compiled(_vector(function, order), engine)

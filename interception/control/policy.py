@@ -41,11 +41,15 @@ LABELS = ("consistent", "paper")
 PREDICTIONS = ("target", "paper", "fade")
 GOALS = ("stand-off", "person")
 HORIZONS = ("fixed", "time-to-go", "continuous")
+#: What the turning goal changes of the straight one (:func:`turning_goal`).
+TURNED = ("tau", "xs1", "xs2", "e", "alpha", "theta_e", "sigma", "vt")
 
 
 @functools.cache
-def policy(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
-    """The policy as a casadi Function.
+def policy(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go", turning=True):
+    """The policy as a casadi Function (``turning`` False: for a person walking
+    straight, without the arc; the same Function at ``omega_t = 0``, bit for
+    bit, its ``omega_t`` ignored).
 
     Inputs: the relative estimate (xi1, xi2, vtx_R, vty_R), the previous
     command (v_prev, omega_prev; used only by the paper's prediction), the
@@ -108,8 +112,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     inputs = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0],
               "omega_prev": previous[1], **p}
     g = predicted_goal(inputs, labels, prediction, goal, horizon)
-    if prediction != "paper":  # a turning person: the goal along the arc, or the spiral
+    if prediction != "paper" and turning:  # a turning person: the goal along the arc, or the spiral
         g = turning_goal(inputs, omega_t, g, labels, goal, horizon, fade=prediction == "fade")
+    elif prediction != "paper":  # turning_goal's selection at omega_t = 0 adds +0.0 (-0.0 becomes +0.0)
+        g = {n: ca.if_else(value == 0, 0, value) if n in TURNED else value for n, value in g.items()}
     e, alpha, theta_e, sigma, vt = (g[n] for n in ("e", "alpha", "theta_e", "sigma", "vt"))
     distance, bearing, tau = g["distance"], g["bearing"], g["tau"]
 
@@ -254,8 +260,7 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
         _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     else:
         e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, w1, w2, x["beta"], x["v_walk_min"])
-    arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
-           "vt": vt}
+    arc = dict(zip(TURNED, (tau, xs1, xs2, e, alpha, theta_e, sigma, vt)))
     straight_walker = omega_t == 0
     return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
 
