@@ -114,8 +114,9 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     g = predicted_goal(inputs, labels, prediction, goal, horizon)
     if prediction != "paper" and turning:  # a turning person: the goal along the arc, or the spiral
         g = turning_goal(inputs, omega_t, g, labels, goal, horizon, fade=prediction == "fade")
-    elif prediction != "paper":  # turning_goal's selection at omega_t = 0 adds +0.0 (-0.0 becomes +0.0)
-        g = {n: ca.if_else(value == 0, 0, value) if n in TURNED else value for n, value in g.items()}
+    elif prediction != "paper":  # turning_goal's selection at omega_t = 0 adds +0.0: -0.0 becomes +0.0
+        plus_zero = ca.fmin(ca.fabs(xi1), 0)  # +0.0 at run time (casadi folds the addition of a constant 0)
+        g = {n: value + plus_zero if n in TURNED else value for n, value in g.items()}
     e, alpha, theta_e, sigma, vt = (g[n] for n in ("e", "alpha", "theta_e", "sigma", "vt"))
     distance, bearing, tau = g["distance"], g["bearing"], g["tau"]
 
