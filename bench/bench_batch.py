@@ -13,8 +13,8 @@ and the EKF in the loop, on three workloads:
   the arriving frame's step and predicts it over the last five steps).
 
 Engines: the Python path (:func:`simulation.simulate` with CameraEKF), and the
-batch engine in casadi's virtual machine, compiled, and compiled in 2 worker
-processes (the cores of the target machine). Every run uses its own seeds;
+batch engine in casadi's virtual machine, compiled, and compiled in 2
+processes (this one and a worker: the cores of the target machine). Every run uses its own seeds;
 the batch engine is checked against the Python path by tests/test_batch.py.
 Each seed is new to the engine, except on the line "as a sweep": a sweep runs
 the same seeds (here 20) for every combination of parameters (here values of
@@ -134,7 +134,9 @@ def rollout_before(variant, chunks, episodes, rows=False, engine="compiled"):
     S0, U, P = ca.MX.sym("s", batch.STATE.size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
         ca.MX.sym("p", batch.PARAMETERS.size)
     episode = ca.Function(f"episode_before_{chunks}", [S0, U, P], [c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])[0][:, -1]])
-    return batch._Buffered(episode.map(episodes) if episodes > 1 else episode)
+    mapped = batch._Buffered(episode.map(episodes) if episodes > 1 else episode)
+    mapped.written = [None] * episodes  # (one call evaluates every episode)
+    return mapped
 
 
 @contextlib.contextmanager
