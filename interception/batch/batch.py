@@ -396,8 +396,15 @@ def chunk(variant, rows=False, engine="auto"):
 def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     """Whole episodes: ``chunks`` chunks (``mapaccum``) of each of ``episodes``
     episodes, one call an episode, through preallocated buffers (casadi's
-    ``map`` over the episodes would be the same evaluations, and takes a tenth
-    of a second to build for each number of episodes)."""
+    ``map`` over the episodes would be the same evaluations, and takes tens of
+    milliseconds to build for each number of episodes)."""
+    return _Buffered(episode_function(variant, chunks, rows, engine), episodes)
+
+
+@functools.lru_cache(maxsize=64)
+def episode_function(variant, chunks, rows=False, engine="auto"):
+    """One episode of ``chunks`` chunks: ``(state, inputs, parameters) -> state``
+    (and the rows with ``rows``), the chunks after the episode's end skipped."""
     c = chunk(variant, rows, engine)
     size = episode_step.state_layout(variant[6]).size
     # a chunk that starts after the episode's end is not evaluated (its steps would all be idle)
@@ -408,13 +415,14 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), ca.MX.sym("p", PARAMETERS.size)
     out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
-    return _Buffered(ca.Function(f"episode_{chunks}", [S0, U, P], outputs), episodes)
+    return ca.Function(f"episode_{chunks}", [S0, U, P], outputs)
 
 
 class _Buffered:
     """A casadi Function evaluated in place on numpy arrays (no conversion), for
     ``episodes`` sets of inputs side by side in ``args`` and of outputs in ``res``
-    (each set contiguous, as casadi's ``map`` lays them out), one call a set."""
+    (each set contiguous, as casadi's ``map`` lays them out), one call a set
+    through one buffer pointed at each set in turn."""
 
     def __init__(self, function, episodes=1):
         self.function = function
@@ -422,19 +430,20 @@ class _Buffered:
         n_out = [function.nnz_out(i) for i in range(function.n_out())]
         self.args = [np.zeros(n * episodes) for n in n_in]
         self.res = [np.zeros(n * episodes) for n in n_out]
-        self._evaluations = []
-        for j in range(episodes):
-            buffer, evaluate = function.buffer()
-            for i, (a, n) in enumerate(zip(self.args, n_in)):
-                buffer.set_arg(i, memoryview(a[j * n:(j + 1) * n]))
-            for i, (r, n) in enumerate(zip(self.res, n_out)):
-                buffer.set_res(i, memoryview(r[j * n:(j + 1) * n]))
-            self._evaluations.append((buffer, evaluate))
+        self._buffer, self._evaluate = function.buffer()
+        self._views = [([memoryview(a[j * n:(j + 1) * n]) for a, n in zip(self.args, n_in)],
+                        [memoryview(r[j * n:(j + 1) * n]) for r, n in zip(self.res, n_out)])
+                       for j in range(episodes)]
         #: per episode, the key of the schedule's inputs written (fill_inputs)
         self.written = [None] * episodes
 
     def __call__(self):
-        for _, evaluate in self._evaluations:
+        buffer, evaluate = self._buffer, self._evaluate
+        for args, res in self._views:
+            for i, a in enumerate(args):
+                buffer.set_arg(i, a)
+            for i, r in enumerate(res):
+                buffer.set_res(i, r)
             evaluate()
 
 
