@@ -477,9 +477,9 @@ def run_batch(tasks, engine="auto", rows=False):
 
 def run(tasks, engine="auto", processes=1, progress=False, label="episodes", scheduler=None):
     """Results of many episodes, in order, in batches of at most ``BATCH`` episodes
-    that share a compiled Function and an episode length (:func:`_batches`): in
+    that share a compiled Function and an episode length (``_batches``): in
     this process, in ``processes`` processes (this one and ``processes - 1``
-    workers, :func:`~interception.parallel.parallel_map` with ``here``), or, with
+    workers, ``interception.parallel.parallel_map`` with ``here``), or, with
     ``scheduler`` (the address of a Dask scheduler, or a ``dask.distributed``
     Client or cluster), on a Dask cluster: the same batches, each run by
     :func:`run_batch` on a worker."""
