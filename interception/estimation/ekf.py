@@ -586,7 +586,8 @@ class FastTargetEKF(TargetEKF):
         m = self._moments
         self._command, self._z, self._confirm = np.zeros(3), np.zeros(2), np.zeros(1)
         self._bound = np.array([self._clutter])
-        noise = np.array(c.noise) if c.measurement == "range-bearing" else self._R_default.ravel(order="F")
+        # the noise model's parameters, or (cartesian) R, written per update: a copy, never _R_default
+        noise = np.array(c.noise) if c.measurement == "range-bearing" else np.array(self._R_default.ravel(order="F"))
         self._noise = noise
         shared = {"s": m.flat, "command": self._command, "q": np.array([c.q]), "z": self._z,
                   "noise": noise, "R": noise, "gate": np.array([self._gate]), "bound": self._bound,
