@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from interception.simulation import metrics
 from interception.simulation import camera
@@ -23,6 +25,9 @@ from interception.batch import batch
 from interception import build
 from interception.simulation.camera import Camera, CameraConfig
 from interception.simulation.sensing import CameraEKF
+from interception.control.controller import InterceptionController
+
+from conftest import examples
 
 TOLERANCE = 1e-9
 ROW_FIELDS = ("t", "pose", "person", "person_velocity", "estimate", "command", "errors", "V", "distance", "track",
@@ -130,6 +135,27 @@ def test_worker_processes_give_the_same_results(engine, monkeypatch):
     assert batch.run(tasks, engine, processes=2) == batch.run(tasks, engine, processes=1)
 
 
+def test_batches_share_a_function_and_a_length_and_results_keep_the_tasks_order(engine, monkeypatch):
+    """Interleaved tasks of two compiled Functions and two lengths: each batch holds
+    tasks of one Function and one length (at most BATCH), every task once, and the
+    results, in the tasks' order, are those of each task run alone, in one process
+    and in two (this one and a worker)."""
+    monkeypatch.setattr(batch, "BATCH", 3)
+    base = scenarios.get("straight").replace(duration=6.0)
+    tasks = [batch._task((base.replace(seed=s, duration=6.0 if s % 4 < 2 else 9.0), None, s % 2 == 0))
+             for s in range(14)]
+    grouped, order = batch._batches(tasks)
+    assert sorted(order) == list(range(len(tasks)))
+    assert len({key for key, _ in grouped}) == 4
+    for (key, chunks), members in grouped:
+        assert 1 <= len(members) <= 3 and members == sorted(members)
+        assert {batch.variant(tasks[i]) for i in members} == {key}
+        assert {math.ceil((batch.steps(tasks[i]) + 1) / batch.CHUNK) for i in members} == {chunks}
+    alone = [batch.run_batch([t], engine)[0] for t in tasks]
+    assert batch.run(tasks, engine) == alone
+    assert batch.run(tasks, engine, processes=2) == alone
+
+
 # ---------------------------------------------------------------- camera latency
 def _late(scenario, latency):
     return scenario.replace(estimation=scenario.estimation.replace(
@@ -171,6 +197,46 @@ def test_batch_equals_the_python_path_with_camera_latency(engine):
 
 
 # ---------------------------------------------------------------- the shared random numbers
+def test_a_step_with_latency_at_which_no_detection_arrives_is_the_full_steps_at_a_fraction_of_its_cost():
+    """The batch engine's step with latency at which no detection arrives (once
+    acquired) predicts the current filter once instead of recomputing it over
+    the ring: along an episode with misses and outliers (lags 3 and 5), at every
+    such step, the same next state and row as the full step to 1e-12, in
+    under half its instructions."""
+    variant_steps = {}
+    for latency, seed in ((0.05, 61), (0.1, 62)):
+        s = _late(scenarios.get("sine-high").replace(seed=seed), latency)
+        s = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(p_miss=0.2,
+                                                                                         p_outlier=0.1)))
+        task = batch._task((s, None, False))
+        key = batch.variant(task)
+        if key not in variant_steps:
+            variant_steps[key] = (episode_step.step_function(*key[:-1]),
+                                  episode_step.step_function(*key[:-1], quiet=True))
+        full, quiet = variant_steps[key]
+        n = batch.steps(task) + 1
+        inputs = np.zeros((n, episode_step.INPUTS.size))
+        batch.fill_inputs(task, inputs)
+        p = batch.parameters(task)
+        lag = int(p[batch._LAG])
+        state = batch.initial_state(task, key[6])
+        compared = arrivals = 0
+        for k in range(n):
+            nxt, row = (a.full().ravel() for a in full(state, inputs[k], p))
+            if state[episode_step.LATE_STATE.slice("acquired")][0] == 1:
+                if float(episode_step.arriving_detection(state, lag)) == 0:
+                    q_nxt, q_row = (a.full().ravel() for a in quiet(state, inputs[k], p))
+                    assert np.max(np.abs(q_nxt - nxt)) <= 1e-12 and np.max(np.abs(q_row - row)) <= 1e-12, k
+                    compared += 1
+                else:
+                    arrivals += 1
+            state = nxt
+            if state[episode_step.STATE.slice("done")][0]:
+                break
+        assert compared > 100 and arrivals > 30
+    assert quiet.n_instructions() < full.n_instructions() / 2
+
+
 def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):
     """Record every draw the camera takes in a closed-loop episode: they are the
     rows of ``episode_draws`` for the same seed, in order."""
@@ -342,3 +408,32 @@ def test_inputs_written_over_an_earlier_batch_are_the_episodes_own(engine):
     for (scenario, _, perfect), got in zip(then, batch.run_batch(then, engine)):
         want, failure = reference(scenario, perfect=perfect)
         assert_same_metrics(got, want.metrics, failure, None if perfect else want.sensing["tracked_fraction"])
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(st.floats(5.0, 60.0), st.sampled_from([0.0, 0.03, 0.1]), st.floats(0.3, 2.0), st.floats(0.0, 3.0),
+       st.floats(0.5, 3.0), st.floats(0.5, math.pi), st.floats(0.0, 0.5), st.booleans())
+def test_the_engine_narrows_the_controller_to_the_camera_as_simulate_does(rate, latency, fov, pan_limit, omega_max,
+                                                                        view_limit, unseen_after, perfect):
+    """batch.parameters' view_limit and unseen_after are those of the configuration
+    simulate runs (simulation.fitted_to_sensing, camera.fitted_controller), and the
+    other controller parameters are the configuration's own."""
+    s = scenarios.get("straight")
+    cam = s.estimation.camera.replace(rate=rate, latency=latency, fov=fov, pan_limit=pan_limit)
+    config = s.controller.replace(omega_max=omega_max, view_limit=view_limit, unseen_after=unseen_after)
+    if camera.view_limit(cam, omega_max) <= 0:  # a camera no controller can keep the person in: refused alike
+        with pytest.raises(ValueError, match="view_limit"):
+            camera.fitted_controller(config, cam)
+        return
+    s = s.replace(estimation=s.estimation.replace(camera=cam), controller=config)
+    sensing = s.sensing(perfect)
+    fitted = simulation.fitted_to_sensing(config, sensing)
+    assert fitted == (config if perfect else camera.fitted_controller(config, cam))
+    p = batch.parameters(batch._task((s, config, perfect)))
+    names = episode_step._policy.PARAMETERS
+    got = dict(zip(names, p[:len(names)]))
+    want = dict(zip(names, InterceptionController(fitted).parameters))
+    assert got == want
+    if not perfect:
+        assert got["view_limit"] == min(view_limit, camera.view_limit(cam, omega_max))
+        assert got["unseen_after"] == min(unseen_after, 1.0 / rate + latency)

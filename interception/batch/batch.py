@@ -184,21 +184,22 @@ def frame_steps(T, rate, n):
 
 
 def parameters(task):
-    """The episode's ``PARAMETERS`` vector (``view_limit`` and ``unseen_after`` narrowed to
-    the camera's, as simulate does)."""
-    p = _parameters(task.config, task.scenario.estimation, tuple(task.scenario.robot_start[:2])).copy()
-    if not task.perfect:
-        i = PARAMETERS.slice("view_limit").start
-        p[i] = min(p[i], camera.view_limit(task.scenario.estimation.camera, task.config.omega_max))
-        p[_LAG] = latency_steps(task.config.T, task.scenario.estimation.camera.latency, steps(task))
-        i = PARAMETERS.slice("unseen_after").start
-        p[i] = min(p[i], camera.detection_interval(task.scenario.estimation.camera))
+    """The episode's ``PARAMETERS`` vector: the controller's fitted to the camera
+    (:func:`~interception.simulation.camera.fitted_controller`, as simulate does), and the lag."""
+    e = task.scenario.estimation
+    p = _parameters(task.config, e, tuple(task.scenario.robot_start[:2]), task.perfect)
+    if task.perfect or e.camera.latency == 0:
+        return p
+    p = p.copy()
+    p[_LAG] = latency_steps(task.config.T, e.camera.latency, steps(task))
     return p
 
 
 @functools.lru_cache(maxsize=4096)
-def _parameters(c, e, start_xy):
+def _parameters(c, e, start_xy, perfect):
     cam, f = e.camera, e.filter_config()
+    if not perfect:
+        c = camera.fitted_controller(c, cam)
     p = dict(zip(_policy.PARAMETERS, InterceptionController(c).parameters))
     p.update({n: getattr(cam, n) for n in episode_step.CAMERA})
     p.update(q=f.q, gate=f.gate, sigma_velocity0=f.sigma_velocity0, reinit_after=f.reinit_after,
@@ -207,7 +208,9 @@ def _parameters(c, e, start_xy):
              confirm_hits=f.confirm_hits, confirm_window=f.confirm_window, clutter=f.clutter,
              final_turn_timeout=simulation.FINAL_TURN_TIMEOUT, facing_tolerance=simulation.FACING_TOLERANCE,
              start_xy=start_xy, lag=0, **_imm_parameters(e))
-    return np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+    p = np.concatenate([np.atleast_1d(np.asarray(p[n], float)) for n in PARAMETERS.names])
+    p.setflags(write=False)
+    return p
 
 
 def _imm_parameters(e):
@@ -333,26 +336,40 @@ def chunk_function(variant, rows=False):
     they are selected for, so that casadi drops the step's own test of them.
     Each is the step evaluated at the same values (a zero's sign aside, which
     casadi's folding of ``x + 0`` keeps).
+
+    With camera latency the second is instead the step at which no detection
+    arrives (``episode_step.arriving_detection``; about two steps in three at
+    15 Hz), once acquired: the filter one predict on from the last step, where
+    the step recomputes it from the filter at the frame's step with up to
+    ``LAG`` predicts over the ring's commands (the same operations).
     """
-    step = episode_step.step_function(*variant[:-1], controller=interceptor_function(variant[-1]))
+    controller = interceptor_function(variant[-1])
+    step = episode_step.step_function(*variant[:-1], controller=controller)
     layout = episode_step.state_layout(variant[6])
     s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", INPUTS), ("p", PARAMETERS)))
     name = step.name().replace("episode_step", "rows" if rows else "chunk")
 
-    def stepped(state, inputs, label):
-        state_next, row = step(state, inputs, p)
+    def stepped(state, inputs, label, function=step):
+        state_next, row = function(state, inputs, p)
         return ca.Function(f"{name}_{label}", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
 
     # both are evaluated only within the episode: done 0 and live 1, which drops the step's test of them
     s_on, u_on = _fixed(s, STATE.slice("done"), 0), _fixed(u, INPUTS.slice("live"), 1)
     live = stepped(s_on, u_on, "live")
-    coast = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
-    idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
-    select = ca.Function.conditional(f"{name}_select", [live, coast], idle)  # index 0: live, 1: coast, else idle
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
+    acquired = S[layout.slice("acquired")] == 1
+    if variant[6] == "camera-ekf-latency":
+        # a step at which no detection arrives: one predict of the current filter, not the ring's
+        quiet = episode_step.step_function(*variant[:-1], controller=controller, quiet=True)
+        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
+        reduced = ca.logic_and(acquired, episode_step.arriving_detection(S, P[PARAMETERS.slice("lag")]) == 0)
+    else:
+        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
+        reduced = ca.logic_and(acquired, U[INPUTS.slice("frame")] == 0)
+    idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
+    select = ca.Function.conditional(f"{name}_select", [live, other], idle)  # 0: live, 1: coast or quiet, else idle
     ended = ca.logic_not(ca.logic_and(S[STATE.slice("done")] == 0, U[INPUTS.slice("live")] == 1))
-    coasting = ca.logic_and(S[layout.slice("acquired")] == 1, U[INPUTS.slice("frame")] == 0)
-    index = ca.if_else(ended, 2, ca.if_else(coasting, 1, 0))
+    index = ca.if_else(ended, 2, ca.if_else(reduced, 1, 0))
     one = ca.Function(f"{name}_one", [S, U, P], select.call([index, S, U, P]))
     S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
     out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])
@@ -377,8 +394,17 @@ def chunk(variant, rows=False, engine="auto"):
 
 @functools.lru_cache(maxsize=64)
 def rollout(variant, chunks, episodes, rows=False, engine="auto"):
-    """Whole episodes: ``chunks`` chunks (``mapaccum``) mapped over ``episodes``
-    (``map``), called through preallocated buffers."""
+    """Whole episodes: ``chunks`` chunks (``mapaccum``) of each of ``episodes``
+    episodes, one call an episode, through preallocated buffers (casadi's
+    ``map`` over the episodes would be the same evaluations, and takes tens of
+    milliseconds to build for each number of episodes)."""
+    return _Buffered(episode_function(variant, chunks, rows, engine), episodes)
+
+
+@functools.lru_cache(maxsize=64)
+def episode_function(variant, chunks, rows=False, engine="auto"):
+    """One episode of ``chunks`` chunks: ``(state, inputs, parameters) -> state``
+    (and the rows with ``rows``), the chunks after the episode's end skipped."""
     c = chunk(variant, rows, engine)
     size = episode_step.state_layout(variant[6]).size
     # a chunk that starts after the episode's end is not evaluated (its steps would all be idle)
@@ -389,27 +415,36 @@ def rollout(variant, chunks, episodes, rows=False, engine="auto"):
     S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", INPUTS.size, CHUNK * chunks), ca.MX.sym("p", PARAMETERS.size)
     out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
     outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
-    episode = ca.Function(f"episode_{chunks}", [S0, U, P], outputs)
-    return _Buffered(episode.map(episodes) if episodes > 1 else episode)
+    return ca.Function(f"episode_{chunks}", [S0, U, P], outputs)
 
 
 class _Buffered:
-    """A casadi Function evaluated in place on numpy arrays (no conversion)."""
+    """A casadi Function evaluated in place on numpy arrays (no conversion), for
+    ``episodes`` sets of inputs side by side in ``args`` and of outputs in ``res``
+    (each set contiguous, as casadi's ``map`` lays them out), one call a set
+    through one buffer pointed at each set in turn."""
 
-    def __init__(self, function):
+    def __init__(self, function, episodes=1):
         self.function = function
+        n_in = [function.nnz_in(i) for i in range(function.n_in())]
+        n_out = [function.nnz_out(i) for i in range(function.n_out())]
+        self.args = [np.zeros(n * episodes) for n in n_in]
+        self.res = [np.zeros(n * episodes) for n in n_out]
         self._buffer, self._evaluate = function.buffer()
-        self.args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self.res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        for i, a in enumerate(self.args):
-            self._buffer.set_arg(i, memoryview(a))
-        for i, r in enumerate(self.res):
-            self._buffer.set_res(i, memoryview(r))
+        self._views = [([memoryview(a[j * n:(j + 1) * n]) for a, n in zip(self.args, n_in)],
+                        [memoryview(r[j * n:(j + 1) * n]) for r, n in zip(self.res, n_out)])
+                       for j in range(episodes)]
         #: per episode, the key of the schedule's inputs written (fill_inputs)
-        self.written = [None] * function.size2_in(0)
+        self.written = [None] * episodes
 
     def __call__(self):
-        self._evaluate()
+        buffer, evaluate = self._buffer, self._evaluate
+        for args, res in self._views:
+            for i, a in enumerate(args):
+                buffer.set_arg(i, a)
+            for i, r in enumerate(res):
+                buffer.set_res(i, r)
+            evaluate()
 
 
 # ---------------------------------------------------------------- running
@@ -441,34 +476,54 @@ def run_batch(tasks, engine="auto", rows=False):
 
 
 def run(tasks, engine="auto", processes=1, progress=False, label="episodes", scheduler=None):
-    """Results of many episodes, in order, in batches of ``BATCH`` episodes: in
-    this process, in ``processes`` worker processes, or, with ``scheduler`` (the
-    address of a Dask scheduler, or a ``dask.distributed`` Client or cluster),
-    on a Dask cluster: the same batches, each run by :func:`run_batch` on a worker."""
+    """Results of many episodes, in order, in batches of at most ``BATCH`` episodes
+    that share a compiled Function and an episode length (``_batches``): in
+    this process, in ``processes`` processes (this one and ``processes - 1``
+    workers, ``interception.parallel.parallel_map`` with ``here``), or, with
+    ``scheduler`` (the address of a Dask scheduler, or a ``dask.distributed``
+    Client or cluster), on a Dask cluster: the same batches, each run by
+    :func:`run_batch` on a worker."""
     tasks = [_task(t) for t in tasks]
-    for key in set(_variants(tasks)):  # build (or load) before the workers start
+    grouped, order = _batches(tasks)
+    for (key, _), _ in grouped:  # build (or load) before the workers start
         chunk(key, False, engine)
-    batches = [tasks[i:i + BATCH] for i in range(0, len(tasks), BATCH)]
+    batches = [[tasks[i] for i in members] for _, members in grouped]
     processes = max(1, min(int(processes), len(batches) or 1))
     client = own = None
     if scheduler is not None:  # connect first: a bad address fails before anything starts
         client, own = _dask_client(scheduler)
     if client is None:
+        for (key, chunks), size in {(k, len(members)) for k, members in grouped}:  # here, once for all workers
+            rollout(key, chunks, size, False, engine)
         results = parallel_map(functools.partial(run_batch, engine=engine), batches, processes, progress, label,
-                               weight=len)
-        return [r for part in results for r in part]
-    bar = None
-    if progress:
-        from interception.progress import Bar
-        bar = Bar(len(tasks), label)
-    results = [None] * len(batches)
-    try:
-        _on_dask(client, batches, engine, results, bar)
-    finally:
-        if own:
-            client.close()
-        bar and bar.close()
-    return [r for part in results for r in part]
+                               weight=len, here=True)
+    else:
+        bar = None
+        if progress:
+            from interception.progress import Bar
+            bar = Bar(len(tasks), label)
+        results = [None] * len(batches)
+        try:
+            _on_dask(client, batches, engine, results, bar)
+        finally:
+            if own:
+                client.close()
+            bar and bar.close()
+    out = [None] * len(tasks)
+    for i, result in zip(order, (r for part in results for r in part)):
+        out[i] = result
+    return out
+
+
+def _batches(tasks):
+    """The tasks in batches of at most ``BATCH`` that share a compiled Function and
+    an episode length in chunks: ``[((variant, chunks), [task index, ...]), ...]``,
+    and the task indices in the order of the batches."""
+    groups = {}
+    for i, (task, key) in enumerate(zip(tasks, _variants(tasks))):
+        groups.setdefault((key, math.ceil((steps(task) + 1) / CHUNK)), []).append(i)
+    batches = [(key, members[j:j + BATCH]) for key, members in groups.items() for j in range(0, len(members), BATCH)]
+    return batches, [i for _, members in batches for i in members]
 
 
 def _dask_client(scheduler):
