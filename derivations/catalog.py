@@ -268,6 +268,12 @@ SPECS = SPECS + (
          "rising linearly to 1 where it is (1 + reach_width) v_max.",
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("reach_width", prediction.reach_width, "1")),
          (_p("w_reach", prediction.reach_weight, "1"),)),
+    Spec("out_of_reach_weight", "(8), (12), out of reach",
+         "reach_weight near the arrival only: times 1 where the point is within d_stop of the robot, "
+         "falling linearly to 0 where it is 2 d_stop away.",
+         RELATIVE + (_p("v_max", v_max, "m/s"), _p("reach_width", prediction.reach_width, "1"),
+                     _p("d_stop", prediction.d_standoff, "m")),
+         (_p("w_reach", prediction.out_of_reach_weight, "1"),)),
     Spec("world_point", "(2)",
          "A point given in F_R (the robot at pose x, y, theta) in F_W.",
          POSE + (RELATIVE[0], RELATIVE[1]),

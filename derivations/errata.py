@@ -97,7 +97,8 @@ ERRATA = (
         "The proof covers a fixed goal; the predicted goal moves",
         paper=_matrix(es.paper_open_loop, ("e", "alpha", "theta_e")),
         derived=_matrix(es.moving_goal_rates, ("e", "alpha", "theta_e")),
-        code=("The controller uses eq. (14) as designed. By default it predicts over the time to go: for a "
+        code=("The controller uses eq. (14) as designed. By default it predicts over the time to go where "
+              "the goal can be met (continued by the least-lag time where it cannot): for a "
               "constant-velocity walker the goal then moves at v_t (1 + dtau/dt), slowly but not at rest "
               "(0.11 m/s on the straight walker with perfect sensing: dtau/dt is about -1.09, since the robot "
               "closes at v_max, not v_plan, and tau is clipped), so Theorem 1 does not strictly cover it "
@@ -167,7 +168,8 @@ ERRATA = ERRATA + (
         paper=pred.predicted_target,
         derived=pred.standoff_point + kin.vR * tau,
         code=("The default goal is the stand-off point d_stop in front of the predicted person, along the "
-              "desired heading (standoff_point, then predict_goal), predicted over the time to go, so that "
+              "desired heading (standoff_point, then predict_goal), predicted over the time to go (the "
+              "continuous horizon, goal_horizon), so that "
               "for a walker of constant velocity the goal moves slowly, at v_t (1 + dtau/dt) (the goal of "
               "Theorem 1 is at rest). The paper's goal (the person) and its fixed horizon n T stay selectable."),
         test="tests/test_simulation.py::test_paper_goal_leaves_the_angle_uncontrolled",

@@ -158,3 +158,20 @@ assert sp.simplify((a2 - (a1 / 2) ** 2 / a0) + discriminant / (4 * a0)) == 0
 #: can be met, rising linearly to 1 at rho = 1 + reach_width. Continuous in (xi, v_t^R).
 reach_ratio = sp.sqrt(sp.Max(needed_speed_squared, 0)) / v_max
 reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width, 0), 1)
+
+# ------------------------------------------------------------ near the arrival
+# The out-of-reach heading is for the arrival, not for the whole approach. Far
+# from the point (several stand-off distances), a person who cannot be met at
+# v_plan is often only just out of reach (the robot drives at v_max > v_plan)
+# and only for a while (a recorded person walks at 1.25 m/s for 0.8 s, then
+# slows to 0.9 m/s): there the line of sight leads the robot away from the side
+# it must arrive from, and when the point comes within reach the desired heading
+# swings back by up to pi within a few samples. Near the point eq. (14) has no
+# distance left to turn in, and the line of sight is what brings the robot onto
+# it. So the weight counts in full within the stand-off distance d of the point
+# and fades linearly to 0 at 2 d: continuous in (xi, v_t^R) still.
+
+#: 1 where the point is within d_stop of the robot, 0 beyond 2 d_stop, linear between.
+nearness = sp.Min(sp.Max(2 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / d_standoff, 0), 1)
+#: The weight of the line of sight in the desired heading: out of reach (reach_weight), near the arrival.
+out_of_reach_weight = reach_weight * nearness

@@ -126,8 +126,9 @@ def build_parser():
     pos = _number(0.0, low_open=True, what="a finite number")
     sim.add_argument("--beta", type=_number(-math.pi, high=math.pi), help="approach angle in rad, in [-pi, pi]")
     sim.add_argument("--horizon", type=_horizon,
-                     help="prediction horizon: 'time-to-go' (default), 'continuous' (the same, continuous where "
-                          "the goal cannot be met) or n samples (the paper's fixed n T)")
+                     help="prediction horizon: 'continuous' (default: the time to go, continued continuously "
+                          "where the goal cannot be met), 'time-to-go' (tau_max there: the goal leaps) or n samples "
+                          "(the paper's fixed n T)")
     sim.add_argument("--no-prediction", action="store_true", help="aim at where the person is now")
     sim.add_argument("--goal", choices=("stand-off", "person"),
                      help="aim at the stand-off point in front of the person (default) or at the person")

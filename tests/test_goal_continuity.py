@@ -1,7 +1,7 @@
-"""With the continuous horizon the predicted goal is a continuous function of
-the estimate: no leap at the catchable boundary of the time to go, none at the
-slow-walker switch, and a bounded change for a 1 cm / 1 cm/s change of the
-estimate. The time-to-go horizon (the default) still leaps: its tests say so."""
+"""With the continuous horizon (the default) the predicted goal is a continuous
+function of the estimate: no leap at the catchable boundary of the time to go,
+none at the slow-walker switch, and a bounded change for a 1 cm / 1 cm/s change
+of the estimate. The time-to-go horizon still leaps: its tests say so."""
 
 import numpy as np
 import pytest
@@ -90,8 +90,8 @@ def test_goal_does_not_leap_before_arrival(walker):
     steps = _goal_steps(ep)
     assert np.max(steps) < 0.5
     assert metrics.max_goal_step(ep) == pytest.approx(np.max(steps), abs=1e-9)
-    # the default horizon leaps there, by tau_max of the person's walk
-    leaping = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    # the time-to-go horizon leaps there, by tau_max of the person's walk
+    leaping = simulation.simulate(s, s.controller.replace(horizon_mode="time-to-go"), sensing=s.sensing(perfect=True))
     assert metrics.max_goal_step(leaping) > 5.0
 
 
@@ -157,6 +157,49 @@ def test_out_of_reach_heading_does_not_move_the_goal():
             for r in (0.02, 50.0))
     assert (a.e, a.alpha, a.horizon) == pytest.approx((b.e, b.alpha, b.horizon), abs=1e-12)
     assert abs(a.sigma - b.sigma) > 0.3
+
+
+def test_out_of_reach_weight_counts_near_the_arrival_only():
+    """The generated out_of_reach_weight against an independent computation: reach_weight
+    in full where the point is within d of the robot, none beyond 2 d, linear between."""
+    rng = np.random.default_rng(4)
+    between = 0
+    for _ in range(2000):
+        xi, v, d = rng.uniform(-4, 4, 2), rng.uniform(-1.6, 1.6, 2), rng.uniform(0.3, 2.0)
+        reach = float(G.reach_weight(*xi, *v, 0.8, 0.1))
+        near = np.clip(2 - np.hypot(*xi) / d, 0, 1)
+        assert float(G.out_of_reach_weight(*xi, *v, 0.8, 0.1, d)) == pytest.approx(reach * near, abs=1e-12)
+        between += bool(reach > 0 and 0 < near < 1)
+    assert between > 50
+
+
+@pytest.mark.parametrize("omega_t", [0.0, 0.4])
+def test_out_of_reach_heading_acts_near_the_arrival_only(omega_t):
+    """A person passing across the line of sight at 1.2 m/s (the goal the person, so the point
+    is the person): out of reach at v_plan. 1.5 m away (within 2 d, d = 1.1 m) the heading
+    turns to the goal's line of sight, for the turning goal too (it kept eq. 12's heading);
+    4 m away it is eq. (12)'s whatever reach_width. The goal itself does not move."""
+    def commands(xi2):
+        return [InterceptionController(ControllerConfig(goal="person", reach_width=r))(0.0, xi2, 1.2, 0.0,
+                                                                                      omega_t=omega_t)
+                for r in (0.02, 50.0)]
+
+    near, far = commands(1.5), commands(4.0)
+    for a, b in (near, far):
+        assert (a.e, a.alpha, a.horizon) == pytest.approx((b.e, b.alpha, b.horizon), abs=1e-12)
+    assert abs(near[0].sigma - near[1].sigma) > 0.3
+    assert far[0].sigma == pytest.approx(far[1].sigma, abs=1e-12)
+
+
+def test_recorded_person_is_not_led_off_by_a_far_out_of_reach_heading():
+    """The shipped recorded person walks at 1.25 m/s from 2.0 to 2.8 s, out of reach at v_plan
+    while their stand-off point is 4-5 m away, then slows to 0.9 m/s. The line of sight to
+    that far goal led the robot off the side it had to arrive from and it arrived 16.1 deg
+    off (tolerance 15 deg); near the arrival only, it arrives 6.9 deg off."""
+    s = scenarios.get("recorded")
+    ep = simulation.simulate(s, s.controller, sensing=s.sensing(perfect=True))
+    assert ep.config.horizon_mode == "continuous" and ep.metrics["intercepted"]
+    assert abs(ep.metrics["approach_angle_error_deg"]) < 10.0
 
 
 def test_continuous_horizon_catches_the_circle_walker_with_perfect_sensing():

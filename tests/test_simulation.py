@@ -51,8 +51,8 @@ def test_paper_labels_do_not_intercept(default):
     whole design (its labels, its goal, its fixed horizon) even with perfect
     sensing. With perfect sensing and only the labels swapped, the stand-off
     goal and the stop band absorb part of the error on the default scenario
-    (it arrives 12 deg off, against 0.0); the witness where it does not is the
-    walker from (12, 8) heading -130 deg, and over eight crossing geometries
+    (it arrives 11 deg off, against 0.0); the witness where it does not is the
+    walker from (12, 8) heading -125 deg, and over eight crossing geometries
     the swapped labels arrive an order of magnitude further off the angle."""
     s = default.scenario
     paper = s.controller.replace(labels="paper")
@@ -72,12 +72,12 @@ def test_paper_labels_do_not_intercept(default):
 
     consistent, swapped = errors("consistent"), errors("paper")
     assert consistent[:, 0].all() and np.max(consistent[:, 1]) < 1.0
-    assert not swapped[GEOMETRIES.index(((12, 8), -130)), 0]
+    assert not swapped[GEOMETRIES.index(((12, 8), -125)), 0]
     assert np.mean(swapped[:, 1]) > 10 * np.mean(consistent[:, 1])
 
 
 #: Walkers crossing the robot's front from both sides (start, heading in deg).
-GEOMETRIES = [((9, 8), -125), ((12, 5), -150), ((11, 6), -135), ((12, 8), -130),
+GEOMETRIES = [((9, 8), -125), ((12, 5), -150), ((11, 6), -135), ((12, 8), -125),
               ((10, 4), -160), ((10, -4), 160), ((12, -5), 150), ((9, -8), 125)]
 
 

@@ -242,6 +242,7 @@ def _inputs(config, xi, track=(0.0, 1.0, 0.0)):
 
 
 @pytest.mark.parametrize("variant", [("consistent", "target", "stand-off", "time-to-go"),
+                                     ("consistent", "target", "stand-off", "continuous"),
                                      ("consistent", "target", "person", "fixed"),
                                      ("paper", "paper", "person", "fixed")])
 def test_policy_without_turn_is_the_straight_goal_exactly(variant):
@@ -293,14 +294,14 @@ def test_arc_goal_time_to_go_meets_the_goal():
     (where they meet within tau_max; a person faster than v_plan may not be met)."""
     import casadi as ca
 
-    config = ControllerConfig()
+    config = ControllerConfig(horizon_mode="time-to-go")
     rng = np.random.default_rng(5)
     met = 0
     for _ in range(40):
         xi = [*rng.uniform(3, 8, 1), *rng.uniform(-5, 5, 1), *rng.uniform(-1.2, 1.2, 2)]
         x = {n: ca.DM(v) for n, v in _inputs(config, xi).items()}
         w = ca.DM(rng.uniform(-0.8, 0.8))
-        g = pol.turning_goal(x, w, pol.predicted_goal(x))
+        g = pol.turning_goal(x, w, pol.predicted_goal(x, horizon="time-to-go"), horizon="time-to-go")
         tau = float(g["tau"])
         assert 0 < tau <= config.tau_max
         if tau < config.tau_max:

@@ -450,7 +450,7 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 
 
 @functools.cache
-def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
                      controller=None):
     """The controller with the latched stop as a casadi Function: ``(estimate,
     last, arrived, parameters, track, reacquire_bearing) -> (command, mode,
@@ -476,7 +476,7 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
 
 # ---------------------------------------------------------------- the step
 @functools.cache
-def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
                   process="derived", measurement="range-bearing", sensing="camera-ekf", controller=None):
     """The step as a casadi Function ``(state, inputs, parameters) -> (state_next, row)``.
 

@@ -95,9 +95,10 @@ class ControllerConfig:
 
     beta: float = 0.0  #: approach angle, eq. (12), rad; head-on for |beta| < pi/2
     predict: bool = True  #: predict the target (eq. 8); False aims at where it is now
-    #: "time-to-go" (to reach the goal at v_plan; tau_max where it cannot be met: the goal leaps),
-    #: "continuous" (the same, continued continuously where the goal cannot be met) or "fixed" (n T)
-    horizon_mode: str = "time-to-go"
+    #: "continuous" (the time to reach the goal at v_plan, and where it cannot be met the
+    #: least-lag time: a goal continuous in the estimate), "time-to-go" (the same, but tau_max
+    #: where the goal cannot be met: the goal leaps) or "fixed" (n T)
+    horizon_mode: str = "continuous"
     horizon: int = 50  #: n of eq. (8) for the fixed horizon, samples
     v_plan: float = 0.8  #: speed assumed for the time to go, m/s (below v_max: the robot also turns)
     tau_max: float = 10.0  #: longest prediction, s
@@ -148,9 +149,9 @@ class ControllerConfig:
     #: turn rate omega_t exp(-turn_fade t) (generated ``fade_predict``); 0: a turn kept for ever
     #: (the default policy, which builds no spiral). Only with the derived prediction ("target").
     turn_fade: float = 0.0
-    #: with the continuous horizon, where the goal cannot be met: the desired heading turns to the
-    #: goal's line of sight as the speed needed to meet it rises from v_plan to (1 + reach_width)
-    #: v_plan (generated ``reach_weight``); > 0
+    #: with the continuous horizon, where the goal cannot be met: near the arrival (the point
+    #: within 2 d_stop) the desired heading turns to the goal's line of sight as the speed needed
+    #: to meet it rises from v_plan to (1 + reach_width) v_plan (generated ``out_of_reach_weight``); > 0
     reach_width: float = 0.02
 
     def __post_init__(self):
@@ -269,7 +270,7 @@ class InterceptionController:
     >>> ctrl = InterceptionController(ControllerConfig(beta=0.0))
     >>> cmd = ctrl(xi1=6.0, xi2=3.0, vtx_R=0.0, vty_R=-1.2)
     >>> cmd.mode, round(cmd.v, 3), round(cmd.omega, 3)
-    ('approach', 1.0, -0.947)
+    ('approach', 1.0, -0.876)
     >>> cmd = ctrl(6.0, 3.0, 0.0, -1.2, track_age=0.8)  # no detection for 0.8 s
     >>> cmd.mode, cmd.v
     ('reacquire', 0.0)

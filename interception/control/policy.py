@@ -44,7 +44,7 @@ HORIZONS = ("fixed", "time-to-go", "continuous")
 
 
 @functools.cache
-def policy(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+def policy(labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
     """The policy as a casadi Function.
 
     Inputs: the relative estimate (xi1, xi2, vtx_R, vty_R), the previous
@@ -87,14 +87,14 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     the goal (generated ``time_to_go``; ``tau_max`` where it cannot be met, a
     leap of the goal at that boundary): for a target of constant velocity that
     goal then moves slowly in F_W, at v_t (1 + dtau/dt), near the case Theorem
-    1 covers. ``"continuous"`` is the same where the goal can be met, and
-    elsewhere the least-lag time (generated ``goal_horizon``), with the
+    1 covers. ``"continuous"``, the default, is the same where the goal can be
+    met, and elsewhere the least-lag time (generated ``goal_horizon``), with the
     slow-walker switch blended (``walking_weight``): a goal continuous in the
-    estimate. Where the goal cannot be met its desired heading turns
-    continuously to the goal's line of sight (generated ``reach_weight``, over
-    ``reach_width``), so that the robot drives onto it rather than turning on
-    the spot beside the person's path; not the default (see the book's
-    prediction chapter).
+    estimate. Where the goal cannot be met, near the arrival (the point within
+    2 d of the robot, d = d_stop + stop_margin), its desired heading turns
+    continuously to the goal's line of sight (generated ``out_of_reach_weight``,
+    over ``reach_width``), so that the robot drives onto it rather than turning
+    on the spot beside the person's path (see the book's prediction chapter).
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -134,7 +134,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     )
 
 
-def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go"):
+def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off", horizon="continuous"):
     """The goal of eq. (8) and its error coordinates (10)-(12), on casadi symbols.
 
     ``x``: the policy's inputs by name (a dict; only those the variant reads);
@@ -181,26 +181,24 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
     # straight at the robot, beta = 0), so the robot approaches it directly;
     # with the continuous horizon, between v_walk_min and 2 v_walk_min the heading of the blend.
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
+    goal_point = {"s1": s1, "s2": s2}
     if continuous:
-        e, _, _, _, vt = coordinates(xs1, xs2, vtx, vty, x["beta"])
-        _, sight, _, _, _ = G.error_coordinates(xs1, xs2, vtx, vty, 0)  # the goal's bearing
-        # where the point cannot be met, no more the heading of eq. (12) but the goal's
-        # line of sight, by a weight continuous in the estimate (0 where it can be met;
-        # and without prediction, tau_max = 0, where nothing is planned to be met)
-        reach = G.reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"])
-        reach = ca.if_else(x["tau_max"] > 0, reach, 0)
-        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, w * (1 - reach), 0)[2]
-        # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
-        _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+        # where the point cannot be met, near the arrival, no more the heading of eq. (12)
+        # but the goal's line of sight, by a weight continuous in the estimate (0 where it
+        # can be met; and without prediction, tau_max = 0, where nothing is planned to be met)
+        reach = G.out_of_reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"], d)
+        goal_point.update(walk=w, reach=ca.if_else(x["tau_max"] > 0, reach, 0))
+        e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, vtx, vty, x["beta"],
+                                                          goal_point["walk"], goal_point["reach"])
     else:
         e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, vtx, vty, x["beta"], x["v_walk_min"])
 
     return {"distance": distance, "bearing": bearing, "sigma_now": sigma_now, "vt_now": vt_now, "tau": tau,
             "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma, "vt": vt,
-            "s1": s1, "s2": s2}
+            **goal_point}
 
 
-def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="time-to-go", fade=False):
+def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", horizon="continuous", fade=False):
     """The goal of eq. (8) for a person turning at ``omega_t``, on casadi symbols.
 
     ``x``: the policy's inputs by name; ``straight``: :func:`predicted_goal`'s
@@ -219,8 +217,10 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     arc (with turn_fade = 0 the arc, by the spiral's quadrature). With ``horizon =
     "continuous"`` the horizon is the first meeting where there is one, else
     the least-lag time (``turning.arc_goal_horizon``,
-    ``turning.fade_goal_horizon``), and the stand-off point and the heading are
-    the straight goal's blend, so that the goal tends to it as omega_t -> 0.
+    ``turning.fade_goal_horizon``), and the stand-off point and the heading's
+    weights (the walking direction's and, out of reach, the line of sight's:
+    :func:`continuous_heading`) are the straight goal's, so that the goal tends to
+    it as omega_t -> 0.
     """
     xi1, xi2, vtx, vty = x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"]
     sigma_now = straight["sigma_now"]
@@ -246,18 +246,32 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
         _, _, w1, w2 = G.turn_predict(xi1, xi2, vtx, vty, omega_t, tau)  # the person's velocity there
 
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
-    if continuous:  # the slow-walker blend, as predicted_goal's, with the walking direction there
-        e, _, _, _, vt = coordinates(xs1, xs2, w1, w2, x["beta"])
-        weight = G.walking_weight(vtx, vty, x["v_walk_min"])
-        _, sight, _, sigma_walk, _ = G.error_coordinates(xs1, xs2, w1, w2, x["beta"])  # sight: the goal's bearing
-        sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, weight, 0)[2]
-        _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+    if continuous:  # the straight goal's weights, with the walking direction there
+        e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, w1, w2, x["beta"],
+                                                          straight["walk"], straight["reach"])
     else:
         e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, w1, w2, x["beta"], x["v_walk_min"])
     arc = {"tau": tau, "xs1": xs1, "xs2": xs2, "e": e, "alpha": alpha, "theta_e": theta_e, "sigma": sigma,
            "vt": vt}
     straight_walker = omega_t == 0
     return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
+
+
+def continuous_heading(coordinates, xs1, xs2, w1, w2, beta, walk, reach):
+    """Eqs. (10)-(12) at the goal (xs1, xs2) in F_R of a person walking at (w1, w2),
+    with the continuous horizon's desired heading: the blend (generated
+    ``blended_standoff_point``) of the walking direction's heading (eq. 12), by the
+    weight ``walk * (1 - reach)``, and of the goal's line of sight. ``walk``: the
+    walking direction's weight (generated ``walking_weight``); ``reach``: the line of
+    sight's where the goal is out of reach (generated ``out_of_reach_weight``).
+    ``coordinates``: the generated ``error_coordinates`` (or the paper's labels).
+    Returns e, alpha, theta_e, sigma, vt on casadi symbols."""
+    e, _, _, _, vt = coordinates(xs1, xs2, w1, w2, beta)
+    _, sight, _, sigma_walk, _ = G.error_coordinates(xs1, xs2, w1, w2, beta)  # sight: the goal's bearing
+    sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, walk * (1 - reach), 0)[2]
+    # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
+    _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
+    return e, alpha, theta_e, sigma, vt
 
 
 def walking_or_sight(coordinates, xs1, xs2, w1, w2, beta, v_walk_min):

@@ -153,7 +153,7 @@ def _call(function, sources, what):
 
 
 @functools.cache
-def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="time-to-go",
+def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
                   process="derived", measurement="range-bearing"):
     """One control step as a casadi Function.
 
