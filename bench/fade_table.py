@@ -1,13 +1,14 @@
 """Table I and the recorded people for the sensing's models, horizons and a fading turn.
 
-Usage: python bench/fade_table.py [--seeds N] [--processes N] [--rows NAME[@RATE],...] [--json FILE]
+Usage: python bench/fade_table.py [--seeds N] [--first SEED] [--processes N] [--rows NAME[@RATE],...] [--json FILE]
 
 For each row (a sensing model, the horizon mode, the fade rate of the predicted turn,
 ``ControllerConfig.turn_fade``): Table I's four walkers with the camera and the filter
-(seeds 0 .. N-1, as ``interception table``) and every person of both shipped recordings
+(seeds 0 .. N-1, as ``interception table``, or from ``--first``) and every person of both shipped recordings
 with a track of 12 s or more (seed = person id, as ``interception pedestrians``).
-Prints the mean |approach-angle error| over the arrived runs and the success rate per
-walker, the people intercepted per recording, and over every run and person the closest
+Prints the mean |approach-angle error| over the arrived runs, the success rate and the
+mean arrival time over the minimum-time oracle's (``oracle.solve``, cached) per walker,
+the people intercepted per recording, and over every run and person the closest
 true distance while the robot moves towards them and the time it drove on a track the
 camera did not see.
 """
@@ -17,11 +18,11 @@ import json
 
 import numpy as np
 
-from interception.comparison import experiments
+from interception.comparison import experiments, oracle
 from interception.people import pedestrians
 from interception.simulation import scenarios
 
-#: name: (sensing model, horizon mode, turn_fade 1/s)
+#: name: (sensing model, horizon mode, turn_fade 1/s); the default controller is "cv-continuous"
 ROWS = {
     "cv": ("cv", "time-to-go", 0.0),
     "cv-continuous": ("cv", "continuous", 0.0),
@@ -33,7 +34,7 @@ ROWS = {
 MIN_DURATION = 12.0
 
 
-def tasks(model, horizon, fade, seeds):
+def tasks(model, horizon, fade, seeds, first=0):
     """(group, task) of every episode of one row."""
     out = []
 
@@ -43,7 +44,7 @@ def tasks(model, horizon, fade, seeds):
         out.append((group, (scenario, config, False)))
 
     for walker in scenarios.TABLE_I:
-        for seed in range(seeds):
+        for seed in range(first, first + seeds):
             add(walker, scenarios.get(walker).replace(seed=seed))
     for name in pedestrians.RECORDINGS:
         for p in pedestrians.people(name, MIN_DURATION):
@@ -58,8 +59,8 @@ def row_settings(row):
     return model, horizon, float(rate) if rate else fade
 
 
-def measure(row, seeds, processes):
-    labelled = tasks(*row_settings(row), seeds)
+def measure(row, seeds, processes, first=0):
+    labelled = tasks(*row_settings(row), seeds, first)
     results = experiments.run_tasks([t for _, t in labelled], processes, row, progress=False)
     groups = {}
     for (group, _), r in zip(labelled, results):
@@ -70,10 +71,19 @@ def measure(row, seeds, processes):
                    if r["arrived"] and r["approach_angle_error_deg"] is not None]
         summary[group] = {"runs": len(runs), "intercepted": sum(bool(r["intercepted"]) for r in runs),
                           "angle_error_deg": float(np.mean(arrived)) if arrived else None}
+        if group in scenarios.TABLE_I:
+            summary[group]["arrival_over_oracle"] = _over_oracle(group, runs)
     moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
     summary["closest_moving_m"] = min(moving)
     summary["blind_driving_s"] = max(r["blind_driving_s"] for r in results)
     return summary
+
+
+def _over_oracle(walker, runs):
+    """The mean arrival time over the oracle's minimum for ``walker`` (None without a certified oracle)."""
+    bound = oracle.solve(scenarios.get(walker))
+    times = [r["arrival_time_s"] for r in runs if r["arrived"]]
+    return float(np.mean(times) / bound.time_s) if bound.certified and times else None
 
 
 def text(row, s):
@@ -81,7 +91,8 @@ def text(row, s):
     for walker in scenarios.TABLE_I:
         g = s[walker]
         angle = "-" if g["angle_error_deg"] is None else f"{g['angle_error_deg']:.1f} deg"
-        cells.append(f"{angle}, {100 * g['intercepted'] / g['runs']:.0f} %")
+        ratio = "" if g["arrival_over_oracle"] is None else f", {g['arrival_over_oracle']:.2f}"
+        cells.append(f"{angle}, {100 * g['intercepted'] / g['runs']:.0f} %{ratio}")
     cells += [f"{s[n]['intercepted']} / {s[n]['runs']}" for n in pedestrians.RECORDINGS]
     cells.append(f"{s['closest_moving_m']:.2f} m")
     return f"| {row} | " + " | ".join(cells) + " |"
@@ -90,6 +101,7 @@ def text(row, s):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--first", type=int, default=0, help="the first seed of Table I's walkers")
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--rows", default=",".join(ROWS),
                         help="comma-separated names of ROWS, each optionally NAME@RATE: another fade rate, 1/s")
@@ -99,7 +111,7 @@ def main():
     print("| row | " + " | ".join([*scenarios.TABLE_I, *pedestrians.RECORDINGS, "closest while moving"]) + " |",
           flush=True)
     for row in args.rows.split(","):
-        out[row] = measure(row, args.seeds, args.processes)
+        out[row] = measure(row, args.seeds, args.processes, args.first)
         print(text(row, out[row]), f"(blind driving {out[row]['blind_driving_s']:.2f} s)", flush=True)
         if args.json:
             with open(args.json, "w") as f:
