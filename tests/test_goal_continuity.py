@@ -214,8 +214,9 @@ def test_continuous_horizon_catches_the_circle_walker_with_perfect_sensing():
 
 def test_continuous_horizon_is_no_worse_than_the_time_to_go_on_table_i():
     """Camera + EKF, Table I's 20 seeds, with prediction: success of the continuous
-    horizon at least that of the time to go on every walker (measured: 100, 100, 40, 70 %
-    against 100, 100, 20, 70 %; circle was 0 % before the out-of-reach heading)."""
+    horizon at least that of the time to go on every walker (measured: 100, 100, 60, 70 %
+    against 100, 100, 20, 70 %; circle was 0 % before the out-of-reach heading, sine-high
+    40 % before it counted near the arrival only)."""
     from interception.comparison import experiments
 
     for walker in scenarios.TABLE_I:
