@@ -117,3 +117,49 @@ def test_bad_limits_are_refused():
         ControllerConfig(alpha_max=float("nan"))
     with pytest.raises(ValueError, match="allow_reverse"):
         ControllerConfig(allow_reverse="no")
+
+
+@settings(max_examples=examples(200))
+@given(x=st.floats(0.0, 5.0), c=st.floats(0.0, 1.4), a_max=st.floats(0.3, 3.0), share=st.floats(0.0, 1.0))
+def test_stopping_speed_stays_feasible_from_sample_to_sample(x, c, a_max, share):
+    """The robot's own motion keeps the braking plan feasible: from any v <= v_stop(x, c),
+    one sample at v with the person closing at c leaves x' = x - (v + c) T, and the speed
+    the rate limit forces next, v - a_max T, is still at most v_stop(x', c) (by a_max T^2 / 2
+    of clearance, ``derivations/arrival.py``): braking at a_max never has to outrun the
+    stopping speed on the true clearance."""
+    T = ControllerConfig().T
+    v = share * float(G.stopping_speed(x, c, T, a_max))
+    following = x - (v + c) * T
+    forced = v - a_max * T
+    if forced > 0:
+        assert forced <= float(G.stopping_speed(max(following, 0.0), c, T, a_max)) + 1e-12, (v, forced, following)
+
+
+def _hotel_139(**changes):
+    """ETH hotel person 139 with the limits: the closest approach while driving of
+    that recording with the camera + EKF (0.953 m with the defaults)."""
+    scenario = scenarios.recorded("eth_hotel", 139, seed=139, min_duration=12.0)
+    config = scenario.controller.replace(**LIMITS, **changes)
+    return scenario, config
+
+
+def test_hotel_closest_while_driving_is_the_estimate_error_not_the_robots_motion():
+    """Where the limited robot comes inside d_stop on a recording, the person stands
+    still, with the true state it stays outside, and the shortfall is no more than the
+    estimated distance's excess over the true one beyond stop_margin, which braking on
+    the estimate cannot see: the margin set to that excess, it stays outside again."""
+    scenario, config = _hotel_139()
+    exact = simulation.simulate(scenario, config, sensing=scenario.sensing(True))
+    assert exact.metrics["min_distance_robot_moving_m"] >= config.d_stop
+    ep = simulation.simulate(scenario, config, sensing=scenario.sensing())
+    closest = ep.metrics["min_distance_robot_moving_m"]
+    closest_at = int(np.argmin(np.where(ep.command[:, 0] * np.cos(ep.bearing) > 0, ep.distance, np.inf)))
+    last_4s = slice(max(closest_at - int(4.0 / config.T), 0), closest_at + 1)
+    assert np.linalg.norm(ep.person_velocity[last_4s], axis=1).max() < 1e-3  # the person stands: no approach
+    stop = int(np.argmax(ep.mode == "stop"))
+    excess = np.hypot(ep.estimate[:stop, 0], ep.estimate[:stop, 1]) - ep.distance[:stop]
+    shortfall = config.d_stop - closest
+    if shortfall > 0:  # 0.047 m: the estimate 0.157 m too long, 0.057 m beyond stop_margin
+        assert excess.max() - config.stop_margin >= shortfall, (excess.max(), shortfall)
+    wider = simulation.simulate(scenario, config.replace(stop_margin=float(excess.max())), sensing=scenario.sensing())
+    assert wider.metrics["min_distance_robot_moving_m"] >= config.d_stop
