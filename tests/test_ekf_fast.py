@@ -75,8 +75,15 @@ def test_compiled_loop_equals_the_readable_one_over_an_episode():
     (slow, slow_sensing), (fast, fast_sensing) = runs
     assert isinstance(fast_sensing.ekf, FastTargetEKF)
     assert len(slow.t) == len(fast.t)
-    for field in ("estimate", "command", "pose", "track", "errors"):
+    for field in ("estimate", "command", "pose", "track"):
         assert np.max(np.abs(getattr(slow, field) - getattr(fast, field))) <= TOLERANCE, field
+    # The errors (e, alpha, theta_e, sigma): e to 1e-12 m, and the angles as the lengths
+    # e times angle, to 1e-12 m. An angle seen from e metres away changes by about
+    # (change of the estimate) / e: at the arrival (e of a few mm) the compiled code's
+    # rounding, 1e-14 m in the estimate, moves an angle by 1e-12 rad.
+    e = slow.errors[:, :1]
+    assert np.max(np.abs(slow.errors[:, 0] - fast.errors[:, 0])) <= TOLERANCE
+    assert np.max(np.abs(e * (slow.errors[:, 1:] - fast.errors[:, 1:]))) <= TOLERANCE
     assert list(slow.mode) == list(fast.mode)
     events = list(slow_sensing.history["event"])
     assert list(fast_sensing.history["event"]) == events
