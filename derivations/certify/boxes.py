@@ -54,7 +54,11 @@ def split(box, scale, log=()):
             return 0.0
         return math.log(hi / lo) / scale[i] if i in log else (hi - lo) / scale[i]
 
-    i = max(range(len(box)), key=width)
+    return halves(box, max(range(len(box)), key=width), log)
+
+
+def halves(box, i, log=()):
+    """The two halves of ``box`` across side ``i`` (its geometric midpoint if ``i`` is in ``log``)."""
     lo, hi = box[i]
     mid = math.sqrt(lo * hi) if i in log else lo + (hi - lo) / 2
     left, right = list(box), list(box)

@@ -35,15 +35,6 @@ from .enclose import tight
 RULES = ("widest", "lookahead")
 
 
-def halves(box, i, log=()):
-    """The two halves of ``box`` across side ``i`` (its geometric midpoint if ``i`` is in ``log``)."""
-    lo, hi = box[i]
-    mid = math.sqrt(lo * hi) if i in log else lo + (hi - lo) / 2
-    left, right = list(box), list(box)
-    left[i], right[i] = (lo, mid), (mid, hi)
-    return tuple(left), tuple(right)
-
-
 def _upper(y):
     """The upper end of a ball as a float (inf when it is not finite)."""
     return float(y.upper()) if y.is_finite() else math.inf
@@ -81,7 +72,7 @@ def choose(box, scale, upper, rule="lookahead", log=()):
     for i, (lo, hi) in enumerate(box):
         if not (widths[i] > 0 and widths[i] >= ASPECT * widest):
             continue
-        left, right = halves(box, i, log)
+        left, right = B.halves(box, i, log)
         if not lo < left[i][1] < hi:  # the side is as fine as floats go
             continue
         ul, ur = upper(left), upper(right)
