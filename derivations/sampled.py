@@ -146,3 +146,22 @@ inner_form_residual = sp.expand((_a_ww * omega + _a_vw * v).subs(_on_law, simult
 #: h'(0) in the factored form (equal to ``hold_rate_d1_at_sample``): v = gain e cos(alpha) under eq. (14).
 hold_rate_d1_factored = saturation ** 2 * (_law["omega"] * inner_form
                                            + _gain ** 2 * sp.cos(alpha) ** 2 * sp.expand(_a_vv * e ** 2))
+
+# ------------------------------------------------------------------ the bracket over the common factor
+# h0 + s/2 h1 = lambda (V_dot of eq. 18 + s/2 lambda P) with P the bracket of ``hold_rate_d1_factored``:
+# h0 has lambda as a factor and h1 has lambda^2. Near the origin h0 is a small negative number, and
+# the ball of lambda times a ball of V_dot is far wider than the product is (the dependency on
+# lambda, which varies with theta_e and v_t across the box); with lambda out, the sign is that of the
+# reduced bracket. In it lambda P is written with the held commands (v_h, omega_h) = lambda eq. (14)
+# as arguments, lambda P = omega_h inner_form + v_h gain cos(alpha) a_vv e (v_h = lambda gain e cos alpha),
+# so that the certifier can bound them by the limits (|v_h| <= v_max, |omega_h| <= omega_max: the
+# saturation lemma) besides their own enclosure.
+v_h, omega_h = sp.symbols("v_h omega_h", real=True)
+bracket_reduced = (lyap.V_dot_claimed.subs(sigma, alpha - theta_e)
+                   + s / 2 * (omega_h * inner_form + v_h * _gain * sp.cos(alpha) * sp.expand(_a_vv * e ** 2) / e))
+#: The arguments of ``bracket_reduced``: those of ``hold_rate`` and the held commands.
+bracket_reduced_args = hold_rate_args + (v_h, omega_h)
+#: Zero: h0 + s/2 h1 = lambda * ``bracket_reduced`` at the held commands.
+bracket_reduced_residual = sp.expand(
+    hold_rate_at_sample + s / 2 * hold_rate_d1_factored
+    - saturation * bracket_reduced.subs({v_h: held["v"], omega_h: held["omega"]}, simultaneous=True))

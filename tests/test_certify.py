@@ -427,3 +427,74 @@ def test_the_lookahead_period_certificate_is_sound():
     box = [(p[0], p[0] * 1.01), (p[1], p[1] + 0.01), (p[2], p[2] + 0.01), (p[3], min(p[3] + 0.01, 2.0))]
     out = BR.prove_period(fns, params, [box], 0.08, max_boxes=400, max_depth=12)
     assert out["T_max"] == 0.0 and out["boxes_undecided"] >= 1
+
+
+# ------------------------------------------------------------------ the bracket over the common factor
+_BRACKET = sp.lambdify(_ARGS, S.hold_rate_at_sample + S.s / 2 * S.hold_rate_d1_at_sample, "numpy")
+
+
+def test_the_reduced_bracket_times_lambda_is_h0_plus_half_t_h1():
+    """lambda * bracket_reduced at the held commands = h0 + s/2 h1 (the residual is zero, and the
+    two agree at random states with h1 in its composed form, rate_d1 under the held commands)."""
+    assert S.bracket_reduced_residual == 0
+    reduced = S.saturation * S.bracket_reduced.subs({S.v_h: S.held["v"], S.omega_h: S.held["omega"]},
+                                                    simultaneous=True)
+    f = sp.lambdify(_ARGS, reduced, "numpy")
+    rng = np.random.default_rng(8)
+    pts = [rng.uniform(0.05, 10, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(0, 2, 500),
+           rng.uniform(0, 1, 500)]
+    np.testing.assert_allclose(f(*pts, 1.5, 6.0, 1.0, 1.5), _BRACKET(*pts, 1.5, 6.0, 1.0, 1.5), rtol=1e-10,
+                               atol=1e-12)
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(e=st.floats(0.05, 3), al=st.floats(-3.1, 3.0), th=st.floats(-3.1, 3.0), vt=st.floats(0, 1.8),
+       w=st.floats(1e-3, 0.3), t=st.floats(0.005, 2.0), mean_value=st.sampled_from(SC.MEAN_VALUE),
+       where=st.lists(st.lists(st.floats(0, 1), min_size=4, max_size=4), min_size=8, max_size=8))
+def test_the_bracket_bound_is_above_its_values_on_the_box(e, al, th, vt, w, t, mean_value, where):
+    """``bracket_upper`` (the least of the natural, the reduced and the mean value forms) is at least
+    h0 + t/2 h1 at points of the box, computed in floating point from the composed form; up to
+    t = 2 s the bracket is positive at some states, so a bound below a positive value would show."""
+    params = (1.5, 6.0, 1.0, 1.5)
+    box = [(e, e * (1 + w)), (al, al + w), (th, th + w), (vt, vt + w)]
+    u = SC.bracket_upper(_fns(), B.balls(box), t, params, mean_value=mean_value)
+    for f in where:
+        p = [lo + fi * (hi - lo) for (lo, hi), fi in zip(box, f)]
+        value = float(_BRACKET(*p, t, *params))
+        assert value <= u + 1e-9 * max(1.0, abs(value))
+
+
+def test_a_box_where_the_bracket_is_positive_is_never_proven():
+    """At t = 1 s the bracket h0 + t/2 h1 is positive at some states near the origin: on a small box
+    around such a state the bound stays above the value there, and no period certificate holds."""
+    params, t = (1.5, 6.0, 1.0, 1.5), 1.0
+    rng = np.random.default_rng(4)
+    n = 20000
+    pts = [rng.uniform(0.05, 0.5, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-3.1, 3.1, n), rng.uniform(0, 2, n)]
+    values = _BRACKET(*pts, t, *params)
+    assert np.any(values > 0)
+    for i in np.flatnonzero(values > 0)[:5]:
+        p = [float(x[i]) for x in pts]
+        box = [(p[0], p[0] * 1.01), (p[1], p[1] + 0.01), (p[2], p[2] + 0.01), (p[3], p[3] + 0.01)]
+        for mean_value in SC.MEAN_VALUE:
+            assert SC.bracket_upper(_fns(), B.balls(box), t, params, mean_value=mean_value) >= values[i]
+        assert SC.box_period(_fns(), params, box, t, target=t) == 0.0
+        assert BR.period_bound(_fns(), params, box, t) > 0
+
+
+def test_the_reduced_bracket_decides_a_box_near_the_origin_the_natural_one_left_open():
+    """A box next to N = {e < 0.2, |alpha| < 0.1} where the natural enclosure of h0 + t/2 h1 reaches
+    above 0 (its values over the box lie in about [-0.070, -0.042]: lambda varies with theta_e and
+    v_t across it): with lambda out the bracket is below -0.015, the period 0.02 s is certified
+    there, and the exact flow from sampled states of the box does decrease V."""
+    box = [(0.2, 0.22888938916012408), (0.0, 0.09817477042468105), (1.1780972450961726, 1.3744467859455347),
+           (1.96875, 2.0)]
+    fns, params = _fns(), (1.5, 6.0, 1.0, 1.5)
+    xs = B.balls(box)
+    assert not fns["bracket"](*xs, 0.02, *params)[0] < 0
+    assert SC.bracket_upper(fns, xs, 0.02, params) < -0.015
+    assert SC.box_period(fns, params, box, 0.02, target=0.02) == 0.02
+    V1 = sp.lambdify(_ARGS, S.V_moved, "numpy")
+    rng = np.random.default_rng(9)
+    e, al, th, vt = (rng.uniform(lo, hi, 5000) for lo, hi in box)
+    assert np.all(V1(e, al, th, vt, 0.02, *params) < 0.5 * (e ** 2 + al ** 2 + th ** 2))

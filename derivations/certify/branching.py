@@ -30,14 +30,8 @@ import flint
 
 from . import boxes as B
 from . import sampled as SC
-from .enclose import tight
 
 RULES = ("widest", "lookahead")
-
-
-def _upper(y):
-    """The upper end of a ball as a float (inf when it is not finite)."""
-    return float(y.upper()) if y.is_finite() else math.inf
 
 
 #: The lookahead rule considers only sides at least this fraction as wide (relative) as the widest,
@@ -97,7 +91,7 @@ def prove_below(fn, region, bound=0.0, rule="lookahead", max_depth=40, max_boxes
     out = B.Outcome(total_volume=sum(B.volume(b) for b in region))
 
     def upper(b):
-        return _upper(fn(*B.balls(b)))
+        return SC.upper_end(fn(*B.balls(b)))
 
     stack = [(b, 0, B._scale(b, log), None) for b in reversed(region)]
     examined = 0
@@ -130,34 +124,26 @@ def prove_below(fn, region, bound=0.0, rule="lookahead", max_depth=40, max_boxes
     return out
 
 
-#: When the mean value form encloses h0 + t/2 h1: "mostly negative" (where the natural enclosure
-#: is not below 0 but its upper end is at most its lower end's magnitude, as
-#: :func:`.sampled.box_period`), "undecided" (wherever the natural enclosure is not below 0) or
-#: "never" (the natural enclosure alone: a cheaper, looser bound).
-MEAN_VALUE = ("mostly negative", "undecided", "never")
+MEAN_VALUE = SC.MEAN_VALUE
 
 
 def period_bound(fns, params, b, t, mean_value="mostly negative"):
     """An upper bound, over the box ``b`` of (e, alpha, theta_e, v_t), of h0 + t/2 h1 + t^2/6 max(h2, 0),
     which bounds (V(k+1) - V(k)) / t above (with ``mean_value="mostly negative"`` the bound of
     :func:`.sampled.box_period`, as a number: the box is proven at period t exactly when it is
-    negative); inf where it is not finite. Both forms of h0 + t/2 h1 enclose it (the natural one
-    and its intersection with the mean value form), so either bound is rigorous."""
-    if mean_value not in MEAN_VALUE:
-        raise ValueError(f"mean_value must be one of {MEAN_VALUE}, got {mean_value!r}")
+    negative); inf where it is not finite. h0 + t/2 h1 is bounded by :func:`.sampled.bracket_upper`
+    (``mean_value`` says when it adds the mean value form), so the bound is rigorous."""
     xs = B.balls(b)
     params = tuple(params)
-    y = fns["bracket"](*xs, t, *params)[0]
-    wide = mean_value == "never" or (mean_value == "mostly negative" and y.upper() > -y.lower())
-    if y.is_finite() and not y < 0 and not wide:
-        y = tight(fns["bracket"], 4, (t, *params))(*xs)
-    if not y.is_finite():
+    held = SC.held_commands(fns, xs, params)
+    u = SC.bracket_upper(fns, xs, t, params, held, mean_value)
+    if not math.isfinite(u):
         return math.inf
-    r = SC.remainder(fns, xs, t, params)
+    r = SC.remainder(fns, xs, t, params, held=held)
     if not r.is_finite():
         return math.inf
     c = flint.arb(r.upper()).max(flint.arb(0)) / 6
-    return _upper(y + c * flint.arb(t) ** 2)
+    return SC.upper_end(flint.arb(u) + c * flint.arb(t) ** 2)
 
 
 def prove_period(fns, params, boxes, target, rule="lookahead", max_depth=40, max_boxes=50_000, keep=5,

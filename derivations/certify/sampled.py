@@ -14,9 +14,10 @@ R >= h2 over the errors reachable within T from X (an a priori enclosure of
 the flow, ``derivations.sampled.reach``) and c = max(R, 0) / 6. For each state
 of X, g(T') = h0 + T'/2 h1 + c T'^2 is convex in T' and bounds the bracket
 above for T' <= T; h0 < 0 (proven: eq. 18 and the saturation lemma), so if
-g(T) < 0 on X (one ball evaluation, h0 and h1 kept together, the mean value
-form in the state where the natural enclosure does not decide), then
-V(k+1) < V(k) from every state of X for every period in (0, T].
+g(T) < 0 on X (:func:`bracket_upper`: h0 and h1 kept together, and also as
+lambda times the reduced bracket, which near the origin is what decides; the
+mean value form in the state where neither does), then V(k+1) < V(k) from
+every state of X for every period in (0, T].
 :func:`prove_period` splits the region depth first until every box holds at
 the target period (certified) or some box is left at the depth limit or the
 budget (undecided); :func:`certify_period` instead bisects each box's own
@@ -46,6 +47,7 @@ def functions():
     """The arb functions of the derivations, for :func:`certify_period`.
 
     ``bracket(e, alpha, theta_e, v_t, T, k1, k2, v_max, omega_max)`` = h0 + T/2 h1;
+    ``reduced`` = h0 + T/2 h1 over lambda, of the same and the held commands; ``saturation`` = lambda;
     ``moved`` = the errors after s and the held commands; ``d2`` = h2 of those;
     ``along`` = the rate along the exact flow (for the falsification at the limiting box).
     """
@@ -59,12 +61,14 @@ def functions():
         return (h0(e, alpha, theta_e, vt, t, *params)[0] + t / 2 * h1(e, alpha, theta_e, vt, t, *params)[0],)
 
     held = lambdify_arb(S.hold_rate_args, [S.held["v"], S.held["omega"]], "held", key="sampled")
+    reduced = lambdify_arb(S.bracket_reduced_args, [S.bracket_reduced], "reduced", key="sampled")
+    saturation = lambdify_arb(S.hold_rate_args, [S.saturation], "saturation", key="sampled")
     reach = lambdify_arb(S.reach_args, list(S.reach), "reach", key="sampled")
     d2 = lambdify_arb(S.rate_args, [S.rate_d2], "d2", key="sampled")
     rates = lambdify_arb(S.rate_args, list(S._flow), "rates", key="sampled")
-    sources = [f.source for f in (h0, h1, held, reach, d2, rates)]
-    return {"bracket": bracket, "held": held, "reach": reach, "d2": d2, "rates": rates, "along": None,
-            "sources": sources}
+    sources = [f.source for f in (h0, h1, held, reduced, saturation, reach, d2, rates)]
+    return {"bracket": bracket, "held": held, "reduced": reduced, "saturation": saturation, "reach": reach,
+            "d2": d2, "rates": rates, "along": None, "sources": sources}
 
 
 def _along():
@@ -101,10 +105,55 @@ def reachable(fns, xs, held, t, picard=PICARD):
     return moved
 
 
-def remainder(fns, xs, t, params, picard=PICARD):
+def held_commands(fns, xs, params):
+    """Balls of the held commands (lambda v, lambda omega) over the box ``xs``: their enclosure within
+    the limits (the saturation keeps |lambda v| <= v_max and |lambda omega| <= omega_max: its cases,
+    proven)."""
+    return [h.intersection(flint.arb(0, m)) for h, m in zip(fns["held"](*xs, 0.0, *params), params[2:4])]
+
+
+def upper_end(y):
+    """The upper end of a ball as a float (inf when it is not finite)."""
+    return float(y.upper()) if y.is_finite() else math.inf
+
+
+#: When the mean value form encloses h0 + t/2 h1: "mostly negative" (where the other forms do not
+#: prove it negative but the natural enclosure's upper end is at most its lower end's magnitude),
+#: "undecided" (wherever the other forms do not prove it negative) or "never".
+MEAN_VALUE = ("mostly negative", "undecided", "never")
+
+
+def bracket_upper(fns, xs, t, params, held=None, mean_value="mostly negative"):
+    """An upper bound (a float, inf if none) of h0 + t/2 h1 over the box ``xs``, the least of its forms.
+
+    The natural enclosure of h0 + t/2 h1; lambda times the reduced bracket
+    (``derivations.sampled.bracket_reduced``, its held commands within the limits), bounded by
+    lambda's lower end where the reduced bracket is negative (lambda > 0) and by its upper end
+    otherwise; and, as ``mean_value`` says, the natural enclosure intersected with the mean value
+    form. Each contains every value over the box, so their least upper end bounds it.
+    """
+    if mean_value not in MEAN_VALUE:
+        raise ValueError(f"mean_value must be one of {MEAN_VALUE}, got {mean_value!r}")
+    params = tuple(params)
+    y = fns["bracket"](*xs, t, *params)[0]
+    u = upper_end(y)
+    held = held_commands(fns, xs, params) if held is None else held
+    r = fns["reduced"](*xs, t, *params, *held)[0]
+    lam = fns["saturation"](*xs, t, *params)[0]
+    if r.is_finite() and lam.is_finite() and lam > 0:
+        # lambda r <= lambda r_hi <= (lambda_lo if r_hi < 0 else lambda_hi) r_hi, rounded up
+        end = lam.lower() if r.upper() < 0 else lam.upper()
+        u = min(u, upper_end(flint.arb(r.upper()) * end))
+    if u < 0 or mean_value == "never" or not y.is_finite():
+        return u
+    if mean_value == "mostly negative" and y.upper() > -y.lower():
+        return u
+    return min(u, upper_end(tight(fns["bracket"], 4, (t, *params))(*xs)))
+
+
+def remainder(fns, xs, t, params, picard=PICARD, held=None):
     """An upper bound of h2 over the errors reachable within t from the box ``xs``, or a non-finite ball."""
-    # the saturation keeps |lambda v| <= v_max and |lambda omega| <= omega_max (its cases, proven)
-    held = [h.intersection(flint.arb(0, m)) for h, m in zip(fns["held"](*xs, 0.0, *params), params[2:4])]
+    held = held_commands(fns, xs, params) if held is None else held
     moved = reachable(fns, xs, held, t, picard)
     if moved is None:
         return flint.arb("nan")
@@ -132,23 +181,19 @@ def box_period(fns, params, b, t_hi, target=None, refine=7):
     xs = B.balls(b)
     params = tuple(params)
 
-    def bracket(t):
-        y = fns["bracket"](*xs, t, *params)[0]
-        if y < 0 or not y.is_finite() or y.upper() > -y.lower():
-            return y  # decided, or too wide for the mean value form to decide
-        return tight(fns["bracket"], 4, (t, *params))(*xs)
-
     # h0 = lambda V_dot of eq. (18) <= 0 everywhere (the closed-loop identity and the saturation
     # lemma, proven): the convex bound is then <= 0 on (0, T] once it is < 0 at T.
+    held = held_commands(fns, xs, params)
+
     def holds(t):
-        y = bracket(t)
-        if not y < 0:
+        u = bracket_upper(fns, xs, t, params, held)
+        if not u < 0:
             return False
-        r = remainder(fns, xs, t, params)
+        r = remainder(fns, xs, t, params, held=held)
         if not r.is_finite():
             return False
         c = flint.arb(r.upper()).max(flint.arb(0)) / 6
-        return y + c * flint.arb(t) ** 2 < 0
+        return flint.arb(u) + c * flint.arb(t) ** 2 < 0
 
     if target is not None:
         return target if holds(target) else 0.0
