@@ -181,7 +181,7 @@ def _run_tests(node_ids):
 # ------------------------------------------------------------------ claim 1: the sampled loop
 #: The region of the sampled-loop certificate: the excluded neighbourhood N = {e < e0, |alpha| < a0},
 #: the largest distance to the goal (m) and target speed (m/s).
-PERIOD_REGION = {"excluded": (0.5, 0.3), "e_max": 15.0, "vt_max": 2.0}
+PERIOD_REGION = {"excluded": (0.2, 0.1), "e_max": 15.0, "vt_max": 2.0}
 
 
 def certified_period(fns, params, targets, boxes, depth, region, log=None):
@@ -233,7 +233,8 @@ def sampled_loop(budget, log=None):
         "certificate", "certified" if t_max > 0 else "undecided", T_max=t_max, shipped_T=d["T"],
         covers_shipped_T=t_max >= d["T"], approach=("Taylor in T with the Lagrange remainder (h0 + T/2 h1 + T^2/6 h2, "
                                                   "h2 bounded over an a priori enclosure of the flow tightened by "
-                                                  "Picard's operator), ball arithmetic"),
+                                                  "Picard's operator; h0 + T/2 h1 also as lambda times the reduced "
+                                                  "bracket), ball arithmetic"),
         attempts=tried, table=gains_table, excluded=list(excluded), cpu_seconds=round(seconds, 2), gains=params)
     # falsification: the smallest T at which a sampled state's V grows over the sample, per gain pair
     V1 = sp.lambdify(S.hold_rate_args, S.V_moved, "numpy")
