@@ -17,11 +17,11 @@ dropped, so the certificate's soundness does not depend on the rule.
 :func:`prove_below` is the generic branch and bound; :func:`prove_period` the
 sampled-loop certificate of :func:`.sampled.prove_period` with a rule.
 
-Measured at T = 0.02 s on the region outside N = {e < 0.2 m, |alpha| < 0.1 rad}:
-the lookahead certifies its parts near N with a fifth to a thirteenth of the
-boxes, but over the whole region at 60,000 boxes it proves less of the volume
-than the widest rule (96.3 % against 97.95 %) at about twice the CPU per box
-(book, verification chapter); the claims keep the widest rule.
+Measured at T = 0.02 s on the region outside N = {e < 0.2 m, |alpha| < 0.1 rad}
+with the bound of :func:`.sampled.bracket_upper`: both rules certify it within
+60,000 boxes, the lookahead with 44,955 boxes against 47,125 but at over three
+times the CPU per box (book, verification chapter); the claims keep the widest
+rule.
 """
 
 import math
