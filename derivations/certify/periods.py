@@ -24,7 +24,7 @@ RECORD = pathlib.Path(__file__).with_name("periods.json")
 #: The gains of the table (1/s): k1 across with the default k2, k2 across with the default k1.
 GRID = {"k1": (0.75, 1.5, 3.0), "k2": (3.0, 6.0, 12.0)}
 #: The box budget of one entry and the largest period tried (s).
-BUDGET = {"max_boxes": 60_000, "max_depth": 32, "start": 0.02, "steps": 2}
+BUDGET = {"max_boxes": 60_000, "max_depth": 32, "start": 0.02, "steps": 3}
 #: The certifier's own sources: what decides, besides the printed expressions (the budget and
 #: the grid are in the record, and the test compares them with ``BUDGET`` and ``GRID``).
 _CODE = ("boxes.py", "enclose.py", "sampled.py", "../arb.py")
