@@ -494,7 +494,9 @@ def motion_limits_tested(n=200, seed=5):
             steps += 1
     return [claim(
         "motion-limits-safety",
-        "With a deceleration limit a_max the robot never closes below d_stop by its own motion, against a "
+        "With a deceleration limit a_max and the distance known (an estimate within stop_margin of the true "
+        "one; the camera's error beyond it is used up inside d_stop, book: results) the robot never closes "
+        "below d_stop by its own motion, against a "
         "person walking towards it at up to 1.4 m/s: the speed limit includes the root v_stop of "
         "v^2 / (2 a_max) + v (T + c / a_max) + c T = d - d_stop (derivations/arrival.py). The rate limits are not "
         "a common factor of (v, omega), so Theorem 1's V_dot <= 0 holds only on the steps where no limit changes "
