@@ -357,7 +357,7 @@ class TargetEKF(TrackMemory):
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None
         before the first detection (there is no track). A lost or tentative track
-        still has an estimate: check :attr:`confirmed` and :attr:`track_age` before driving on it."""
+        still has an estimate: check :attr:`~TargetEKF.confirmed` and :attr:`~TargetEKF.track_age` before driving on it."""
         if not self.initialised:
             return None
         vx, vy, x1, x2 = self.x
