@@ -16,7 +16,7 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from conftest import examples
 
@@ -114,9 +114,13 @@ def rounding_spread(f, args):
 
 
 def assert_agree(name, args):
-    got, want = float(getattr(tn, name)()(*args)), float(reference(name)(*args))
+    """Within AGREE, or within how far either search moves when one input moves by ULPS ulps
+    (near a double root, or a person as fast as the robot, rounding decides a branch of either)."""
+    new, old = getattr(tn, name)(), reference(name)
+    got, want = float(new(*args)), float(old(*args))
     if abs(got - want) > AGREE:
-        assert abs(got - want) <= rounding_spread(reference(name), args), (name, args, got, want)
+        spread = max(rounding_spread(old, args), rounding_spread(new, args))
+        assert abs(got - want) <= spread, (name, args, got, want)
 
 
 def _args(name, scene):
@@ -127,6 +131,7 @@ def _args(name, scene):
 
 @settings(max_examples=examples(300))
 @given(scene=scenes)
+@example(scene=(5.4510699094538495, 0.0, 1e-12, 0.3, 0.0, 0.0, 0.0, 0.0, 0.3, 10.0))  # as fast as the robot
 def test_the_horizons_are_the_iterations_on_the_hand_written_formulas(scene):
     for name in HORIZONS:
         assert_agree(name, _args(name, scene))
@@ -160,6 +165,7 @@ person = st.tuples(coordinate, coordinate, speed, speed)
 
 @settings(max_examples=examples(200))
 @given(scene=person, v_max=st.floats(0.3, 1.5), tau_max=st.floats(1.0, 30.0))
+@example(scene=(0.0, 0.04463604549032141, 0.04463604549032141, 0.5), v_max=0.5, tau_max=1.0)  # a2 at the floor
 def test_the_lag_criterion_vanishes_at_the_start_for_a_straight_walker(scene, v_max, tau_max):
     """For a point moving straight (eq. 8), k(sqrt(a0 / a2)) = 0: the start is the least-lag time, and
     it is the least-lag branch of the closed-form goal_horizon where no meeting exists."""
@@ -167,7 +173,11 @@ def test_the_lag_criterion_vanishes_at_the_start_for_a_straight_walker(scene, v_
     start = float(G.least_lag_start(*scene, v_max, tau_max))
     assert 0.0 <= start <= tau_max
     a0, a2 = xi1 ** 2 + xi2 ** 2, v1 ** 2 + v2 ** 2 - v_max ** 2
-    if a0 < 1e-6 or a2 < 1e-3 or math.sqrt(a0 / a2) >= tau_max:
+    floor = a0 / tau_max ** 2 + 1e-12  # the divisor's floor (derivations.turning_horizon.DIVISOR_FLOOR)
+    if a0 < 1e-6 or a2 < 1e-3:
+        return
+    if a2 <= floor:  # the least-lag time at or beyond tau_max: the start is the floor's, at most tau_max
+        assert start == pytest.approx(min(math.sqrt(a0 / floor), tau_max), rel=1e-12)
         return
     k, _ = (float(o) for o in G.least_lag_criterion(xi1 + v1 * start, xi2 + v2 * start, v1, v2, v_max, start))
     assert abs(k) <= 1e-12 * (a0 + abs(a2) * start ** 2)
