@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from interception import ControllerConfig
 from interception.comparison import experiments
 from interception.cli import main
 
@@ -89,3 +90,27 @@ def test_figures_are_written_as_png_and_svg(tmp_path, capsys):
         assert (tmp_path / "figs" / f"{s}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert ET.parse(tmp_path / "figs" / f"{s}.svg").getroot().tag.endswith("svg")
     assert len(capsys.readouterr().out.splitlines()) == 8
+
+
+# ---------------------------------------------------------------- the regression guard
+#: Success with prediction (ours, camera + EKF, the continuous horizon, seeds 0-19),
+#: measured on the Table I walkers, and the margin the guard allows: one seed in 20.
+#: The time-to-go horizon measured 1.0, 1.0, 0.2, 0.7 on the same seeds.
+MEASURED = {"straight": 1.0, "sine-low": 1.0, "sine-high": 0.6, "circle": 0.7}
+MARGIN = 1 / SEEDS
+
+
+@pytest.fixture(scope="module")
+def all_rows():
+    return experiments.table_i(SEEDS, designs=("ours",), progress=False)
+
+
+@pytest.mark.parametrize("walker", sorted(MEASURED))
+def test_success_with_prediction_holds_its_measured_rate(all_rows, walker):
+    """Every run arrives, at no less than the measured success less one seed, and the
+    robot never drives towards the person inside d_stop (the true distance)."""
+    with_, without = _pair(all_rows, walker)
+    assert with_["arrived"] == with_["runs"] == SEEDS
+    assert with_["success_rate"] >= MEASURED[walker] - MARGIN, with_["success_rate"]
+    for row in (with_, without):
+        assert row["min_distance_robot_moving_m"] >= ControllerConfig().d_stop, (row["prediction"], row)
