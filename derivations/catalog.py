@@ -274,6 +274,13 @@ SPECS = SPECS + (
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("reach_width", prediction.reach_width, "1"),
                      _p("d_stop", prediction.d_standoff, "m")),
          (_p("w_reach", prediction.out_of_reach_weight, "1"),)),
+    Spec("arrival_sight_weight", "(8), (12), at the arrival",
+         "Weight of the line of sight in the desired heading: the out-of-reach weight w_reach, or "
+         "where the point is within sight_radius of the robot 1, falling linearly to 0 where it is "
+         "2 sight_radius away, whichever is larger; sight_radius = 0: w_reach.",
+         (RELATIVE[0], RELATIVE[1], _p("w_reach", prediction.reach_weight_symbol, "1"),
+          _p("sight_radius", prediction.sight_radius, "m")),
+         (_p("w_sight", prediction.arrival_sight_weight, "1"),)),
     Spec("world_point", "(2)",
          "A point given in F_R (the robot at pose x, y, theta) in F_W.",
          POSE + (RELATIVE[0], RELATIVE[1]),

@@ -175,3 +175,25 @@ reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width, 0), 1)
 nearness = sp.Min(sp.Max(2 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / d_standoff, 0), 1)
 #: The weight of the line of sight in the desired heading: out of reach (reach_weight), near the arrival.
 out_of_reach_weight = reach_weight * nearness
+
+# ----------------------------------------------------- onto the point at the arrival
+# Near the arrival the heading at the point is not what counts: once stopped the
+# robot turns to face the person (the final turn), and the approach angle is where
+# the robot stands, not how it is turned. Eq. (14) still asks for theta_e -> 0 there:
+# where the point moves sideways (a person who changes direction in the last
+# seconds) omega saturates, the common factor slows v, and the robot turns on the
+# spot while the person walks into the stop band from the side. Within sight_radius
+# of the point its line of sight can be the desired heading (as out of reach), the
+# weight falling linearly to 0 at 2 sight_radius; sight_radius = 0 turns this off.
+
+sight_radius = sp.Symbol("sight_radius", nonnegative=True)
+reach_weight_symbol = sp.Symbol("w_reach", nonnegative=True)
+_point_distance = sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2)
+#: 1 where the point is within sight_radius of the robot, 0 beyond 2 sight_radius, linear
+#: between; 0 everywhere for sight_radius = 0 (the divisor guarded: casadi evaluates both branches).
+arrival_nearness = sp.Piecewise(
+    (0, sight_radius <= 0),
+    (sp.Min(sp.Max(2 - _point_distance / sp.Max(sight_radius, sp.Float(1e-12)), 0), 1), True))
+#: The weight of the line of sight in the desired heading: the out-of-reach weight, or near
+#: the arrival the arrival's, whichever is larger (in [0, 1], continuous in xi).
+arrival_sight_weight = sp.Max(reach_weight_symbol, arrival_nearness)

@@ -81,6 +81,9 @@ _LAW_BOUNDS = {"e": (0.0, False), "vt_norm": (0.0, False), "k1": (0.0, True), "k
 
 #: The fastest fading of a predicted turn, 1/s: a turn gone within 0.1 s (faster is a straight walker).
 MAX_TURN_FADE = 10.0
+#: Largest ``sight_radius``, m: beyond a few stand-off distances the line of sight is the
+#: whole approach, no more the arrival.
+MAX_SIGHT_RADIUS = 10.0
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,12 @@ class ControllerConfig:
     #: within 2 d_stop) the desired heading turns to the goal's line of sight as the speed needed
     #: to meet it rises from v_plan to (1 + reach_width) v_plan (generated ``out_of_reach_weight``); > 0
     reach_width: float = 0.02
+    #: with the continuous horizon: where the stand-off point is within sight_radius of the
+    #: robot, its line of sight is the desired heading (in reach or not), the weight falling to
+    #: 0 at 2 sight_radius (generated ``arrival_sight_weight``), m: the robot drives onto the
+    #: point rather than turning on the spot to arrive with the walking direction's heading,
+    #: and the final turn faces the person; 0 (the default) turns it off
+    sight_radius: float = 0.0
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -189,6 +198,7 @@ class ControllerConfig:
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
         check.positive("reach_width", self.reach_width)
+        check.number("sight_radius", self.sight_radius, low=0.0, high=MAX_SIGHT_RADIUS)
         check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
         if self.turn_fade > 0 and self.prediction != "target":
             raise ValueError(f"turn_fade must be 0 with prediction {self.prediction!r} (a fading turn is "
@@ -291,7 +301,7 @@ class InterceptionController:
                             c.e_switch, c.v_walk_min, c.T, c.v_plan, c.tau_max if c.predict else 0.0, c.brake, c.stop_margin,
                             c.max_track_age, c.max_sigma_pos, c.view_limit, _limit(c.a_max), _limit(c.alpha_max),
                             float(bool(c.allow_reverse)), c.v_person_max, c.unseen_after, c.turn_fade,
-                            c.reach_width]
+                            c.reach_width, c.sight_radius]
         after = len(_policy.AIM) + len(_policy.TURN)
         self._fast = _Buffered(self._function, tail=self._parameters, after=after, engine=self.engine)
         # omega_t = 0 (a straight walker, the constant-velocity filter's case): the policy's goal is

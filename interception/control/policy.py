@@ -17,7 +17,8 @@ from interception.estimation import turning
 #: Inputs of the policy after the state: the parameters, in this order.
 PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_switch", "v_walk_min", "T",
               "v_plan", "tau_max", "brake", "stop_margin", "max_track_age", "max_sigma_pos", "view_limit",
-              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after", "turn_fade", "reach_width")
+              "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after", "turn_fade", "reach_width",
+              "sight_radius")
 #: The track's state, inputs of the policy after ``stopped``.
 TRACK = ("track_age", "track_confirmed", "sigma_pos")
 #: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
@@ -99,6 +100,11 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     continuously to the goal's line of sight (generated ``out_of_reach_weight``,
     over ``reach_width``), so that the robot drives onto it rather than turning
     on the spot beside the person's path (see the book's prediction chapter).
+    With ``sight_radius`` > 0 the line of sight of the point is also the desired
+    heading where the point is within ``sight_radius`` of the robot, in reach or
+    not, its weight falling to 0 at twice that (generated ``arrival_sight_weight``):
+    the robot drives onto the point, and the final turn faces the person (see the
+    book's chapter on people who turn, the failures on Zara01).
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -194,7 +200,10 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # but the goal's line of sight, by a weight continuous in the estimate (0 where it
         # can be met; and without prediction, tau_max = 0, where nothing is planned to be met)
         reach = G.out_of_reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"], d)
-        goal_point.update(walk=w, reach=ca.if_else(x["tau_max"] > 0, reach, 0))
+        reach = ca.if_else(x["tau_max"] > 0, reach, 0)
+        if "sight_radius" in x:  # near the arrival: onto the point first (generated arrival_sight_weight)
+            reach = G.arrival_sight_weight(s1, s2, reach, x["sight_radius"])
+        goal_point.update(walk=w, reach=reach)
         e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, vtx, vty, x["beta"],
                                                           goal_point["walk"], goal_point["reach"])
     else:
