@@ -1,13 +1,17 @@
 """Why recorded people are not intercepted: each failure, what the person does, the oracle's answer.
 
-Usage: python bench/recorded_failures.py [RECORDING] [--row NAME] [--processes N] [--json FILE]
+Usage: python bench/recorded_failures.py [RECORDING] [--row NAME] [--sight-radius R] [--processes N] [--json FILE]
 
 Runs one row of ``bench/fade_table.py`` (``imm-fade-continuous`` by default) on every
 person of a recording (a shipped name or an obsmat path) with a track of 12 s or
 more (seed = person id), with the camera + filter and with perfect sensing, and
 prints one line per person that either run fails: the failure reason of each, what
 the person does over the episode (``behaviour``), and whether the minimum-time
-oracle reaches them (the shipped record, else solved). Then the counts by cause.
+oracle reaches them (the shipped record, else solved). Then the counts by cause, and
+over every person the robot reached with the camera, the failures among those whose
+walking direction changed by more than 15 deg over the ``TURN_WINDOW`` s before the
+arrival (a late turn) and among the others. ``--sight-radius``: the controller's
+``sight_radius`` (m, the arrival onto the point; 0, the default, off).
 
 The person's behaviour, from the track over the episode's first ``LOOK`` s (the
 robot's chance to intercept): ``stops`` (slower than 0.3 m/s for 1 s or more),
@@ -27,6 +31,8 @@ from interception.people import pedestrians
 from interception.simulation import scenarios
 
 LOOK = 12.0
+#: The window before the arrival over which a change of walking direction counts as a late turn, s.
+TURN_WINDOW, LATE_TURN = 1.5, np.deg2rad(15.0)
 STOP_SPEED, STOP_TIME, SLOW, TURN, GROUP_DISTANCE = 0.3, 1.0, 0.6, np.deg2rad(60), 1.5
 
 
@@ -75,6 +81,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("recording", nargs="?", default="ucy_zara01")
     parser.add_argument("--row", default="imm-fade-continuous", help="a row of bench/fade_table.py, NAME[@RATE]")
+    parser.add_argument("--sight-radius", type=float, default=0.0)
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args()
@@ -87,7 +94,8 @@ def main():
         for p in ids:
             s = scenarios.recorded(path, p, seed=p, min_duration=fade_table.MIN_DURATION)
             s = s.replace(estimation=s.estimation.replace(model=model))
-            tasks.append((s, s.controller.replace(horizon_mode=horizon, turn_fade=fade), perfect))
+            tasks.append((s, s.controller.replace(horizon_mode=horizon, turn_fade=fade,
+                                                  sight_radius=args.sight_radius), perfect))
         runs[perfect] = experiments.run_tasks(tasks, args.processes, f"perfect={perfect}", progress=False)
     frames = _absolute(path)
     rows = []
@@ -118,9 +126,22 @@ def main():
             counts[key] = counts.get(key, 0) + 1
     for key, n in sorted(counts.items(), key=lambda kv: -kv[1]):
         print(f"  {n:3d}  {' / '.join(key)}")
+    late = {True: [0, 0], False: [0, 0]}  # late turn: [arrived, failed]
+    for i, p in enumerate(ids):
+        r = runs[False][i]
+        if not r["arrived"]:
+            continue
+        walker = scenarios.recorded(path, p, seed=p, min_duration=fade_table.MIN_DURATION).walker
+        _, v = walker.states(np.array([max(r["arrival_time_s"] - TURN_WINDOW, 0.0), r["arrival_time_s"]]))
+        turn = abs(np.angle(np.exp(1j * (np.arctan2(v[1, 1], v[1, 0]) - np.arctan2(v[0, 1], v[0, 0])))))
+        late[bool(turn > LATE_TURN)][0] += 1
+        late[bool(turn > LATE_TURN)][1] += not r["intercepted"]
+    for key, label in ((True, "a late turn"), (False, "no late turn")):
+        print(f"  arrived after {label} (> 15 deg over the last {TURN_WINDOW:g} s): {late[key][0]}, "
+              f"failed {late[key][1]}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+            json.dump({"rows": rows, "late_turn": {str(k): v for k, v in late.items()}}, f, indent=1)
 
 
 def _absolute(path):
