@@ -111,6 +111,8 @@ def test_one_batch_with_different_settings_per_episode(engine):
         (scenarios.get("sine-high").replace(seed=18, duration=15.0), c.replace(T=0.04)),
         # the continuous horizon and its out-of-reach heading (reach_width reaches its input)
         (scenarios.get("circle").replace(seed=19, duration=15.0), c.replace(horizon_mode="continuous", reach_width=0.05)),
+        # the arrival onto the point (sight_radius reaches its input)
+        (scenarios.get("sine-high").replace(seed=20, duration=12.0), c.replace(sight_radius=0.55)),
     ]
     tasks = [(s, config, False) for s, config in cases]
     results = batch.run(tasks, engine)
