@@ -109,3 +109,32 @@ def test_the_arrival_onto_the_point_keeps_the_safety_figures_on_recorded_people(
     moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
     assert moving and min(moving) >= 1.0
     assert max(r["blind_driving_s"] for r in results) == 0.0
+
+
+@pytest.mark.parametrize("radius", [0.55, 2.0])
+def test_the_stop_and_the_speed_limit_hold_with_the_arrival_onto_the_point(radius):
+    """The premises of the safety proof on the shipped policy with sight_radius > 0, over
+    random estimates near and around the stop band (the claim safety-policy-rule's sampling,
+    inputs by name): v = 0 where the estimated distance is at most the stop threshold or the
+    stop is latched, and |v| <= min(v_max, brake (d - d_stop)) elsewhere."""
+    from interception.control import policy as P
+
+    cfg = ControllerConfig(sight_radius=radius)
+    fn = P.policy(prediction=cfg.policy_prediction, horizon=cfg.horizon_mode)
+    rng = np.random.default_rng(7)
+    n = 4000
+    D = cfg.d_stop + cfg.stop_margin + cfg.e_switch + cfg.v_max * cfg.T
+    dist = np.abs(np.concatenate([rng.uniform(0.0, 3 * D, n // 2), D + rng.normal(0, 0.01, n - n // 2)]))
+    bearing, heading = rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi, np.pi, n)
+    speed = rng.uniform(0, 2.0, n)
+    latched = (rng.random(n) < 0.2).astype(float)
+    args = {"xi1": dist * np.cos(bearing), "xi2": dist * np.sin(bearing), "vtx_R": speed * np.cos(heading),
+            "vty_R": speed * np.sin(heading), "v_prev": np.zeros(n), "omega_prev": np.zeros(n), "stopped": latched}
+    args = {k: v.reshape(1, -1) for k, v in args.items()}
+    args.update({name: value for name, value in zip(P.PARAMETERS, InterceptionController(cfg).parameters)})
+    args.update(track_age=0.0, track_confirmed=1.0, sigma_pos=0.05, reacquire_bearing=10.0, omega_t=0.0)
+    v = np.asarray(fn.map(n)(**args)["v"]).ravel()
+    limit = np.minimum(cfg.v_max, np.maximum(cfg.brake * (dist - cfg.d_stop), 1e-9))
+    assert not np.any(((dist <= D) | (latched > 0)) & (v != 0))
+    assert not np.any(np.abs(v) > limit * (1 + 1e-12))
+    assert np.sum(np.abs(v) > 0) > n / 4  # the robot does move elsewhere
