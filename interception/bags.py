@@ -260,11 +260,11 @@ def replay(path, scenario=None, topics=None, base_frame=BASE):
     :data:`TOPICS` (keys ``odom``, ``detection``, ``cmd_vel``). Returns a
     :class:`Replay`.
     """
-    from interception.export.c import Step, defaults, parameter_layout
+    from interception.export.c import Step, defaults, parameter_layout, variant
 
     data = read(path, topics, base_frame)
     step = Step(scenario)
-    T = float(dict(zip(parameter_layout().names, defaults(scenario)[0]))["T"])
+    T = float(dict(zip(parameter_layout(variant(scenario)[6]).names, defaults(scenario)[0]))["T"])
     odom_t = data["odom_t"]
     if len(odom_t) > 1:
         dt = np.diff(odom_t) * 1e-9

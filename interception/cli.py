@@ -29,6 +29,19 @@ PREDICTION_MODELS = ("cv", "ct", "imm")
 DEFAULT_PREDICTION_MODEL = "cv"
 
 
+#: What ``--turn-fade`` is (``ControllerConfig.turn_fade``).
+TURN_FADE_HELP = ("the rate at which the person's turn is predicted to fade, 1/s, in [0, {high:g}]: the goal is "
+                  "predicted with the sensing's turn rate (ct, imm) fading as omega_t exp(-RATE t); 0: the turn "
+                  "kept for ever (default: the scenario's controller's)")
+
+
+def _turn_fade(text):
+    """--turn-fade: ``ControllerConfig.turn_fade``, 1/s."""
+    from interception.control.controller import MAX_TURN_FADE
+
+    return _number(0.0, high=MAX_TURN_FADE)(text)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -116,6 +129,9 @@ def build_parser():
     from interception.people import pedestrians
     from interception.simulation import scenarios
 
+    from interception.control.controller import MAX_TURN_FADE
+
+    turn_fade_help = TURN_FADE_HELP.format(high=MAX_TURN_FADE)
     parser = _Parser(prog="interception", description="Prediction-based interception with a specified approach angle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -288,6 +304,12 @@ def build_parser():
     exp.add_argument("language", choices=("c",), help="the language (c)")
     exp.add_argument("directory", metavar="DIR", help="where to write the library (created if missing)")
     exp.add_argument("--build", action="store_true", help="also run make there and the example")
+    exp.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+                     help="the filter of the person's motion the library runs: cv (straight, eq. 7), ct "
+                          "(coordinated turn), imm (both; the goal is predicted with its turn rate) "
+                          "(default: %(default)s)")
+    exp.add_argument("--turn-fade", type=_turn_fade, metavar="RATE",
+                     help=turn_fade_help)
 
     rep = sub.add_parser("replay", help="the filter and the controller on a ROS 2 bag's detections and odometry",
                          description="Read the person's detections (geometry_msgs/msg/PointStamped in base_link) "
@@ -569,7 +591,8 @@ def _regenerate(args):
 def _export(args):
     from interception.export import c
 
-    names = c.export(args.directory, build=args.build)
+    scenario = c.with_model(model=args.prediction_model, turn_fade=args.turn_fade)
+    names = c.export(args.directory, scenario, build=args.build)
     print(f"wrote {len(names)} files to {args.directory}: {', '.join(names)}")
     if args.build:
         import subprocess

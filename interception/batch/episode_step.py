@@ -475,27 +475,32 @@ CONTROL_PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS))
 
 @functools.cache
 def control_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
-                     controller=None):
+                     controller=None, turning=False):
     """The controller with the latched stop as a casadi Function: ``(estimate,
     last, arrived, parameters, track, reacquire_bearing) -> (command, mode,
     last_next)``: the command applied (v, omega), the mode (``policy.MODES``),
     and the policy's own output (for the paper's prediction at the next step);
     ``track`` is (track_age, track_confirmed, sigma_pos), ``policy.TRACK``;
     ``reacquire_bearing`` as ``policy.AIM``. ``controller``: an interceptor's
-    casadi Function instead of the policy (see ``_control``)."""
+    casadi Function instead of the policy (see ``_control``). ``turning``: one more
+    input, ``omega_t``, the person's turn rate (rad/s) a turning walker's filter
+    gives (``imm_step.filter_function``); without it the goal is predicted straight."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
     parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
     aim = ca.SX.sym("reacquire_bearing")
+    omega_t = ca.SX.sym("omega_t") if turning else 0
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,
-                   goal, horizon, controller, aim)
+                   goal, horizon, controller, aim, omega_t)
     name = f"control_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_")
     if controller is not None:
         name = f"control_{controller.name()}"
-    return ca.Function(name, [estimate, last, arrived, parameters, track, aim],
+    inputs = [estimate, last, arrived, parameters, track, aim] + ([omega_t] if turning else [])
+    names = ["estimate", "last", "arrived", "parameters", "track", "reacquire_bearing"] + (
+        ["omega_t"] if turning else [])
+    return ca.Function(name + ("_turning" if turning else ""), inputs,
                        [ca.vertcat(out["v"], out["omega"]), out["mode"],
                         ca.vertcat(out["v"], out["omega"])],
-                       ["estimate", "last", "arrived", "parameters", "track", "reacquire_bearing"],
-                       ["command", "mode", "last_next"])
+                       names, ["command", "mode", "last_next"])
 
 
 # ---------------------------------------------------------------- the step

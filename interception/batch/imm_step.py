@@ -302,3 +302,39 @@ def camera_imm(s, person, velocity, draws, frame, occluded, p, measurement):
                                                                 measurement, prediction)
     state.update(pan=pan, scan=direction)
     return estimate, state, tracked, track, aim, es._where(acquired, 0, invalid), omega_t
+
+
+# ---------------------------------------------------------------- the filter alone (the C library's)
+#: The tracked IMM's own state: ``episode_step.FILTER_STATE`` (the combined estimate and the
+#: track's bookkeeping), then each model's x and P and the mode probabilities (``FIELDS``).
+FILTER_STATE = es.Layout(*es.FILTER_STATE.fields, *FIELDS)
+#: Its parameters: ``episode_step.FILTER_PARAMETERS`` but the constant-velocity EKF's ``q``
+#: (the IMM's models have their own), then ``IMMConfig``'s; ``turn_only`` is fixed by the model.
+FILTER_PARAMETERS = es.Layout(*(f for f in es.FILTER_PARAMETERS.fields if f[0] != "q"),
+                              *((n, 1) for n in PARAMETERS if n != "turn_only"))
+#: The models of the person's motion this filter serves (``EstimationConfig.model``), and turn_only.
+TURN_ONLY = {"imm": 0.0, "ct": 1.0}
+
+
+@functools.cache
+def filter_function(measurement="range-bearing", model="imm"):
+    """The tracked IMM's step as a casadi Function, as ``episode_step.filter_function``
+    is the constant-velocity EKF's: ``(filter_state, z, detected, applied, parameters)
+    -> (filter_state_next, estimate, tracked, track, reacquire_bearing, omega_t)``
+    with z = (depth, bearing), applied = (v, omega) over the last step and
+    ``omega_t`` the turn rate the policy predicts with. ``model``: "imm", or "ct"
+    (the turning walker's EKF alone). Layouts: ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
+    if model not in TURN_ONLY:
+        raise ValueError(f"model must be one of {', '.join(TURN_ONLY)}, got {model!r}")
+    fs, z, detected, applied = (ca.SX.sym("filter_state", FILTER_STATE.size), ca.SX.sym("z", 2),
+                                ca.SX.sym("detected"), ca.SX.sym("applied", 2))
+    parameters = ca.SX.sym("parameters", FILTER_PARAMETERS.size)
+    f, p = FILTER_STATE.split(fs), FILTER_PARAMETERS.split(parameters)
+    p["turn_only"] = TURN_ONLY[model]
+    prediction = predicted(f, applied, p)[3]
+    state, estimate, tracked, track, aim, omega_t = filter_step(f, z[0], z[1], detected, applied, p, measurement,
+                                                                prediction)
+    return ca.Function(f"filter_{model}_{measurement}".replace("-", "_"), [fs, z, detected, applied, parameters],
+                       [FILTER_STATE.join(state), estimate, tracked, track, aim, omega_t],
+                       ["filter_state", "z", "detected", "applied", "parameters"],
+                       ["filter_state_next", "estimate", "tracked", "track", "reacquire_bearing", "omega_t"])

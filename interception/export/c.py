@@ -8,6 +8,14 @@ and update, with the latest detection) followed by the controller of
 :mod:`~interception.control.policy`, eqs. 8-14, with the latched stop). They are the
 Functions the batch engine runs and the tests hold equal to the readable
 :class:`~interception.simulation.sensing.CameraEKF` + :class:`~interception.InterceptionController`.
+The filter is the one of the sensing's model of the person's motion
+(``EstimationConfig.model``, ``export c --prediction-model``): the
+constant-velocity EKF of eq. (7) (``"cv"``), or the tracked IMM of
+:func:`~interception.batch.imm_step.filter_function` (``"imm"``, and ``"ct"``, its
+turning model alone), whose turn rate the policy predicts with, kept for ever or
+fading at ``turn_fade`` (``export c --turn-fade RATE``, the policy's variant
+``prediction="fade"``). The configuration struct says which it was generated
+for (``prediction_model``, ``INTERCEPTION_FADING_TURN``) and refuses another.
 The camera itself (pointing, frames) is the robot's: the library takes the
 detections the robot's detector reports.
 
@@ -26,7 +34,7 @@ What :func:`export` writes into DIR:
 * hand-written (``templates/``): ``interception.h`` (the API), ``interception.c``,
   ``example.c`` and a ``Makefile`` building ``libinterception.a`` and the
   example with ``-std=c99 -Wall -Wextra -Werror -O2``, needing only libm;
-* ``episode.csv``: one default episode of the Python simulation (camera + EKF),
+* ``episode.csv``: one default episode of the Python simulation (camera + the filter),
   the detections and odometry of each control step and the commands the Python
   path computed; the example replays it through the library and reports the
   largest difference.
@@ -49,8 +57,11 @@ import numpy as np
 from interception.simulation import scenarios
 from interception.batch import episode_step
 from interception.batch import batch
+from interception.batch import imm_step
 from interception.control import policy as _policy
-from interception.batch.episode_step import CONTROL_PARAMETERS, FILTER_PARAMETERS, FILTER_STATE, Layout
+from interception.control.controller import MAX_TURN_FADE
+from interception.batch.episode_step import CONTROL_PARAMETERS, Layout
+from interception.estimation.imm import SENSING_MODELS
 
 #: The casadi Function's (and its C symbol's) name.
 NAME = "interception_casadi_step"
@@ -94,6 +105,14 @@ DOCS = {
     "filter_sigma_depth0": "depth noise floor of the detector, m",
     "filter_depth_fraction": "depth noise per metre of range",
     "filter_sigma_bearing": "bearing noise of the detector, rad",
+    "turn_fade": "the person's turn is predicted to fade at this rate, 1/s (with the fading turn only)",
+    "q_cv": "white world acceleration of the IMM's straight model, m^2/s^3 per axis",
+    "q_ct": "white world acceleration of the IMM's turning model, m^2/s^3 per axis",
+    "q_turn": "random walk of the turning model's turn rate, rad^2/s^3",
+    "sojourn_cv": "mean time a person keeps walking straight, s",
+    "sojourn_ct": "mean time a person keeps turning, s",
+    "mu_ct": "probability of the turning model at the first detection",
+    "sigma_turn0": "initial turn-rate standard deviation, rad/s",
 }
 #: Allowed ranges (low, low excluded, high, high excluded) checked by
 #: ``interception_config_check``; the configuration dataclasses check the same.
@@ -114,6 +133,9 @@ BOUNDS = {
     "max_rejections": (1.0, False, None, False),
     "filter_sigma_depth0": (0.0, False, None, False), "filter_depth_fraction": (0.0, False, None, False),
     "filter_sigma_bearing": (0.0, True, None, False),
+    "q_cv": (0.0, False, None, False), "q_ct": (0.0, False, None, False), "q_turn": (0.0, False, None, False),
+    "sojourn_cv": (0.0, True, None, False), "sojourn_ct": (0.0, True, None, False),
+    "mu_ct": (0.0, True, 1.0, True), "sigma_turn0": (0.0, True, None, False),
 }
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
@@ -123,25 +145,48 @@ _C_KEYWORDS = frozenset(
 
 def variant(scenario=None):
     """The structural choices of ``scenario``'s controller and filter (the default scenario's by default):
-    (labels, prediction, goal, horizon, process, measurement)."""
+    (labels, prediction, goal, horizon, process, measurement, model), ``model`` the sensing's model of
+    the person's motion (``EstimationConfig.model``: "cv", "ct" or "imm")."""
     scenario = scenario or scenarios.get(scenarios.DEFAULT)
-    return batch.variant(batch.Task(scenario, scenario.controller))[:6]
+    return (*batch.variant(batch.Task(scenario, scenario.controller))[:6], scenario.estimation.model)
+
+
+def with_model(scenario=None, model=None, turn_fade=None):
+    """``scenario`` (the default one) with the sensing's ``model`` of the person's motion and the
+    controller's ``turn_fade`` (1/s) where given: what ``interception export c`` is generated for."""
+    scenario = scenario or scenarios.get(scenarios.DEFAULT)
+    if model is not None:
+        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
+    if turn_fade is not None:
+        scenario = scenario.replace(controller=scenario.controller.replace(turn_fade=turn_fade))
+    return scenario
 
 
 # ---------------------------------------------------------------- layouts
-def parameter_layout():
+def _filter(model, process="derived", measurement="range-bearing"):
+    """(Function, state layout, parameter layout) of the filter of ``model``: the
+    constant-velocity EKF of eq. (7), or the tracked IMM (``imm_step``) for "imm" and "ct"."""
+    if model not in SENSING_MODELS:
+        raise ValueError(f"model must be one of {', '.join(SENSING_MODELS)}, got {model!r}")
+    if model == "cv":
+        return (episode_step.filter_function(process, measurement), episode_step.FILTER_STATE,
+                episode_step.FILTER_PARAMETERS)
+    return imm_step.filter_function(measurement, model), imm_step.FILTER_STATE, imm_step.FILTER_PARAMETERS
+
+
+def parameter_layout(model="cv"):
     """The configuration: the controller's parameters, then the filter's not already among them."""
     fields = list(CONTROL_PARAMETERS.fields)
-    fields += [f for f in FILTER_PARAMETERS.fields if f[0] not in CONTROL_PARAMETERS.names]
+    fields += [f for f in _filter(model)[2].fields if f[0] not in CONTROL_PARAMETERS.names]
     for name, _ in fields:
         if not re.fullmatch(r"[A-Za-z_]\w*", name) or name in _C_KEYWORDS:
             raise ValueError(f"parameter {name!r} cannot be a field of the C configuration struct")
     return Layout(*fields)
 
 
-def memory_layout(control):
+def memory_layout(control, model="cv"):
     """What the step carries: the filter's state, the policy's last output, the latched stop."""
-    return Layout(*FILTER_STATE.fields, ("last", control.numel_in(control.index_in("last"))), ("stopped", 1))
+    return Layout(*_filter(model)[1].fields, ("last", control.numel_in(control.index_in("last"))), ("stopped", 1))
 
 
 def _call(function, sources, what):
@@ -152,9 +197,14 @@ def _call(function, sources, what):
     return dict(zip(function.name_out(), function.call([sources[n] for n in function.name_in()])))
 
 
+def _control(labels, prediction, goal, horizon, model):
+    """The controller; with a turning walker's filter it predicts with the filter's turn rate."""
+    return episode_step.control_function(labels, prediction, goal, horizon, turning=model != "cv")
+
+
 @functools.cache
 def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
-                  process="derived", measurement="range-bearing"):
+                  process="derived", measurement="range-bearing", model="cv"):
     """One control step as a casadi Function.
 
     ``(memory, detection, detected, odometry, parameters) -> (memory_next,
@@ -163,21 +213,23 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     the robot's velocity over the last control period; ``command`` = (v, omega)
     to apply now; ``mode`` as ``policy.MODES``; ``estimate`` = (xi1, xi2,
     vtx_R, vty_R); ``tracked`` 1 while the track is not lost. Until the first
-    detection the command is (0, 0) and the mode "stop" (not latched). Layouts:
-    :func:`memory_layout`, :func:`parameter_layout`.
+    detection the command is (0, 0) and the mode "stop" (not latched).
+    ``model``: the filter, "cv" (eq. 7's EKF) or the tracked IMM ("imm"; "ct"
+    its turning model alone), whose turn rate ``omega_t`` the policy predicts
+    with. Layouts: :func:`memory_layout`, :func:`parameter_layout`.
     """
-    filt = episode_step.filter_function(process, measurement)
-    control = episode_step.control_function(labels, prediction, goal, horizon)
-    memory, params = memory_layout(control), parameter_layout()
+    filt, filter_state, filter_parameters = _filter(model, process, measurement)
+    control = _control(labels, prediction, goal, horizon, model)
+    memory, params = memory_layout(control, model), parameter_layout(model)
     M, P = ca.SX.sym("memory", memory.size), ca.SX.sym("parameters", params.size)
     z, detected, odometry = ca.SX.sym("detection", 2), ca.SX.sym("detected"), ca.SX.sym("odometry", 2)
     m, p = memory.split(M), params.split(P)
 
-    f = _call(filt, {"filter_state": FILTER_STATE.join(m), "z": z, "detected": detected, "applied": odometry,
-                     "parameters": FILTER_PARAMETERS.join(p)}, "the filter")
+    f = _call(filt, {"filter_state": filter_state.join(m), "z": z, "detected": detected, "applied": odometry,
+                     "parameters": filter_parameters.join(p)}, "the filter")
     c = _call(control, {**f, "last": m["last"], "arrived": m["stopped"],
                         "parameters": CONTROL_PARAMETERS.join(p)}, "the controller")
-    new = FILTER_STATE.split(f["filter_state_next"])
+    new = filter_state.split(f["filter_state_next"])
     # Before the first detection there is no one to drive to: stand still, latch nothing.
     # (In the simulation the camera locks on at the first step, so this never happens there.)
     seen = new["acquired"]
@@ -195,10 +247,13 @@ def defaults(scenario=None):
     in the layouts of :func:`step_function`: the values the batch engine gives its step."""
     scenario = scenario or scenarios.get(scenarios.DEFAULT)
     task = batch.Task(scenario, scenario.controller, False)
-    values, state = batch.parameters(task), batch.initial_state(task)
-    S, Q = episode_step.STATE, episode_step.PARAMETERS
-    control = episode_step.control_function(*variant(scenario)[:4])
-    memory, params = memory_layout(control), parameter_layout()
+    choices = variant(scenario)
+    model = choices[6]
+    sensing = "camera-ekf" if model == "cv" else "camera-imm"
+    values, state = batch.parameters(task), batch.initial_state(task, sensing)
+    S, Q = episode_step.state_layout(sensing), episode_step.PARAMETERS
+    control = _control(*choices[:4], model)
+    memory, params = memory_layout(control, model), parameter_layout(model)
     p = np.concatenate([values[Q.slice(n)] for n in params.names])
     m = np.concatenate([state[S.slice(n)] if n in S.names else np.zeros(size) for n, size in memory.fields])
     return p, m
@@ -299,7 +354,28 @@ def _bound_check(name, bound):
     return f"    if ({' || '.join(tests)}) return \"{message}\";"
 
 
-def _config_sources(function, params, memory, p0, m0):
+#: The values of the configuration's ``prediction_model`` (``EstimationConfig.model``).
+MODEL_CODES = {m: i for i, m in enumerate(SENSING_MODELS)}
+#: What each model's filter is, for the header.
+MODEL_DOCS = {"cv": "the constant-velocity EKF of eq. (7)", "ct": "the turning walker's EKF (coordinated turn)",
+              "imm": "the IMM of the straight and the turning walker"}
+
+
+def _model_checks(model, fading):
+    """The checks that the configuration asks for the step the library was generated for."""
+    others = " or ".join(f"--prediction-model {m}" for m in SENSING_MODELS if m != model)
+    checks = [f"    if (c->prediction_model != INTERCEPTION_PREDICTION_MODEL) return \"prediction_model must be "
+              f"INTERCEPTION_MODEL_{model.upper()}: the library was generated for the {model} filter (export it "
+              f"again with {others} for another)\";"]
+    if fading:
+        checks.append(_bound_check("turn_fade", (0.0, False, MAX_TURN_FADE, False)))
+    else:
+        checks.append("    if (c->turn_fade != 0.0) return \"turn_fade must be 0: the library predicts a turn kept "
+                      "for ever (export it again with --turn-fade RATE for a fading one)\";")
+    return checks
+
+
+def _config_sources(function, params, memory, p0, m0, model="cv", fading=False):
     fields, packs, sets = [], [], []
     for name, size in params.fields:
         a, b = params.offsets[name]
@@ -312,7 +388,14 @@ def _config_sources(function, params, memory, p0, m0):
             fields.append(f"    double {name}[{size}];  /* {doc} */")
             packs += [f"    p[{a + i}] = c->{name}[{i}];" for i in range(size)]
             sets += [f"    c->{name}[{i}] = {_literal(p0[a + i])};" for i in range(size)]
-    checks = [_bound_check(n, BOUNDS.get(n, (None, False, None, False))) for n, s in params.fields if s == 1]
+    checks = [_bound_check(n, BOUNDS.get(n, (None, False, None, False)))
+              for n, s in params.fields if s == 1 and n != "turn_fade"]
+    checks += _model_checks(model, fading)
+    fields.append(f"    int prediction_model;  /* the filter of the person's motion: INTERCEPTION_MODEL_{model.upper()}, "
+                  f"the one the step was generated for */")
+    sets.append(f"    c->prediction_model = INTERCEPTION_MODEL_{model.upper()};")
+    models = "\n".join(f"#define INTERCEPTION_MODEL_{m.upper()} {i}  /* {MODEL_DOCS[m]} */"
+                        for m, i in MODEL_CODES.items())
     modes = "\n".join(f"#define INTERCEPTION_{m.upper()} {i}  /* mode {m!r} */" for i, m in enumerate(_policy.MODES))
     layout = "\n".join(f" *   {name}: {a}..{b - 1}" for name, (a, b) in memory.offsets.items())
     header = f"""/* Generated by `interception export c` from the package's casadi Functions: do not edit. */
@@ -330,6 +413,12 @@ typedef struct interception_config {{
 
 {modes}
 
+/* The filters of the person's motion (the configuration's prediction_model), and this library's. */
+{models}
+#define INTERCEPTION_PREDICTION_MODEL INTERCEPTION_MODEL_{model.upper()}
+/* 1: the goal is predicted with the person's turn fading at turn_fade; 0: with the turn kept (turn_fade 0). */
+#define INTERCEPTION_FADING_TURN {int(fading)}
+
 #define INTERCEPTION_N_PARAMETERS {params.size}
 /* The step's state (the filter's state, the last command, the latched stop):
 {layout}
@@ -341,7 +430,8 @@ typedef struct interception_config {{
 #define INTERCEPTION_SZ_IW {function.sz_iw()}
 #define INTERCEPTION_SZ_W {function.sz_w()}
 
-/* The defaults: the Python package's default scenario (camera noise model included). */
+/* The defaults: the Python package's default scenario (camera noise model included),
+ * with the filter and the prediction the library was generated for. */
 void interception_config_default(interception_config *c);
 /* NULL when every field is allowed, else a message naming the first that is not and its range. */
 const char *interception_config_check(const interception_config *c);
@@ -385,8 +475,10 @@ void interception_memory_initial(double *m) {{
 
 def sources(scenario=None):
     """The generated C files, {name: text}, for ``scenario``'s structural choices and defaults."""
-    function = step_function(*variant(scenario))
-    control = episode_step.control_function(*variant(scenario)[:4])
+    choices = variant(scenario)
+    model = choices[6]
+    function = step_function(*choices)
+    control = _control(*choices[:4], model)
     p0, m0 = defaults(scenario)
     with tempfile.TemporaryDirectory() as work:
         generator = ca.CodeGenerator(f"{NAME}.c", {"with_header": True})
@@ -395,7 +487,7 @@ def sources(scenario=None):
         files = {name: (pathlib.Path(work) / name).read_text() for name in (f"{NAME}.c", f"{NAME}.h")}
     files[f"{NAME}.c"] = _silence_unused(files[f"{NAME}.c"])
     files["interception_config.h"], files["interception_config.c"] = _config_sources(
-        function, parameter_layout(), memory_layout(control), p0, m0)
+        function, parameter_layout(model), memory_layout(control, model), p0, m0, model, choices[1] == "fade")
     return files
 
 
@@ -413,7 +505,12 @@ def episode_log(scenario=None, seed=None):
     scenario = scenario or scenarios.get(scenarios.DEFAULT)
     if seed is not None:
         scenario = scenario.replace(seed=seed)
-    episode, detections, _ = record(scenario)
+    return log_rows(record(scenario))
+
+
+def log_rows(recording):
+    """The rows of ``episode.csv`` (:func:`episode_log`) of a recorded episode (``record.record``)."""
+    episode, detections, _ = recording
     rows = []
     previous = (0.0, 0.0)
     for k, t in enumerate(episode.t):
@@ -469,10 +566,21 @@ def _digest(text):
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: The libraries ``interception regenerate --check`` keeps current, by name: the default
+#: scenario with (the sensing's model, the controller's turn_fade), one of each structure of
+#: ``export c --prediction-model cv|ct|imm [--turn-fade RATE]`` (the turning walker's EKF
+#: alone, "ct", is the IMM's step with turn_only fixed, and is not recorded apart).
+CHECKED = {"cv": ("cv", 0.0), "imm": ("imm", 0.0), "imm-fade": ("imm", 0.5)}
+
+
 def manifest():
-    """What ``MANIFEST`` records: the casadi version and a hash of each generated file."""
-    return {"generator": "interception regenerate", "casadi_version": ca.__version__,
-            "files": {name: _digest(text) for name, text in sorted(sources().items())}}
+    """What ``MANIFEST`` records: the casadi version and a hash of each generated file of
+    each library of ``CHECKED``, named ``LIBRARY/FILE``."""
+    files = {}
+    for library, (model, fade) in CHECKED.items():
+        for name, text in sources(with_model(model=model, turn_fade=fade)).items():
+            files[f"{library}/{name}"] = _digest(text)
+    return {"generator": "interception regenerate", "casadi_version": ca.__version__, "files": dict(sorted(files.items()))}
 
 
 def write_manifest():
