@@ -23,10 +23,9 @@ import pathlib
 import sys
 
 
-#: The sensing's models of the person's motion (``EstimationConfig.model``), and the
-#: commands' default, chosen by measurement (see the book's chapter on people who turn).
+#: The sensing's models of the person's motion (``EstimationConfig.model``, whose default,
+#: chosen by measurement, the commands use: see the book's chapter on people who turn).
 PREDICTION_MODELS = ("cv", "ct", "imm")
-DEFAULT_PREDICTION_MODEL = "cv"
 
 
 #: What ``--turn-fade`` is (``ControllerConfig.turn_fade``).
@@ -130,8 +129,11 @@ def build_parser():
     from interception.simulation import scenarios
 
     from interception.control.controller import MAX_TURN_FADE
+    from interception.simulation.sensing import EstimationConfig
 
     turn_fade_help = TURN_FADE_HELP.format(high=MAX_TURN_FADE)
+    model_help = ("the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
+                  f"cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: {EstimationConfig().model})")
     parser = _Parser(prog="interception", description="Prediction-based interception with a specified approach angle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -180,9 +182,8 @@ def build_parser():
                           "a TurtleBot 2 base: 2.0)")
     sim.add_argument("--allow-reverse", action=argparse.BooleanOptionalAction, default=None,
                      help="whether the robot may drive backwards (default: it may)")
-    sim.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
-                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    sim.add_argument("--prediction-model", choices=PREDICTION_MODELS, help=model_help)
+    sim.add_argument("--turn-fade", type=_turn_fade, metavar="RATE", help=turn_fade_help)
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="FILE.png", help="draw the paths, distances and angles")
     sim.add_argument("--bag", metavar="OUT", help="also write the episode as a ROS 2 bag (a new folder, MCAP): "
@@ -199,9 +200,8 @@ def build_parser():
     tab.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     tab.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     out = tab.add_mutually_exclusive_group()
-    tab.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
-                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    tab.add_argument("--prediction-model", choices=PREDICTION_MODELS, help=model_help)
+    tab.add_argument("--turn-fade", type=_turn_fade, metavar="RATE", help=turn_fade_help)
     out.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
     out.add_argument("--markdown", action="store_true", help="print a Markdown table")
     tab.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
@@ -223,9 +223,8 @@ def build_parser():
     ped.add_argument("--frame-period", type=pos, metavar="S",
                      help="seconds per frame, > 0 (default: inferred from the file)")
     ped.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
-    ped.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
-                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    ped.add_argument("--prediction-model", choices=PREDICTION_MODELS, help=model_help)
+    ped.add_argument("--turn-fade", type=_turn_fade, metavar="RATE", help=turn_fade_help)
     ped.add_argument("--json", action="store_true", help="print one JSON object")
     ped.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
@@ -254,9 +253,8 @@ def build_parser():
     swp.add_argument("--engine", choices=("auto", "compiled", "vm"), default="auto",
                      help="compiled C (auto: when a compiler works) or casadi's virtual machine")
     swp.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
-    swp.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
-                     help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                          "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    swp.add_argument("--prediction-model", choices=PREDICTION_MODELS, help=model_help)
+    swp.add_argument("--turn-fade", type=_turn_fade, metavar="RATE", help=turn_fade_help)
     swp.add_argument("--json", action="store_true", help="print one JSON object (the summary) instead of text")
     swp.add_argument("--quiet", action="store_true", help="no progress bar (shown only on a terminal anyway)")
 
@@ -282,9 +280,7 @@ def build_parser():
     cmp_.add_argument("--perfect-sensing", action="store_true", help="the true state instead of the camera + EKF")
     cmp_.add_argument("--processes", type=_count(1), default=2, help="worker processes (default: %(default)s)")
     cmp_.add_argument("--plots", metavar="DIR", help="write the paths of every scenario here (PNG)")
-    cmp_.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
-                      help="the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                           "cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: %(default)s)")
+    cmp_.add_argument("--prediction-model", choices=PREDICTION_MODELS, help=model_help)
     cmp_.add_argument("--recompute", action="store_true",
                       help="solve the shipped recordings' oracles anew and rewrite their record "
                            "(interception/data/oracles.json) before comparing")
@@ -304,10 +300,10 @@ def build_parser():
     exp.add_argument("language", choices=("c",), help="the language (c)")
     exp.add_argument("directory", metavar="DIR", help="where to write the library (created if missing)")
     exp.add_argument("--build", action="store_true", help="also run make there and the example")
-    exp.add_argument("--prediction-model", choices=PREDICTION_MODELS, default=DEFAULT_PREDICTION_MODEL,
+    exp.add_argument("--prediction-model", choices=PREDICTION_MODELS,
                      help="the filter of the person's motion the library runs: cv (straight, eq. 7), ct "
                           "(coordinated turn), imm (both; the goal is predicted with its turn rate) "
-                          "(default: %(default)s)")
+                          f"(default: {EstimationConfig().model})")
     exp.add_argument("--turn-fade", type=_turn_fade, metavar="RATE",
                      help=turn_fade_help)
 
@@ -424,7 +420,8 @@ def _simulate(args):
     changes = {k: getattr(args, a) for k, a in (
         ("beta", "beta"), ("k1", "k1"), ("k2", "k2"), ("v_max", "v_max"), ("omega_max", "omega_max"),
         ("d_stop", "d_stop"), ("goal", "goal"), ("labels", "labels"), ("a_max", "a_max"),
-        ("alpha_max", "alpha_max"), ("allow_reverse", "allow_reverse")) if getattr(args, a) is not None}
+        ("alpha_max", "alpha_max"), ("allow_reverse", "allow_reverse"), ("turn_fade", "turn_fade"))
+        if getattr(args, a) is not None}
     if args.horizon is not None:
         if args.horizon in ("time-to-go", "continuous"):
             changes["horizon_mode"] = args.horizon
@@ -435,7 +432,7 @@ def _simulate(args):
     config = scenario.controller.replace(**changes)
     if args.seed is not None:
         scenario = scenario.replace(seed=args.seed)
-    if _prediction_model(args) != "cv":
+    if _prediction_model(args) is not None:
         scenario = scenario.replace(estimation=scenario.estimation.replace(model=args.prediction_model))
     if args.occlude:
         if args.perfect_sensing:
@@ -535,8 +532,9 @@ def _fmt(x, spec):
 
 
 def _prediction_model(args):
-    """--prediction-model, refused with --perfect-sensing (it names the camera's estimator)."""
-    if args.perfect_sensing and args.prediction_model != "cv":
+    """--prediction-model (None: the scenario's), refused with --perfect-sensing (it names the
+    camera's estimator)."""
+    if args.perfect_sensing and args.prediction_model not in (None, "cv"):
         raise ValueError(f"--prediction-model {args.prediction_model} is the camera's estimator; it cannot be "
                          "used with --perfect-sensing")
     return args.prediction_model
@@ -547,7 +545,7 @@ def _table(args):
 
     designs = ("ours", "paper") if args.design == "both" else (args.design,)
     rows = experiments.table_i(args.seeds, designs, perfect=args.perfect_sensing, processes=args.processes,
-                               progress=not args.quiet, model=_prediction_model(args))
+                               progress=not args.quiet, model=_prediction_model(args), turn_fade=args.turn_fade)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -570,7 +568,8 @@ def _pedestrians(args):
     pedestrians.load(args.file, args.frame_period)  # a bad file fails here, before any worker starts
     report = experiments.pedestrian_sweep(args.file, args.min_duration, perfect=args.perfect_sensing,
                                           processes=args.processes, frame_period=args.frame_period,
-                                          progress=not args.quiet, model=_prediction_model(args))
+                                          progress=not args.quiet, model=_prediction_model(args),
+                                          turn_fade=args.turn_fade)
     if args.json:
         print(json.dumps(_finite(report), indent=2))
     else:
@@ -639,7 +638,7 @@ def _sweep(args):
     sweep.check_output(args.output)
     rows, info = sweep.run(args.target or [scenarios.DEFAULT], specs, args.seeds, args.random, args.sample_seed,
                            args.perfect_sensing, args.engine, args.processes, args.scheduler,
-                           progress=not args.quiet, model=_prediction_model(args))
+                           progress=not args.quiet, model=_prediction_model(args), turn_fade=args.turn_fade)
     sweep.write(rows, args.output)
     report = sweep.summary(rows, list(specs))
     if args.json:

@@ -17,7 +17,7 @@ from derivations import fading as fd
 from derivations.symbols import tau
 from interception import generated as G
 from interception.estimation import turning as tn
-from interception.control.controller import ControllerConfig
+from interception.control.controller import MAX_TURN_FADE, ControllerConfig
 
 RNG = np.random.default_rng(21)
 
@@ -441,3 +441,44 @@ def scenarios_get(name):
     from interception.simulation import scenarios
 
     return scenarios.get(name)
+
+
+def test_turn_fade_on_the_command_line(tmp_path, capsys, monkeypatch):
+    """--turn-fade RATE reaches the controller of simulate, table, pedestrians and sweep, and a
+    rate outside [0, MAX_TURN_FADE] exits 2 naming the option and its range."""
+    import json
+
+    from interception.cli import main
+    from interception.comparison import experiments
+
+    circle = ["simulate", "--target", "circle", "--seed", "0", "--prediction-model", "imm", "--json"]
+    assert main([*circle, "--turn-fade", "0.5"]) == 0
+    faded = json.loads(capsys.readouterr().out)
+    assert main([*circle, "--turn-fade", "0"]) == 0
+    kept = json.loads(capsys.readouterr().out)
+    assert faded["controller"]["turn_fade"] == 0.5 and kept["controller"]["turn_fade"] == 0.0
+    assert faded["arrival_time_s"] != kept["arrival_time_s"]  # the fading turn's goal is another
+    assert main(["sweep", "--target", "circle", "--seeds", "1", "--prediction-model", "imm", "--turn-fade", "0.5",
+                 "--engine", "vm", "--processes", "1", "--output", str(tmp_path / "r.csv"), "--json"]) == 0
+    swept = json.loads(capsys.readouterr().out)
+    assert swept["overall"]["arrival_time_s"]["median"] == pytest.approx(faded["arrival_time_s"], abs=1e-9)
+    seen = {}
+
+    def capture(name):
+        def run(*args, **kwargs):
+            seen[name] = kwargs["turn_fade"]
+            raise ValueError("captured")
+        return run
+    monkeypatch.setattr(experiments, "table_i", capture("table"))
+    monkeypatch.setattr(experiments, "pedestrian_sweep", capture("pedestrians"))
+    assert main(["table", "--turn-fade", "0.25"]) == 2
+    assert main(["pedestrians", "eth_hotel", "--turn-fade", "2"]) == 2
+    assert seen == {"table": 0.25, "pedestrians": 2.0}
+    capsys.readouterr()
+    for command in (["simulate"], ["table"], ["pedestrians", "eth_hotel"], ["sweep"]):
+        for bad in ("-0.5", "10.5", "inf", "x"):
+            with pytest.raises(SystemExit) as exit_:
+                main([*command, "--turn-fade", bad])
+            assert exit_.value.code == 2
+            assert f"argument --turn-fade: must be a finite number >= 0 and <= {MAX_TURN_FADE:g}, got '{bad}'" in \
+                capsys.readouterr().err

@@ -191,7 +191,7 @@ def _row(name, label, runs, bound=None, oracle_rate=None, bounds=None):
 
 
 def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTERCEPTORS, seeds=20,
-            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None, model="cv", record=True):
+            min_duration=MIN_DURATION, perfect=False, processes=1, plots=None, model=None, record=True):
     """The comparison (module docstring): a list of rows, one per (interceptor, scenario).
 
     Parameters
@@ -216,7 +216,7 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
     model : str
         The sensing's model of the person's motion (``EstimationConfig.model``:
         cv, ct, imm), whose turn rate the interceptors that take it predict with;
-        the oracle knows the person's path.
+        the oracle knows the person's path; None: the scenarios'.
     record : bool
         Read the recorded people's oracles from :mod:`interception.comparison.oracle_record`
         where it holds them; False: solve every one.
@@ -252,7 +252,7 @@ def compare(names=scenarios.TABLE_I, tracks=None, interceptor_names=DEFAULT_INTE
         for label, tasks, bound, rate, _, bounds in groups:
             if not tasks:
                 continue
-            if model != "cv":
+            if model is not None:
                 tasks = [(s.replace(estimation=s.estimation.replace(model=model)), keep) for s, keep in tasks]
             runs = _run(name, tasks, perfect, processes)
             rows.append(_row(name, label, runs, bound, rate, bounds))

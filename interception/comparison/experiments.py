@@ -94,9 +94,11 @@ def _on_batch(scenario, config, perfect):
 
 # ---------------------------------------------------------------- Table I
 def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perfect=False,
-            processes=PROCESSES, progress=True, model="cv"):
+            processes=PROCESSES, progress=True, model=None, turn_fade=None):
     """Table I over ``seeds`` seeded runs per row (seeds 0 .. seeds-1, the same
-    for every row, so the comparisons are paired).
+    for every row, so the comparisons are paired). ``model``: the sensing's model
+    of the person's motion (``EstimationConfig.model``), ``turn_fade``: the
+    controller's (1/s); None: the scenarios'.
 
     Returns a list of rows: ``{"walker", "design", "prediction",
     "approach_angle_error_deg": {"mean", "std"}, "arrival_time_s": {"mean",
@@ -110,7 +112,7 @@ def table_i(seeds=20, designs=("ours", "paper"), walkers=scenarios.TABLE_I, perf
             raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {d!r}")
     keys, tasks = [], []
     for walker in walkers:
-        scenario = _with_model(scenarios.get(walker), model)
+        scenario = _with_model(scenarios.get(walker), model, turn_fade)
         for design in designs:
             for prediction in (True, False):
                 config = DESIGNS[design](scenario.controller).replace(predict=prediction)
@@ -149,9 +151,14 @@ def _interval(mean, runs, key):
     return None if half is None else [m - half, m + half]
 
 
-def _with_model(scenario, model):
-    """``scenario`` with its sensing's model of the person's motion set to ``model``."""
-    return scenario.replace(estimation=scenario.estimation.replace(model=model))
+def _with_model(scenario, model=None, turn_fade=None):
+    """``scenario`` with its sensing's model of the person's motion set to ``model`` and its
+    controller's ``turn_fade`` (1/s), each where given."""
+    if model is not None:
+        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
+    if turn_fade is not None:
+        scenario = scenario.replace(controller=scenario.controller.replace(turn_fade=turn_fade))
+    return scenario
 
 
 def claim(rows):
@@ -230,12 +237,13 @@ def table_text(rows, markdown=False):
 
 # ---------------------------------------------------------------- pedestrians
 def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES, progress=True,
-                     frame_period=None, model="cv"):
+                     frame_period=None, model=None, turn_fade=None):
     """Every person of an ``obsmat`` file (or shipped recording, by name) whose
     track lasts ``min_duration`` s or more, intercepted from the
     recorded-person start (seed = person id); the file's clock inferred, or
     ``frame_period`` s per frame; ``model``: the sensing's model of the
-    person's motion (``EstimationConfig.model``).
+    person's motion (``EstimationConfig.model``), ``turn_fade``: the
+    controller's (1/s); None: the scenarios'.
 
     Returns ``{"file", "frame_period_s", "clock", "episodes", "success_rate", "min_distance_m",
     "arrival_time_s": distribution, "approach_angle_error_deg": distribution,
@@ -248,7 +256,7 @@ def pedestrian_sweep(path, min_duration=12.0, perfect=False, processes=PROCESSES
     ids = pedestrians.people(path, min_duration, frame_period)
     recorded = (scenarios.recorded(path, p, seed=p, min_duration=min_duration, frame_period=frame_period)
                 for p in ids)
-    tasks = [(s, s.controller, perfect) for s in map(lambda s: _with_model(s, model), recorded)]
+    tasks = [(s, s.controller, perfect) for s in map(lambda s: _with_model(s, model, turn_fade), recorded)]
     results = run_tasks(tasks, processes, os.path.basename(str(path)), progress)
     summary = metrics.aggregate(results)
     people = []

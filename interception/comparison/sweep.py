@@ -171,23 +171,29 @@ def apply(scenario, values):
 
 
 def run(targets=(scenarios.DEFAULT,), specs=None, seeds=10, random=None, sample_seed=0, perfect=False,
-        engine="auto", processes=1, scheduler=None, progress=True, model="cv"):
+        engine="auto", processes=1, scheduler=None, progress=True, model=None, turn_fade=None):
     """Run a sweep; returns ``(rows, info)``: one row per episode (``target``,
     ``seed``, the parameters, ``RESULTS``) and ``{"combinations", "episodes",
     "elapsed_s", "episodes_per_s", "prediction_model", ...}``. ``model``: the
     camera's estimator of the person's motion (``EstimationConfig.model``); only
-    ``cv`` with ``perfect``, which has no estimator."""
+    ``cv`` with ``perfect``, which has no estimator; ``turn_fade``: the controller's
+    (1/s), before ``specs``; None: the scenarios'."""
     specs = specs or {}
     if int(seeds) != seeds or seeds < 1:
         raise ValueError(f"seeds must be a whole number >= 1, got {seeds!r}")
-    check.choice("model", model, SENSING_MODELS)
-    if perfect and model != "cv":
+    if model is not None:
+        check.choice("model", model, SENSING_MODELS)
+    if perfect and model not in (None, "cv"):
         raise ValueError(f"model {model!r} is the camera's estimator; with perfect sensing it must be 'cv'")
     combos = combinations(specs, random, sample_seed)
-    tasks, keys = [], []
+    tasks, keys, models = [], [], set()
     for target in targets:
         base = scenarios.get(target)
-        base = base.replace(estimation=base.estimation.replace(model=model))
+        if model is not None:
+            base = base.replace(estimation=base.estimation.replace(model=model))
+        if turn_fade is not None:
+            base = base.replace(controller=base.controller.replace(turn_fade=turn_fade))
+        models.add(base.estimation.model)
         for values in combos:
             scenario, config = apply(base, values)
             for seed in range(int(seeds)):
@@ -200,7 +206,7 @@ def run(targets=(scenarios.DEFAULT,), specs=None, seeds=10, random=None, sample_
             for (target, seed, values), r in zip(keys, results)]
     info = {"targets": list(targets), "parameters": list(specs), "combinations": len(combos), "seeds": int(seeds),
             "episodes": len(rows), "elapsed_s": elapsed, "episodes_per_s": len(rows) / elapsed if elapsed else None,
-            "sensing": "perfect" if perfect else "camera-ekf", "prediction_model": model,
+            "sensing": "perfect" if perfect else "camera-ekf", "prediction_model": None if perfect else ",".join(sorted(models)),
             "where": f"Dask scheduler {scheduler}" if scheduler is not None else f"{processes} processes"}
     return rows, info
 
@@ -263,8 +269,8 @@ def text(info, report, output):
     o = report["overall"]
     a, e = o["arrival_time_s"], o["approach_angle_error_deg"]
     rate = info["episodes_per_s"]
-    model = info.get("prediction_model", "cv")
-    sensing = info["sensing"] + ("" if model == "cv" else f", {model} model")
+    model = info.get("prediction_model")
+    sensing = info["sensing"] + ("" if model in (None, "cv") else f", {model} model")
     lines = [f"sweep: {info['episodes']} episodes ({info['combinations']} combinations x {info['seeds']} seeds x "
              f"{len(info['targets'])} scenarios, {sensing}) in {info['elapsed_s']:.1f} s"
              + (f" ({rate:.0f} episodes/s, {info['where']})" if rate else "") + f"; rows in {output}"]
