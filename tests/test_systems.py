@@ -58,9 +58,12 @@ def test_interconnection_reproduces_the_simulator_with_perfect_sensing(name):
 
 def test_interconnection_with_the_estimator_reproduces_camera_ekf():
     """A noise-free camera that never misses, at 15 Hz: the estimator system fed
-    with the camera's frame schedule equals CameraEKF in the simulator."""
+    with the camera's frame schedule equals CameraEKF in the simulator (the
+    constant-velocity EKF, the estimator system's; another model is refused)."""
     s = scenarios.get("straight")
-    e = s.estimation
+    e = s.estimation.replace(model="cv")
+    with pytest.raises(ValueError, match="estimation model must be 'cv' for the estimator system"):
+        systems.closed_loop(s.replace(estimation=e.replace(model="imm")), estimated=True)
     estimation = e.replace(noise_from_camera=False, camera=e.camera.replace(
         sigma_depth0=0.0, depth_fraction=0.0, sigma_bearing=1e-300, p_miss=0.0, p_outlier=0.0))
     s = s.replace(estimation=estimation)

@@ -212,12 +212,17 @@ def closed_loop(scenario, config=None, estimated=False, estimation=None):
     :func:`sensing` or, with ``estimated``, the noise-free :func:`camera` and
     the :func:`estimator`, whose exogenous input ``detected`` says at which
     steps a frame is taken. Outputs: pose, person, estimate, command, mode.
-    Initial state: :func:`initial_state`.
+    Initial state: :func:`initial_state`. The estimator is the constant-velocity EKF: with
+    ``estimated``, the sensing's model (``EstimationConfig.model``) must be "cv".
     """
     config = config or scenario.controller
     T = config.T
     parts = [robot(T), person(scenario.walker, T), controller(config)]
     if estimated:
+        model = (estimation or scenario.estimation).model
+        if model != "cv":
+            raise ValueError(f"estimation model must be 'cv' for the estimator system (the constant-velocity "
+                             f"EKF of CameraEKF), got {model!r}")
         filter_config = (estimation or scenario.estimation).filter_config()
         parts += [camera(), estimator(filter_config, T)]
         inputs = ["estimator.detected"]
