@@ -410,6 +410,40 @@ def test_inputs_written_over_an_earlier_batch_are_the_episodes_own(engine):
         assert_same_metrics(got, want.metrics, failure, None if perfect else want.sensing["tracked_fraction"])
 
 
+def test_a_walkers_states_are_computed_once_for_its_episodes_and_kept_by_identity(engine, monkeypatch):
+    """The walker's state on the grid is computed once for a batch of its episodes
+    (other seeds); a walker equal to it as a value, but with a heading of -0.0
+    (a velocity of -0.0 across, which atan2 reads), written over it in the same
+    buffers, gets its own states, to the sign of each zero."""
+    from interception.people.walkers import StraightWalker
+
+    calls = []
+    states = StraightWalker.states
+    monkeypatch.setattr(StraightWalker, "states", lambda self, t: calls.append(self) or states(self, t))
+    plus = StraightWalker(start=(8.0, 0.5), heading=0.0, speed=1.2)
+    minus = StraightWalker(start=(8.0, 0.5), heading=-0.0, speed=1.2)
+    assert plus == minus and np.signbit(minus.states([1.0])[1][0, 1]) != np.signbit(plus.states([1.0])[1][0, 1])
+    calls.clear()
+    base = scenarios.get("straight").replace(duration=6.0)
+    tasks = [batch._task((base.replace(walker=plus, seed=s), None, False)) for s in range(70, 76)]
+    key = batch.variant(tasks[0])
+    chunks = math.ceil((batch.steps(tasks[0]) + 1) / batch.CHUNK)
+    f = batch.rollout(key, chunks, len(tasks), False, engine)
+    n = chunks * batch.CHUNK
+    inputs = f.args[1].reshape(len(tasks), n, batch.INPUTS.size)
+    batch._WALKED.clear()
+    for j, task in enumerate(tasks):
+        f.written[j] = batch.fill_inputs(task, inputs[j], f.written[j])
+    assert calls == [plus]
+    later = batch._task((base.replace(walker=minus, seed=80), None, False))
+    f.written[0] = batch.fill_inputs(later, inputs[0], f.written[0])
+    position, velocity = states(minus, np.arange(n) * later.config.T)
+    for name, want in (("person", position), ("person_velocity", velocity)):
+        got = inputs[0][:, batch.INPUTS.slice(name)]
+        assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert calls == [plus, minus]
+
+
 @settings(max_examples=examples(40), deadline=None)
 @given(st.floats(5.0, 60.0), st.sampled_from([0.0, 0.03, 0.1]), st.floats(0.3, 2.0), st.floats(0.0, 3.0),
        st.floats(0.5, 3.0), st.floats(0.5, math.pi), st.floats(0.0, 0.5), st.booleans())

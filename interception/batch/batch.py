@@ -277,26 +277,53 @@ def _static_inputs(T, n, last, rate, occlusions):
 def fill_inputs(task, out, written=None):
     """Write the episode's ``INPUTS``, one row per step, into ``out`` (n x INPUTS.size).
 
-    The columns that depend only on the episode's schedule are written unless
-    ``written``, the key returned by the previous call on the same ``out``, says
-    they are there already. Returns their key.
+    The columns that depend only on the episode's schedule, and the walker's
+    state, are written unless ``written``, the key returned by the previous
+    call on the same ``out``, says they are there already (the same schedule;
+    the same walker object). Returns that key.
     """
     n = out.shape[0]
     T, last = task.config.T, steps(task)
     cam = None if task.perfect else task.scenario.estimation.camera
     key = (T, n, last, None, ()) if cam is None else (T, n, last, cam.rate, cam.occlusions)
     static, t, frame_rows, count = _static_inputs(*key)
-    if written != key:
+    walker = task.scenario.walker
+    if written is None or written[0] != key:
         out[:] = static
-    position, velocity = task.scenario.walker.states(t)
-    out[:, _IN["person"]] = position
-    out[:, _IN["person_velocity"]] = velocity
+        written = None
+    if written is None or written[1] is not walker:
+        out[:, _WALKER] = _walked(walker, T, t)
     if cam is not None:
         drawn = _draws(task.scenario.seed, count)
         draws = _IN["draws"]
         out[0, draws] = drawn[0]
         out[frame_rows, draws] = drawn[1:]
-    return key
+    return key, walker
+
+
+_WALKER = slice(INPUTS.slice("person").start, INPUTS.slice("person_velocity").stop)
+assert _WALKER.stop - _WALKER.start == 4  # person, then person_velocity
+_WALKED = collections.OrderedDict()
+#: Walkers whose states on a time grid are kept (a sweep runs one walker in many episodes).
+WALKERS_KEPT = 64
+
+
+def _walked(walker, T, t):
+    """``walker.states(t)`` as the columns (person, person_velocity), kept per walker
+    object and grid. By identity, not equality: walkers equal as values may
+    differ in the sign of a zero (a heading of -0.0), which atan2 reads; the
+    entry holds the walker, so that its id is not another's."""
+    key = (id(walker), T, t.size)
+    have = _WALKED.get(key)
+    if have is None or have[0] is not walker:
+        position, velocity = walker.states(t)
+        block = np.concatenate([position, velocity], axis=1)
+        block.setflags(write=False)
+        have = _WALKED[key] = (walker, block)
+        while len(_WALKED) > WALKERS_KEPT:
+            _WALKED.popitem(last=False)
+    _WALKED.move_to_end(key)
+    return have[1]
 
 
 _DRAWN = collections.OrderedDict()
