@@ -11,6 +11,7 @@ metric. Compilation happens once per session (and is cached on disk).
 import math
 import time
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -235,6 +236,53 @@ def test_a_step_with_latency_at_which_no_detection_arrives_is_the_full_steps_at_
                 break
         assert compared > 100 and arrivals > 30
     assert quiet.n_instructions() < full.n_instructions() / 2
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.1])
+def test_every_step_the_chunk_selects_is_the_full_step(latency):
+    """Along an episode with misses and outliers, at every step the Function the
+    chunk selects (the lock-on; without latency the step without a frame or with
+    one; with latency the step at which no detection arrives or at which one
+    does, whose ring's predicts run only where used) gives the full step's
+    next state and row to 1e-12; and every branch is selected."""
+    s = scenarios.get("sine-high").replace(seed=63)
+    s = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(p_miss=0.2, p_outlier=0.1,
+                                                                                     latency=latency)))
+    task = batch._task((s, None, False))
+    key = batch.variant(task)
+    full = episode_step.step_function(*key[:-1])
+    select, index = batch.step_selection(key, rows=True)
+    n = batch.steps(task) + 1
+    inputs = np.zeros((n, episode_step.INPUTS.size))
+    batch.fill_inputs(task, inputs)
+    p = batch.parameters(task)
+    state = batch.initial_state(task, key[6])
+    selected = []
+    for k in range(n):
+        nxt, row = (a.full().ravel() for a in full(state, inputs[k], p))
+        i = int(index(state, inputs[k], p))
+        got, got_row = (a.full().ravel() for a in select(i, state, inputs[k], p))
+        assert np.max(np.abs(got - nxt)) <= 1e-12 and np.max(np.abs(got_row - row)) <= 1e-12, (k, i)
+        selected.append(i)
+        state = nxt
+        if state[episode_step.STATE.slice("done")][0]:
+            break
+    assert selected[0] == 0 and set(selected[1:]) == {1, 2}
+
+
+def test_a_step_with_latency_at_which_a_detection_arrives_runs_only_the_predicts_it_uses():
+    """The parts of the step with latency at which a detection arrives (the filter
+    at the frame's step, one predict over a command of the ring, the rest of the
+    step) add up to the step with all LAG - 2 of the ring's predicts, less their
+    folding; with a lag of 5 steps (4 predicts) they take under three fifths of
+    its instructions (each with its common subexpressions evaluated once)."""
+    key = batch.variant(batch._task((_late(scenarios.get("straight"), 0.1), None, False)))
+    late, coast = episode_step.arrival_parts(*key[4:6])
+    rest, whole = (episode_step.step_function(*key[:-1], replayed=replayed) for replayed in (True, False))
+    rest, whole = (ca.Function(f.name(), f.sx_in(), f.call(f.sx_in()), {"cse": True}) for f in (rest, whole))
+    parts = late.n_instructions() + rest.n_instructions()
+    assert parts + (episode_step.LAG - 2) * coast.n_instructions() >= 0.9 * whole.n_instructions()
+    assert parts + 4 * coast.n_instructions() < 0.6 * whole.n_instructions()
 
 
 def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):

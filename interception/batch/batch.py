@@ -1,10 +1,10 @@
 """The batch engine: many closed-loop episodes evaluated inside casadi.
 
 One episode is the step of :mod:`~interception.batch.episode_step` rolled out over time
-(``mapaccum``, in chunks of ``CHUNK`` steps; the steps after the episode's end
-are skipped by a casadi conditional, and so are the steps without a frame
-reduced to the filter's predict: :func:`chunk_function`), and a batch is that rollout mapped over
-episodes (``map``). The chunk is compiled to C when a compiler is present
+(in chunks of ``CHUNK`` steps, written out one after the other, and the chunks by
+``mapaccum``; the steps after the episode's end are skipped by a casadi
+conditional, and the steps without a frame are reduced to the filter's predict:
+:func:`chunk_function`), and a batch is that rollout over many episodes. The chunk is compiled to C when a compiler is present
 (:mod:`~interception.build`, cached by the hash of its source); episodes are split into
 batches that run in worker processes for the other cores.
 
@@ -351,25 +351,55 @@ def chunk_function(variant, rows=False):
     """``CHUNK`` steps of one episode: ``(state, inputs[INPUTS x CHUNK],
     parameters) -> state`` (and the rows ``ROW x CHUNK`` with ``rows``).
 
-    Each step evaluates one of three Functions (``Function.conditional``, which
-    evaluates only the one selected): the step; once the camera has locked on,
-    at a step without a frame (most steps: 50 Hz control, a 15 Hz camera), the
-    step with ``frame`` 0 and ``acquired`` 1 fixed, which casadi reduces to the
-    filter's predict (no detection, no update: two fifths fewer
-    instructions); and after the episode's end, or past its last step, none
-    (the state as it is, rows of zeros, which ``episode`` drops as inactive:
-    the step would leave the state unchanged and mark its row inactive). The
-    two steps are evaluated with ``done`` 0 and ``live`` 1 fixed, the values
-    they are selected for, so that casadi drops the step's own test of them.
-    Each is the step evaluated at the same values (a zero's sign aside, which
+    Each step evaluates one of four Functions (``Function.conditional``, which
+    evaluates only the one selected): the step, for the lock-on at step 0;
+    once the camera has locked on, at a step without a frame (most steps:
+    50 Hz control, a 15 Hz camera), the step with ``frame`` 0 and ``acquired``
+    1 fixed, which casadi reduces to the filter's predict (no detection, no
+    update: about two fifths fewer instructions); at a step with a frame, the
+    step with ``frame`` 1 and ``acquired`` 1 fixed (without the lock-on's
+    part); and after the episode's end, or past its last step, none (the
+    state as it is, rows of zeros, which ``episode`` drops as inactive: the
+    step would leave the state unchanged and mark its row inactive). The
+    steps are evaluated with ``done`` 0 and ``live`` 1 fixed, the values they
+    are selected for, so that casadi drops the step's own test of them. Each
+    is the step evaluated at the same values (a zero's sign aside, which
     casadi's folding of ``x + 0`` keeps).
 
-    With camera latency the second is instead the step at which no detection
-    arrives (``episode_step.arriving_detection``; about two steps in three at
-    15 Hz), once acquired: the filter one predict on from the last step, where
-    the step recomputes it from the filter at the frame's step with up to
-    ``LAG`` predicts over the ring's commands (the same operations).
+    With camera latency the reduced steps are instead, once acquired, the
+    step at which no detection arrives (``episode_step.arriving_detection``;
+    about two steps in three at 15 Hz): the filter one predict on from the
+    last step, where the step recomputes it from the filter at the frame's
+    step with up to ``LAG`` predicts over the ring's commands (the same
+    operations); and the step at which one arrives, with ``acquired`` 1 fixed.
+
+    The steps are written out one after the other (not a ``mapaccum``), each
+    selected Function writing the next state where the following one reads
+    it: no copy of the state between steps, and the parameters passed as
+    they are.
     """
+    select, index = step_selection(variant, rows)
+    layout = episode_step.state_layout(variant[6])
+    S0, UU, P = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK), \
+        ca.MX.sym("parameters", PARAMETERS.size)
+    state, out_rows = S0, []
+    for k in range(CHUNK):
+        U = UU[:, k]
+        out = select.call([index.call([state, U, P], True)[0], state, U, P])
+        state = out[0]
+        out_rows.extend(out[1:])
+    outputs = [state, ca.horzcat(*out_rows)] if rows else [state]
+    name = select.name().replace("_select", "")
+    return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
+                       ["state_next", "rows"][:len(outputs)])
+
+
+@functools.cache
+def step_selection(variant, rows=False):
+    """The Functions a step of :func:`chunk_function` selects from: ``(select,
+    index)``, the ``Function.conditional`` ``(index, state, inputs, parameters)
+    -> state_next`` (and the row with ``rows``) and the index of the Function
+    that evaluates the step at ``(state, inputs, parameters)``."""
     controller = interceptor_function(variant[-1])
     step = episode_step.step_function(*variant[:-1], controller=controller)
     layout = episode_step.state_layout(variant[6])
@@ -380,29 +410,57 @@ def chunk_function(variant, rows=False):
         state_next, row = function(state, inputs, p)
         return ca.Function(f"{name}_{label}", [s, u, p], [state_next, row] if rows else [state_next], {"cse": True})
 
-    # both are evaluated only within the episode: done 0 and live 1, which drops the step's test of them
+    # all are evaluated only within the episode: done 0 and live 1, which drops the step's test of them
     s_on, u_on = _fixed(s, STATE.slice("done"), 0), _fixed(u, INPUTS.slice("live"), 1)
+    s_acquired = _fixed(s_on, layout.slice("acquired"), 1)
     live = stepped(s_on, u_on, "live")
-    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
-    acquired = S[layout.slice("acquired")] == 1
-    if variant[6] == "camera-ekf-latency":
+    latency = variant[6] == "camera-ekf-latency"
+    if latency:
         # a step at which no detection arrives: one predict of the current filter, not the ring's
         quiet = episode_step.step_function(*variant[:-1], controller=controller, quiet=True)
-        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
-        reduced = ca.logic_and(acquired, episode_step.arriving_detection(S, P[PARAMETERS.slice("lag")]) == 0)
+        branches = [live, stepped(s_acquired, u_on, "quiet", quiet),
+                    _arrival(variant, controller, name, rows, s, u, p, s_acquired, u_on)]
     else:
-        other = stepped(_fixed(s_on, layout.slice("acquired"), 1), _fixed(u_on, INPUTS.slice("frame"), 0), "coast")
-        reduced = ca.logic_and(acquired, U[INPUTS.slice("frame")] == 0)
+        branches = [live, stepped(s_acquired, _fixed(u_on, INPUTS.slice("frame"), 0), "coast"),
+                    stepped(s_acquired, _fixed(u_on, INPUTS.slice("frame"), 1), "frame")]
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
-    select = ca.Function.conditional(f"{name}_select", [live, other], idle)  # 0: live, 1: coast or quiet, else idle
+    select = ca.Function.conditional(f"{name}_select", branches, idle)  # 0: live, 1: coast or quiet, 2: frame or arrival, else idle
+
+    # the index of the Function that evaluates the step at (S, U)
+    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
     ended = ca.logic_not(ca.logic_and(S[STATE.slice("done")] == 0, U[INPUTS.slice("live")] == 1))
-    index = ca.if_else(ended, 2, ca.if_else(reduced, 1, 0))
-    one = ca.Function(f"{name}_one", [S, U, P], select.call([index, S, U, P]))
-    S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK)
-    out = one.mapaccum(CHUNK).call([S0, UU, ca.repmat(P, 1, CHUNK)])
-    outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
-    return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
-                       ["state_next", "rows"][:len(outputs)])
+    acquired = S[layout.slice("acquired")] == 1
+    if latency:
+        arrives = episode_step.arriving_detection(S, P[PARAMETERS.slice("lag")])
+        reduced = ca.if_else(arrives == 0, 1, ca.if_else(arrives == 1, 2, 0))
+    else:
+        frame = U[INPUTS.slice("frame")]
+        reduced = ca.if_else(frame == 0, 1, ca.if_else(frame == 1, 2, 0))
+    index = ca.if_else(ended, len(branches), ca.if_else(acquired, reduced, 0))
+    return select, ca.Function(f"{name}_index", [S, U, P], [index], ["state", "inputs", "parameters"], ["index"])
+
+
+def _arrival(variant, controller, name, rows, s, u, p, s_acquired, u_on):
+    """The step with latency at which a detection arrives, of an acquired filter
+    (``s_acquired``, ``u_on``: its state and inputs with the values it is selected
+    for fixed): the filter at the arriving frame's step, then each of the ring's
+    predicts evaluated only where it is used (``Function.conditional``: up to lag
+    - 1 of them, where the step evaluates ``LAG`` - 2 and selects), then the rest
+    of the step (``episode_step.arrival_parts``)."""
+    late_step, coast = episode_step.arrival_parts(*variant[4:6])
+    rest = episode_step.step_function(*variant[:-1], controller=controller, replayed=True)
+    late, acquired, current = (ca.SX.sym(n, k) for n, k in (("late", episode_step.REPLAYED.size), ("acquired", 1),
+                                                               ("current", episode_step.REPLAYED.size)))
+    after = ca.Function(f"{name}_arrival_rest", [s, u, p, late, acquired, current],
+                        rest(s_acquired, u_on, p, late, acquired, current)[:2 if rows else 1], {"cse": True})
+    f, command = ca.SX.sym("filter", episode_step.REPLAYED.size), ca.SX.sym("command", 2)
+    replay = ca.Function.conditional(f"{name}_replay", [coast], ca.Function(f"{name}_kept", [f, command, p], [f]))
+    S, U, P = ca.MX.sym("s", s.numel()), ca.MX.sym("u", u.numel()), ca.MX.sym("p", p.numel())
+    late_x, late_acquired = late_step(S, P)
+    filter_, commands = late_x, ca.reshape(S[episode_step.LATE_STATE.slice("ring_applied")], 2, episode_step.LAG)
+    for i, use in episode_step.replay_uses(S[STATE.slice("rows")], P[PARAMETERS.slice("lag")]):
+        filter_ = replay.call([ca.if_else(use, 0, 1), filter_, commands[:, i], P])[0]  # 0: predict, else kept
+    return ca.Function(f"{name}_arrival", [S, U, P], after.call([S, U, P, late_x, late_acquired, filter_]))
 
 
 def _fixed(x, block, value):
@@ -589,10 +647,16 @@ def _check_acquired(task, final):
 
 
 # ---------------------------------------------------------------- results
+#: The blocks of the final state that the metrics read.
+_SUMMARY = ("arrived", "t_arrival", "arrival_xy", "arrival_person", "arrival_velocity", "min_moving", "blind_rows",
+            "unconfirmed_rows", "phantom_rows", "bearing", "min_distance", "path", "t_last", "rows", "lost_rows",
+            "reachable", "meeting")
+
+
 def summarize(task, final):
     """The metrics of an episode from its final state: :func:`~interception.simulation.metrics.outcome`
     and :func:`~interception.simulation.metrics.failure_reason` of the figures accumulated in the rollout."""
-    s = {name: final[block] for name, block in _ST.items()}
+    s = {name: final[_ST[name]] for name in _SUMMARY}
     c = task.config
     arrived = bool(s["arrived"][0])
     arrival = (s["t_arrival"][0], s["arrival_xy"], s["arrival_person"], s["arrival_velocity"]) if arrived else None

@@ -340,7 +340,7 @@ def _coast(f, applied, p, process):
     return dict(f, x=x, P=ca.reshape(P, 16, 1), since=f["since"] + p["T"], confirmed_xy=moved)
 
 
-def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measurement, quiet=False):
+def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measurement, quiet=False, replayed=None):
     """:func:`_filter` for a camera whose detections reach the filter ``lag``
     steps after their frame (CameraEKF with latency, which replays them).
 
@@ -355,7 +355,36 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
     (the batch engine selects it then): the filter at step k only predicts,
     and the current filter is the last step's predicted once more, the
     operations its recomputation from the ring would repeat, without the ring's
-    predicts."""
+    predicts.
+
+    ``replayed``: (late, acquired, current), the filter at step k after its
+    step (``_LATE``'s fields), whether it is acquired, and the current filter
+    after the ring's predicts, computed apart (:func:`arrival_parts`), where
+    this step would compute them."""
+    lag, j, acquired = p["lag"], s["rows"], s["acquired"]
+    commands, frames = ca.reshape(s["ring_applied"], 2, LAG), ca.reshape(s["ring_frames"], 3, LAG)
+    if replayed is not None:
+        late, acquired_next, current = replayed
+    else:
+        late, acquired_next = _late_step(s, z_depth, z_bearing, 0 if quiet else detected, applied, p, process,
+                                         measurement, quiet)
+        current = {n: s[n] for n in _LATE} if quiet else _replayed(late, s, p, process)
+    coasted = _coast(current, applied, p, process)
+    current = {n: _where(acquired, coasted[n], current[n]) for n in _LATE}
+    current["acquired"] = acquired_next
+    estimate, tracked, track, aim = _track_outputs(current, p)
+    frame = ca.vertcat(ca.logic_and(acquired, detected), z_depth, z_bearing)
+    state = dict(current)
+    state.update({"late_" + n: late[n] for n in _LATE})
+    state["ring_applied"] = ca.vec(ca.horzcat(applied, commands[:, :LAG - 1]))
+    state["ring_frames"] = ca.vec(ca.horzcat(frame, frames[:, :LAG - 1]))
+    return state, estimate, tracked, track, aim
+
+
+def _late_step(s, z_depth, z_bearing, detected, applied, p, process, measurement, quiet=False):
+    """The filter at step k = j - lag after the step of the frame that arrives now
+    (``_LATE``'s fields; the lock-on at step 0), and whether it is acquired (see
+    :func:`_late_filter`). ``quiet``: no detection arrives."""
     lag, j, acquired = p["lag"], s["rows"], s["acquired"]
     commands, frames = ca.reshape(s["ring_applied"], 2, LAG), ca.reshape(s["ring_frames"], 3, LAG)
 
@@ -374,25 +403,56 @@ def _late_filter(s, z_depth, z_bearing, detected, applied, p, process, measureme
     stepped, _, _, _, _ = _filter(late, use_z[0], use_z[1], arrives, _where(acquired, command, applied), p,
                                   process, measurement)
     advance = ca.logic_or(ca.logic_not(acquired), j >= lag + 1)
-    late = {n: _where(advance, stepped[n], late[n]) for n in _LATE}
-    if quiet:
-        current = {n: s[n] for n in _LATE}
-    else:  # the current filter: predicted over steps max(k, 0) + 1 .. j
-        current = dict(late)
-        for i in range(LAG - 2, -1, -1):  # slot i is step j - 1 - i
-            coasted = _coast(current, commands[:, i], p, process)
-            use = ca.logic_and(i <= lag - 2, j - 1 - i >= 1)
-            current = {n: _where(use, coasted[n], current[n]) for n in _LATE}
-    coasted = _coast(current, applied, p, process)
-    current = {n: _where(acquired, coasted[n], current[n]) for n in _LATE}
-    current["acquired"] = stepped["acquired"]
-    estimate, tracked, track, aim = _track_outputs(current, p)
-    frame = ca.vertcat(ca.logic_and(acquired, detected), z_depth, z_bearing)
-    state = dict(current)
-    state.update({"late_" + n: late[n] for n in _LATE})
-    state["ring_applied"] = ca.vec(ca.horzcat(applied, commands[:, :LAG - 1]))
-    state["ring_frames"] = ca.vec(ca.horzcat(frame, frames[:, :LAG - 1]))
-    return state, estimate, tracked, track, aim
+    return {n: _where(advance, stepped[n], late[n]) for n in _LATE}, stepped["acquired"]
+
+
+def _replayed(late, s, p, process):
+    """The current filter: the filter at step k = j - lag predicted over the
+    ring's commands of steps max(k, 0) + 1 .. j - 1 (:func:`replay_uses` says which)."""
+    commands = ca.reshape(s["ring_applied"], 2, LAG)
+    current = dict(late)
+    for i, use in replay_uses(s["rows"], p["lag"]):
+        coasted = _coast(current, commands[:, i], p, process)
+        current = {n: _where(use, coasted[n], current[n]) for n in _LATE}
+    return current
+
+
+def replay_uses(j, lag):
+    """The ring's slots whose commands the current filter is predicted over at step
+    ``j`` with the lag ``lag`` (any casadi type), in the order applied: ``[(slot,
+    used), ...]``; slot i holds step j - 1 - i's command."""
+    return [(i, ca.logic_and(i <= lag - 2, j - 1 - i >= 1)) for i in range(LAG - 2, -1, -1)]
+
+
+#: The filter's fields that the ring's predicts carry (``_LATE``), as one vector.
+REPLAYED = Layout(("x", 4), ("P", 16), ("since", 1), ("rejections", 1), ("hits", 1), ("confirmed_xy", 2))
+
+
+@functools.cache
+def arrival_parts(process="derived", measurement="range-bearing"):
+    """The step with latency at which a detection arrives, of an acquired filter,
+    in parts, so that the ring's predicts it does not use are not evaluated:
+
+    * ``late``: ``(state, parameters) -> (late, acquired)``, the filter at the
+      arriving frame's step after it (``REPLAYED``) and whether it is acquired;
+    * ``coast``: ``(filter, command, parameters) -> filter`` (``REPLAYED``), one
+      predict over a command of the ring;
+    * then :func:`replay_uses` says which slots of the ring are predicted over,
+      and ``step_function(..., replayed=True)`` is the rest of the step.
+
+    The same operations as the step (``LATE_STATE``), in the same order."""
+    state, parameters = ca.SX.sym("state", LATE_STATE.size), ca.SX.sym("parameters", PARAMETERS.size)
+    s, p = LATE_STATE.split(state), PARAMETERS.split(parameters)
+    s["acquired"] = ca.SX(1)
+    late, acquired = _late_step(s, 0, 0, 0, s["applied"], p, process, measurement)
+    late_function = ca.Function(f"late_step_{process}_{measurement}".replace("-", "_"), [state, parameters],
+                                [REPLAYED.join(late), acquired], ["state", "parameters"], ["late", "acquired"],
+                                {"cse": True})
+    f, command = ca.SX.sym("filter", REPLAYED.size), ca.SX.sym("command", 2)
+    coasted = _coast(REPLAYED.split(f), command, p, process)
+    coast_function = ca.Function(f"replay_coast_{process}", [f, command, parameters], [REPLAYED.join(coasted)],
+                                 ["filter", "command", "parameters"], ["filter_next"], {"cse": True})
+    return late_function, coast_function
 
 
 def arriving_detection(state, lag):
@@ -406,9 +466,10 @@ def arriving_detection(state, lag):
     return out
 
 
-def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False, quiet=False):
+def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measurement, late=False, quiet=False,
+                replayed=None):
     """CameraEKF.estimate: point the camera, take the detection, run the filter
-    (``late``: the filter of a camera with latency, ``_late_filter``, ``quiet`` as there)."""
+    (``late``: the filter of a camera with latency, ``_late_filter``, ``quiet`` and ``replayed`` as there)."""
     acquired = s["acquired"]
     # Pointing (before the frame): at the predicted bearing of a fresh track, else
     # at the last confirmed bearing (keeping the scan's side), or sweeping while lost.
@@ -435,7 +496,7 @@ def _camera_ekf(s, person, velocity, draws, frame, occluded, p, process, measure
 
     if late:
         state, estimate, tracked, track, aim = _late_filter(s, z_depth, z_bearing, detected, s["applied"], p,
-                                                            process, measurement, quiet)
+                                                            process, measurement, quiet, replayed)
     else:
         state, estimate, tracked, track, aim = _filter(s, z_depth, z_bearing, detected, s["applied"], p, process,
                                                        measurement)
@@ -502,7 +563,7 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
 @functools.cache
 def step_function(labels="consistent", prediction="target", goal="stand-off", horizon="continuous",
                   process="derived", measurement="range-bearing", sensing="camera-ekf", controller=None,
-                  quiet=False):
+                  quiet=False, replayed=False):
     """The step as a casadi Function ``(state, inputs, parameters) -> (state_next, row)``.
 
     The structural choices (the policy's, the filter's models, the sensing)
@@ -515,15 +576,26 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
     controller object (the MPC, a solver in Python, is not one). ``quiet``
     (``"camera-ekf-latency"`` only): the step at which no detection arrives,
     of an acquired filter (``_late_filter``; :func:`arriving_detection` says when).
+    ``replayed`` (``"camera-ekf-latency"`` only): the step with three more inputs,
+    ``late``, ``late_acquired`` and ``current`` (``REPLAYED``, 1, ``REPLAYED``), the
+    filter at the arriving frame's step and the current filter after the ring's
+    predicts, computed apart (:func:`arrival_parts`), of an acquired filter.
     """
     if sensing not in SENSING:
         raise ValueError(f"sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
     if quiet and sensing != "camera-ekf-latency":
         raise ValueError(f"quiet: a step of the sensing camera-ekf-latency only, got the sensing {sensing!r}")
+    if replayed and (quiet or sensing != "camera-ekf-latency"):
+        raise ValueError(f"replayed: a step of the sensing camera-ekf-latency only, not quiet, got the sensing "
+                         f"{sensing!r}{' and quiet' if quiet else ''}")
     layout = state_layout(sensing)
     state, inputs, parameters = ca.SX.sym("state", layout.size), ca.SX.sym("inputs", INPUTS.size), \
         ca.SX.sym("parameters", PARAMETERS.size)
     s, u, p = layout.split(state), INPUTS.split(inputs), PARAMETERS.split(parameters)
+    extra, parts = [], None
+    if replayed:
+        extra = [ca.SX.sym("late", REPLAYED.size), ca.SX.sym("late_acquired"), ca.SX.sym("current", REPLAYED.size)]
+        parts = (REPLAYED.split(extra[0]), extra[1], REPLAYED.split(extra[2]))
     t, arrived = u["t"], s["arrived"]
     active = ca.logic_and(u["live"], ca.logic_not(s["done"]))
 
@@ -537,7 +609,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
         estimate, sensed, tracked, track, aim, invalid = _camera_ekf(s, person, velocity, u["draws"], u["frame"],
                                                                      u["occluded"], p, process, measurement,
                                                                      late=sensing == "camera-ekf-latency",
-                                                                     quiet=quiet)
+                                                                     quiet=quiet, replayed=parts)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
     elif sensing == "camera-imm":
@@ -607,5 +679,8 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
         name = "_".join(("episode_step", controller.name(), process, measurement, sensing))
     if quiet:
         name += "_quiet"
-    return ca.Function(name.replace("-", "_"), [state, inputs, parameters], [state_next, row],
-                       ["state", "inputs", "parameters"], ["state_next", "row"])
+    if replayed:
+        name += "_replayed"
+    return ca.Function(name.replace("-", "_"), [state, inputs, parameters, *extra], [state_next, row],
+                       ["state", "inputs", "parameters", "late", "late_acquired", "current"][:3 + len(extra)],
+                       ["state_next", "row"])
