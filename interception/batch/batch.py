@@ -52,6 +52,10 @@ from interception.parallel import parallel_map
 #: Steps per compiled chunk of a rollout (2 s at 50 Hz): one compiled Function
 #: serves every episode length, padded to whole chunks.
 CHUNK = 100
+#: Steps written out one after the other within a chunk (the blocks rolled out by
+#: ``mapaccum``): the state is copied once a block, and the C source stays short.
+BLOCK = 10
+assert CHUNK % BLOCK == 0
 #: Episodes per casadi call (and per task of a worker process).
 BATCH = 64
 #: How long to try to reach a Dask scheduler.
@@ -373,23 +377,27 @@ def chunk_function(variant, rows=False):
     step with up to ``LAG`` predicts over the ring's commands (the same
     operations); and the step at which one arrives, with ``acquired`` 1 fixed.
 
-    The steps are written out one after the other (not a ``mapaccum``), each
-    selected Function writing the next state where the following one reads
-    it: no copy of the state between steps, and the parameters passed as
-    they are.
+    The steps are written out one after the other in blocks of ``BLOCK`` (and
+    the blocks rolled out by ``mapaccum``), each selected Function writing the
+    next state where the following one reads it: the state is copied once a
+    block, where a ``mapaccum`` of single steps copies it out of each step and
+    into the accumulated outputs.
     """
     select, index = step_selection(variant, rows)
     layout = episode_step.state_layout(variant[6])
-    S0, UU, P = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", INPUTS.size, CHUNK), \
-        ca.MX.sym("parameters", PARAMETERS.size)
+    name = select.name().replace("_select", "")
+    S0, P = ca.MX.sym("state", layout.size), ca.MX.sym("parameters", PARAMETERS.size)
+    UU = ca.MX.sym("inputs", INPUTS.size, BLOCK)
     state, out_rows = S0, []
-    for k in range(CHUNK):
+    for k in range(BLOCK):
         U = UU[:, k]
         out = select.call([index.call([state, U, P], True)[0], state, U, P])
         state = out[0]
         out_rows.extend(out[1:])
-    outputs = [state, ca.horzcat(*out_rows)] if rows else [state]
-    name = select.name().replace("_select", "")
+    block = ca.Function(f"{name}_block", [S0, UU, P], [state, ca.horzcat(*out_rows)] if rows else [state])
+    UU = ca.MX.sym("inputs", INPUTS.size, CHUNK)
+    out = block.mapaccum(CHUNK // BLOCK).call([S0, UU, ca.repmat(P, 1, CHUNK // BLOCK)])
+    outputs = [out[0][:, -1], out[1]] if rows else [out[0][:, -1]]
     return ca.Function(name, [S0, UU, P], outputs, ["state", "inputs", "parameters"],
                        ["state_next", "rows"][:len(outputs)])
 
