@@ -21,24 +21,24 @@ the same seeds (here 20) for every combination of parameters (here values of
 k1), and the engine keeps each seed's random numbers (the camera's draws)
 from one combination to the next.
 Then where the compiled engine's time goes: the episode's inputs prepared in
-numpy (the camera's random numbers above all), the casadi evaluation, and the
-summary (the metrics from the final state); the inputs as they were prepared
-before (two numpy calls per frame for the draws, every column written per
-episode) beside today's (numpy's generator functions called in C, one call per
-episode: interception.simulation.draws; the schedule's columns written once per buffer),
-in the same run.
+numpy (the camera's random numbers, one C call an episode:
+interception.simulation.draws; the walker's states on the time grid), the
+casadi evaluation, and the summary (the metrics from the final state).
 
-The engine as it was beside today's, in the same run (the line "the engine as
-it was" and the casadi evaluation "as it was", checked equal):
-it evaluated the whole step at every step until the episode's end, and every
-chunk; today a step without a frame, once the camera has locked on, is the
-step reduced to the filter's predict (1066 instructions against 1964 for the
-whole step; about seven steps in ten at 50 Hz with a 15 Hz camera), every
-step within the episode drops the test of its end (1767 with a frame), and
-the steps past the episode's last one and the chunks after its end are not
-evaluated (``batch.chunk_function``). Compiler flags measured on the chunk (chase, in
-one run): -O3, and -O2 with -fno-math-errno, were no faster than -O2 (0.82x),
--O1 slower (0.75x); build.FLAGS stays -O2.
+The engine as it was beside today's, in the same run, alternately (the lines
+"the engine as it was" and the casadi evaluation "as it was", checked equal):
+the chunk was a ``mapaccum`` of one step that selected the whole step (also at
+a frame once the camera had locked on) or the step without a frame or none,
+each step's state copied out of the step and into the accumulated outputs,
+the parameters repeated per step; and the walker's states were computed and
+written for every episode. Today the chunk's steps are written out one after
+the other, each selected Function writing the state where the next reads it,
+with a step for a frame of an acquired camera (without the lock-on's part);
+and a walker's states are computed once per walker object and grid, and not
+written again into a buffer that holds them (``batch.fill_inputs``).
+Compiler flags measured on the chunk (chase, in one run, earlier): -O3, and
+-O2 with -fno-math-errno, were no faster than -O2 (0.82x), -O1 slower
+(0.75x); build.FLAGS stays -O2.
 
 These machines are shared and noisy: each figure is the best of a few repeats.
 """
@@ -111,16 +111,35 @@ def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False):
 
 @functools.cache
 def chunk_before(variant):
-    """The compiled chunk as it was: every step evaluates the whole step until the
-    episode's end (a frame or not), the steps past its last one too."""
+    """The compiled chunk as it was: a ``mapaccum`` of one step, which selects the
+    whole step (at a frame too) or the reduced step (without a frame; with
+    latency, where no detection arrives) or none, each step's state copied
+    out of the step and into the accumulated outputs, the parameters repeated
+    per step."""
     step = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]))
     layout = batch.episode_step.state_layout(variant[6])
     s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", batch.INPUTS), ("p", batch.PARAMETERS)))
     name = step.name().replace("episode_step", "chunk_before")
-    live = ca.Function(f"{name}_live", [s, u, p], [step(s, u, p)[0]], {"cse": True})
-    skip = ca.Function.conditional(f"{name}_skip", [live], ca.Function(f"{name}_idle", [s, u, p], [s]))
+
+    def stepped(state, inputs, label, function=step):
+        return ca.Function(f"{name}_{label}", [s, u, p], [function(state, inputs, p)[0]], {"cse": True})
+
+    s_on, u_on = batch._fixed(s, batch.STATE.slice("done"), 0), batch._fixed(u, batch.INPUTS.slice("live"), 1)
+    live = stepped(s_on, u_on, "live")
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", batch.INPUTS.size), ca.MX.sym("p", batch.PARAMETERS.size)
-    one = ca.Function(f"{name}_one", [S, U, P], skip.call([S[batch.STATE.slice("done")], S, U, P]))
+    acquired = S[layout.slice("acquired")] == 1
+    if variant[6] == "camera-ekf-latency":
+        quiet = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]),
+                                                 quiet=True)
+        other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
+        reduced = ca.logic_and(acquired, batch.episode_step.arriving_detection(S, P[batch.PARAMETERS.slice("lag")]) == 0)
+    else:
+        other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1),
+                        batch._fixed(u_on, batch.INPUTS.slice("frame"), 0), "coast")
+        reduced = ca.logic_and(acquired, U[batch.INPUTS.slice("frame")] == 0)
+    select = ca.Function.conditional(f"{name}_select", [live, other], ca.Function(f"{name}_idle", [s, u, p], [s]))
+    ended = ca.logic_not(ca.logic_and(S[batch.STATE.slice("done")] == 0, U[batch.INPUTS.slice("live")] == 1))
+    one = ca.Function(f"{name}_one", [S, U, P], select.call([ca.if_else(ended, 2, ca.if_else(reduced, 1, 0)), S, U, P]))
     S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", batch.INPUTS.size, batch.CHUNK)
     out = one.mapaccum(batch.CHUNK).call([S0, UU, ca.repmat(P, 1, batch.CHUNK)])
     return build.compiled(ca.Function(name, [S0, UU, P], [out[0][:, -1]]), "compiled")
@@ -128,105 +147,98 @@ def chunk_before(variant):
 
 @functools.lru_cache(maxsize=16)
 def rollout_before(variant, chunks, episodes, rows=False, engine="compiled"):
-    """batch.rollout as it was: every chunk evaluated, on :func:`chunk_before`."""
+    """batch.rollout as it was: the chunks of :func:`chunk_before`, those after the episode's end skipped."""
     assert not rows and engine == "compiled"
     c = chunk_before(variant)
-    S0, U, P = ca.MX.sym("s", batch.STATE.size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
+    size = batch.episode_step.state_layout(variant[6]).size
+    s, u, p = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK), ca.MX.sym("p", batch.PARAMETERS.size)
+    skip = ca.Function.conditional(f"{c.name()}_skip", [c], ca.Function("idle", [s, u, p], [s]))
+    once = ca.Function(f"{c.name()}_once", [s, u, p], skip.call([s[batch.STATE.slice("done")], s, u, p]))
+    S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
         ca.MX.sym("p", batch.PARAMETERS.size)
-    episode = ca.Function(f"episode_before_{chunks}", [S0, U, P], [c.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])[0][:, -1]])
-    mapped = batch._Buffered(episode.map(episodes) if episodes > 1 else episode)
-    mapped.written = [None] * episodes  # (one call evaluates every episode)
-    return mapped
+    out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
+    return batch._Buffered(ca.Function(f"episode_before_{chunks}", [S0, U, P], [out[0][:, -1]]), episodes)
+
+
+def fill_before(task, out, written=None):
+    """The inputs as they were prepared: the walker's states computed and written for every episode."""
+    n = out.shape[0]
+    T, last = task.config.T, batch.steps(task)
+    cam = None if task.perfect else task.scenario.estimation.camera
+    key = (T, n, last, None, ()) if cam is None else (T, n, last, cam.rate, cam.occlusions)
+    static, t, frame_rows, count = batch._static_inputs(*key)
+    if written != key:
+        out[:] = static
+    position, velocity = task.scenario.walker.states(t)
+    out[:, batch._IN["person"]] = position
+    out[:, batch._IN["person_velocity"]] = velocity
+    if cam is not None:
+        drawn = batch._draws(task.scenario.seed, count)
+        out[0, batch._IN["draws"]] = drawn[0]
+        out[frame_rows, batch._IN["draws"]] = drawn[1:]
+    return key
 
 
 @contextlib.contextmanager
 def engine_before():
-    """batch.run on the rollout as it was, in this process."""
-    now = batch.rollout
-    batch.rollout = rollout_before
+    """batch.run on the rollout and the inputs as they were, in this process."""
+    now = batch.rollout, batch.fill_inputs
+    batch.rollout, batch.fill_inputs = rollout_before, fill_before
     try:
         yield
     finally:
-        batch.rollout = now
-
-
-def per_frame_draws(seed, frames):
-    """The camera's draws as they were drawn before: numpy calls per frame."""
-    return batch.camera.episode_draws(seed, frames, native=False)
-
-
-def per_frame_fill(task, out):
-    """The inputs as they were prepared before: every column written per episode, the draws per frame."""
-    I = batch.INPUTS
-    n = out.shape[0]
-    T, last = task.config.T, batch.steps(task)
-    t = np.arange(n) * T
-    position, velocity = task.scenario.walker.states(t)
-    out[:, I.slice("t")] = t[:, None]
-    out[:, I.slice("person")] = position
-    out[:, I.slice("person_velocity")] = velocity
-    out[:, I.slice("live")] = (np.arange(n) <= last)[:, None]
-    draws = out[:, I.slice("draws")]
-    draws[:] = 0.0
-    frames = batch.frame_steps(T, task.scenario.estimation.camera.rate, n).copy()
-    frames[last + 1:] = False
-    out[:, I.slice("frame")] = frames[:, None]
-    drawn = per_frame_draws(task.scenario.seed, int(frames.sum()))
-    draws[0] = drawn[0]
-    draws[frames] = drawn[1:]
-    out[:, I.slice("occluded")] = 0.0
+        batch.rollout, batch.fill_inputs = now
 
 
 def breakdown(scenario, episodes=batch.BATCH, repeat=5):
     """Per episode, ms, compiled, in one process, new seeds: preparing the inputs
-    (before: numpy calls per frame; now: one C call), the camera's draws alone, the
-    casadi evaluation, and the summary (the metrics from the final state)."""
+    (as it was: the walker's states computed for every episode; now: once per
+    walker), of which the camera's draws (one C call) and the walker's states, the
+    casadi evaluation (as it was and now, checked equal), and the summary (the
+    metrics from the final state)."""
     tasks = [batch._task((scenario.replace(seed=seed), None, False)) for seed in range(episodes)]
     key = batch.variant(tasks[0])
     chunks = -(-(batch.steps(tasks[0]) + 1) // batch.CHUNK)
-    f = batch.rollout(key, chunks, episodes, False, "compiled")
+    f, g = batch.rollout(key, chunks, episodes, False, "compiled"), rollout_before(key, chunks, episodes)
     n = chunks * batch.CHUNK
-    states, inputs, params = (a.reshape(episodes, -1) for a in f.args)
     counts = [int(batch.frame_steps(t.config.T, t.scenario.estimation.camera.rate, n)[:batch.steps(t) + 1].sum())
               for t in tasks]
+    grid = np.arange(n) * tasks[0].config.T
 
-    def draws_before():
-        for t, c in zip(tasks, counts):
-            per_frame_draws(t.scenario.seed, c)
-
-    def draws_now():
+    def draws():
         for t, c in zip(tasks, counts):
             batch.camera.episode_draws(t.scenario.seed, c)
 
-    def prepare_before():
-        for j, t in enumerate(tasks):
-            states[j] = batch.initial_state(t)
-            per_frame_fill(t, inputs[j].reshape(n, batch.INPUTS.size))
-            params[j] = batch.parameters(t)
+    def walkers():
+        for t in tasks:
+            t.scenario.walker.states(grid)
 
-    def prepare_now():
-        batch._DRAWN.clear()  # new seeds
-        for j, t in enumerate(tasks):
-            states[j] = batch.initial_state(t)
-            f.written[j] = batch.fill_inputs(t, inputs[j].reshape(n, batch.INPUTS.size), f.written[j])
-            params[j] = batch.parameters(t)
+    def prepare(rollout, fill):
+        states, inputs, params = (a.reshape(episodes, -1) for a in rollout.args)
 
+        def go():
+            batch._DRAWN.clear()  # new seeds
+            for j, t in enumerate(tasks):
+                states[j] = batch.initial_state(t, key[6])
+                rollout.written[j] = fill(t, inputs[j].reshape(n, batch.INPUTS.size), rollout.written[j])
+                params[j] = batch.parameters(t)
+        return go
+
+    prepare_before, prepare_now = prepare(g, fill_before), prepare(f, batch.fill_inputs)
+    prepare_before()
     prepare_now()
+    assert all(np.array_equal(a, b) for a, b in zip(g.args, f.args))
     f()
-    final = f.res[0].reshape(episodes, batch.STATE.size).copy()
-    g = rollout_before(key, chunks, episodes)
-    for a, b in zip(g.args, f.args):
-        a[:] = b
     g()
+    final = f.res[0].reshape(episodes, -1).copy()
     assert np.array_equal(g.res[0].reshape(episodes, -1), final)  # the same numbers (== : a zero of either sign)
 
     def summary():
         for j, t in enumerate(tasks):
             batch.summarize(t, final[j])
 
-    per = {"prepare inputs, before": best(prepare_before, repeat), "prepare inputs, now": best(prepare_now, repeat),
-           "  the camera's draws, before": best(draws_before, repeat),
-           "  the camera's draws, now": best(draws_now, repeat),
+    per = {"prepare inputs, as it was": best(prepare_before, repeat), "prepare inputs, now": best(prepare_now, repeat),
+           "  the camera's draws": best(draws, repeat), "  the walker's states": best(walkers, repeat),
            "casadi evaluation": best(f, repeat), "casadi evaluation, as it was": best(g, repeat),
            "summary (metrics)": best(summary, repeat)}
     return {k: 1e3 * v / episodes for k, v in per.items()}
@@ -257,31 +269,41 @@ def main(argv=None):
         rates["python"] = python_rate(scenario, 4 if quick else 10, 1 if quick else 3)
         rates["batch, casadi VM"] = batch_rate(scenario, 128 if quick else 512, "vm", 1, 1 if quick else 3)
         if compiled:
-            n = 512 if quick else 2048
-            rates["batch, compiled"] = batch_rate(scenario, n, "compiled", 1, 2 if quick else 3)
-            if scenario.estimation.camera.latency == 0:
+            n, repeat = (512, 2) if quick else (2048, 3)
+            # as it was and now, alternately, so that both see the same share of the machine
+            now, before = [], []
+            for _ in range(repeat):
+                now.append(batch_rate(scenario, n, "compiled", 1, 1))
                 with engine_before():
-                    rates["  the engine as it was"] = batch_rate(scenario, n, "compiled", 1, 2 if quick else 3)
-            rates["batch, compiled, 2 processes"] = batch_rate(scenario, 2 * n, "compiled", 2, 2 if quick else 3)
+                    before.append(batch_rate(scenario, n, "compiled", 1, 1))
+            rates["batch, compiled"], rates["  the engine as it was"] = max(now), max(before)
+            now, before = [], []
+            for _ in range(repeat):
+                now.append(batch_rate(scenario, 2 * n, "compiled", 2, 1))
+                with engine_before():
+                    before.append(batch_rate(scenario, 2 * n, "compiled", 2, 1))
+            rates["batch, compiled, 2 processes"], rates["  the engine as it was, 2 processes"] = max(now), max(before)
             if scenario.estimation.camera.latency == 0:
-                rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2,
-                                                                    2 if quick else 3, sweep=True)
+                rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2, repeat, sweep=True)
         for label, rate in rates.items():
             ratio = rate / rates["python"]
-            print(f"  {label:32s} {rate:9.1f} episodes/s   {ratio:7.1f} x python   (load {loads[label]:.1f})")
+            print(f"  {label:36s} {rate:9.1f} episodes/s   {ratio:7.1f} x python   (load {loads[label]:.1f})")
+        if compiled:
+            print(f"  now / as it was: {rates['batch, compiled'] / rates['  the engine as it was']:.2f}x in one process, "
+                  f"{rates['batch, compiled, 2 processes'] / rates['  the engine as it was, 2 processes']:.2f}x "
+                  f"in two")
         if compiled and scenario.estimation.camera.latency == 0:
             print("  compiled, per episode in one process (ms; ratio to the casadi evaluation):")
             parts = breakdown(scenario)
             for label, ms in parts.items():
                 print(f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}")
-            before = parts["prepare inputs, before"] + parts["casadi evaluation"] + parts["summary (metrics)"]
+            before = parts["prepare inputs, as it was"] + parts["casadi evaluation, as it was"] + parts["summary (metrics)"]
             now = parts["prepare inputs, now"] + parts["casadi evaluation"] + parts["summary (metrics)"]
             print(f"    casadi evaluation, as it was / now: "
                   f"{parts['casadi evaluation, as it was'] / parts['casadi evaluation']:.2f}x; "
-                  f"episode in one process, compiled, engine as it was / now: "
-                  f"{rates['batch, compiled'] / rates['  the engine as it was']:.2f}x")
-            print(f"    inputs before / now: {parts['prepare inputs, before'] / parts['prepare inputs, now']:.1f}x; "
-                  f"episode before / now: {before / now:.2f}x; casadi's share now {parts['casadi evaluation'] / now:.0%}")
+                  f"inputs, as it was / now: {parts['prepare inputs, as it was'] / parts['prepare inputs, now']:.2f}x; "
+                  f"these parts of an episode, as it was / now: {before / now:.2f}x; "
+                  f"casadi's share now {parts['casadi evaluation'] / now:.0%}")
     print("\ngoal: >= 2000 episodes/s through the batch engine on 2 cores for new seeds")
 
 
