@@ -26,7 +26,9 @@ interception.simulation.draws; the walker's states on the time grid), the
 casadi evaluation, and the summary (the metrics from the final state).
 
 The engine as it was beside today's, in the same run, alternately (the lines
-"the engine as it was" and the casadi evaluation "as it was", checked equal):
+"the engine as it was" and the casadi evaluation "as it was", checked equal;
+the ratio "now / as it was" is the median of the ratios of pairs measured back
+to back, which a load that changes during the run leaves nearly alone):
 the chunk was a ``mapaccum`` of one step that selected the whole step (also at
 a frame once the camera had locked on) or the step without a frame or none,
 each step's state copied out of the step and into the accumulated outputs,
@@ -132,7 +134,8 @@ def chunk_before(variant):
         quiet = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]),
                                                  quiet=True)
         other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
-        reduced = ca.logic_and(acquired, batch.episode_step.arriving_detection(S, P[batch.PARAMETERS.slice("lag")]) == 0)
+        arrives = batch.episode_step.arriving_detection(S, P[batch.PARAMETERS.slice("lag")])
+        reduced = ca.logic_and(acquired, arrives == 0)
     else:
         other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1),
                         batch._fixed(u_on, batch.INPUTS.slice("frame"), 0), "coast")
@@ -151,7 +154,8 @@ def rollout_before(variant, chunks, episodes, rows=False, engine="compiled"):
     assert not rows and engine == "compiled"
     c = chunk_before(variant)
     size = batch.episode_step.state_layout(variant[6]).size
-    s, u, p = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK), ca.MX.sym("p", batch.PARAMETERS.size)
+    s, u = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK)
+    p = ca.MX.sym("p", batch.PARAMETERS.size)
     skip = ca.Function.conditional(f"{c.name()}_skip", [c], ca.Function("idle", [s, u, p], [s]))
     once = ca.Function(f"{c.name()}_once", [s, u, p], skip.call([s[batch.STATE.slice("done")], s, u, p]))
     S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
@@ -190,7 +194,7 @@ def engine_before():
         batch.rollout, batch.fill_inputs = now
 
 
-def breakdown(scenario, episodes=batch.BATCH, repeat=5):
+def breakdown(scenario, episodes=batch.BATCH, repeat=7):
     """Per episode, ms, compiled, in one process, new seeds: preparing the inputs
     (as it was: the walker's states computed for every episode; now: once per
     walker), of which the camera's draws (one C call) and the walker's states, the
@@ -237,11 +241,16 @@ def breakdown(scenario, episodes=batch.BATCH, repeat=5):
         for j, t in enumerate(tasks):
             batch.summarize(t, final[j])
 
-    per = {"prepare inputs, as it was": best(prepare_before, repeat), "prepare inputs, now": best(prepare_now, repeat),
+    pairs = {"prepare inputs": [(best(prepare_before, 1), best(prepare_now, 1)) for _ in range(repeat)],
+             "casadi evaluation": [(best(g, 1), best(f, 1)) for _ in range(repeat)]}
+    per = {"prepare inputs, as it was": min(b for b, _ in pairs["prepare inputs"]),
+           "prepare inputs, now": min(a for _, a in pairs["prepare inputs"]),
            "  the camera's draws": best(draws, repeat), "  the walker's states": best(walkers, repeat),
-           "casadi evaluation": best(f, repeat), "casadi evaluation, as it was": best(g, repeat),
+           "casadi evaluation": min(a for _, a in pairs["casadi evaluation"]),
+           "casadi evaluation, as it was": min(b for b, _ in pairs["casadi evaluation"]),
            "summary (metrics)": best(summary, repeat)}
-    return {k: 1e3 * v / episodes for k, v in per.items()}
+    ratios = {k: float(np.median([b / a for b, a in v])) for k, v in pairs.items()}
+    return {k: 1e3 * v / episodes for k, v in per.items()}, ratios
 
 
 class Recorded(dict):
@@ -269,40 +278,38 @@ def main(argv=None):
         rates["python"] = python_rate(scenario, 4 if quick else 10, 1 if quick else 3)
         rates["batch, casadi VM"] = batch_rate(scenario, 128 if quick else 512, "vm", 1, 1 if quick else 3)
         if compiled:
-            n, repeat = (512, 2) if quick else (2048, 3)
-            # as it was and now, alternately, so that both see the same share of the machine
-            now, before = [], []
-            for _ in range(repeat):
-                now.append(batch_rate(scenario, n, "compiled", 1, 1))
-                with engine_before():
-                    before.append(batch_rate(scenario, n, "compiled", 1, 1))
-            rates["batch, compiled"], rates["  the engine as it was"] = max(now), max(before)
-            now, before = [], []
-            for _ in range(repeat):
-                now.append(batch_rate(scenario, 2 * n, "compiled", 2, 1))
-                with engine_before():
-                    before.append(batch_rate(scenario, 2 * n, "compiled", 2, 1))
-            rates["batch, compiled, 2 processes"], rates["  the engine as it was, 2 processes"] = max(now), max(before)
+            n, repeat = (512, 3) if quick else (2048, 5)
+            # as it was and now, in pairs measured back to back, so that both see the same share of the
+            # machine; the ratio is the median of the pairs' ratios
+            paired = {}
+            for processes, label in ((1, "batch, compiled"), (2, "batch, compiled, 2 processes")):
+                now, before = [], []
+                for _ in range(repeat):
+                    now.append(batch_rate(scenario, processes * n, "compiled", processes, 1))
+                    with engine_before():
+                        before.append(batch_rate(scenario, processes * n, "compiled", processes, 1))
+                rates[label] = max(now)
+                rates["  the engine as it was" + label[len("batch, compiled"):]] = max(before)
+                paired[processes] = float(np.median(np.divide(now, before)))
             if scenario.estimation.camera.latency == 0:
                 rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2, repeat, sweep=True)
         for label, rate in rates.items():
             ratio = rate / rates["python"]
             print(f"  {label:36s} {rate:9.1f} episodes/s   {ratio:7.1f} x python   (load {loads[label]:.1f})")
         if compiled:
-            print(f"  now / as it was: {rates['batch, compiled'] / rates['  the engine as it was']:.2f}x in one process, "
-                  f"{rates['batch, compiled, 2 processes'] / rates['  the engine as it was, 2 processes']:.2f}x "
-                  f"in two")
+            print(f"  now / as it was (median of {repeat} pairs measured back to back): {paired[1]:.2f}x in one "
+                  f"process, {paired[2]:.2f}x in two")
         if compiled and scenario.estimation.camera.latency == 0:
             print("  compiled, per episode in one process (ms; ratio to the casadi evaluation):")
-            parts = breakdown(scenario)
+            parts, ratios = breakdown(scenario)
             for label, ms in parts.items():
                 print(f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}")
-            before = parts["prepare inputs, as it was"] + parts["casadi evaluation, as it was"] + parts["summary (metrics)"]
+            before = (parts["prepare inputs, as it was"] + parts["casadi evaluation, as it was"]
+                      + parts["summary (metrics)"])
             now = parts["prepare inputs, now"] + parts["casadi evaluation"] + parts["summary (metrics)"]
-            print(f"    casadi evaluation, as it was / now: "
-                  f"{parts['casadi evaluation, as it was'] / parts['casadi evaluation']:.2f}x; "
-                  f"inputs, as it was / now: {parts['prepare inputs, as it was'] / parts['prepare inputs, now']:.2f}x; "
-                  f"these parts of an episode, as it was / now: {before / now:.2f}x; "
+            print(f"    as it was / now (median of the pairs measured back to back): casadi evaluation "
+                  f"{ratios['casadi evaluation']:.2f}x, inputs {ratios['prepare inputs']:.2f}x; "
+                  f"these parts of an episode, best of each: {before / now:.2f}x; "
                   f"casadi's share now {parts['casadi evaluation'] / now:.0%}")
     print("\ngoal: >= 2000 episodes/s through the batch engine on 2 cores for new seeds")
 

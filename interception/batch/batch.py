@@ -432,7 +432,8 @@ def step_selection(variant, rows=False):
         branches = [live, stepped(s_acquired, _fixed(u_on, INPUTS.slice("frame"), 0), "coast"),
                     stepped(s_acquired, _fixed(u_on, INPUTS.slice("frame"), 1), "frame")]
     idle = ca.Function(f"{name}_idle", [s, u, p], [s, ca.DM.zeros(ROW.size)] if rows else [s])
-    select = ca.Function.conditional(f"{name}_select", branches, idle)  # 0: live, 1: coast or quiet, 2: frame or arrival, else idle
+    # 0: live, 1: coast or quiet, 2: frame or arrival, else idle
+    select = ca.Function.conditional(f"{name}_select", branches, idle)
 
     # the index of the Function that evaluates the step at (S, U)
     S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", INPUTS.size), ca.MX.sym("p", PARAMETERS.size)
