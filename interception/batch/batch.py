@@ -296,7 +296,7 @@ def fill_inputs(task, out, written=None):
         out[:] = static
         written = None
     if written is None or written[1] is not walker:
-        out[:, _WALKER] = _walked(walker, T, t)
+        out[:, _IN["person"]], out[:, _IN["person_velocity"]] = _walked(walker, T, t)
     if cam is not None:
         drawn = _draws(task.scenario.seed, count)
         draws = _IN["draws"]
@@ -305,25 +305,20 @@ def fill_inputs(task, out, written=None):
     return key, walker
 
 
-_WALKER = slice(INPUTS.slice("person").start, INPUTS.slice("person_velocity").stop)
-assert _WALKER.stop - _WALKER.start == 4  # person, then person_velocity
 _WALKED = collections.OrderedDict()
 #: Walkers whose states on a time grid are kept (a sweep runs one walker in many episodes).
 WALKERS_KEPT = 64
 
 
 def _walked(walker, T, t):
-    """``walker.states(t)`` as the columns (person, person_velocity), kept per walker
-    object and grid. By identity, not equality: walkers equal as values may
+    """``walker.states(t)``, (positions, velocities), kept per walker object and
+    grid (read only). By identity, not equality: walkers equal as values may
     differ in the sign of a zero (a heading of -0.0), which atan2 reads; the
     entry holds the walker, so that its id is not another's."""
     key = (id(walker), T, t.size)
     have = _WALKED.get(key)
     if have is None or have[0] is not walker:
-        position, velocity = walker.states(t)
-        block = np.concatenate([position, velocity], axis=1)
-        block.setflags(write=False)
-        have = _WALKED[key] = (walker, block)
+        have = _WALKED[key] = (walker, walker.states(t))
         while len(_WALKED) > WALKERS_KEPT:
             _WALKED.popitem(last=False)
     _WALKED.move_to_end(key)
