@@ -34,7 +34,8 @@ a frame once the camera had locked on) or the step without a frame or none,
 each step's state copied out of the step and into the accumulated outputs,
 the parameters repeated per step; and the walker's states were computed and
 written for every episode. Today the chunk's steps are written out one after
-the other, each selected Function writing the state where the next reads it,
+the other in blocks of ten (the blocks rolled out by ``mapaccum``), each
+selected Function writing the state where the next reads it,
 with a step for a frame of an acquired camera (without the lock-on's part);
 and a walker's states are computed once per walker object and grid, and not
 written again into a buffer that holds them (``batch.fill_inputs``).
