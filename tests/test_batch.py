@@ -11,6 +11,7 @@ metric. Compilation happens once per session (and is cached on disk).
 import math
 import time
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -239,6 +240,53 @@ def test_a_step_with_latency_at_which_no_detection_arrives_is_the_full_steps_at_
     assert quiet.n_instructions() < full.n_instructions() / 2
 
 
+@pytest.mark.parametrize("latency", [0.0, 0.1])
+def test_every_step_the_chunk_selects_is_the_full_step(latency):
+    """Along an episode with misses and outliers, at every step the Function the
+    chunk selects (the lock-on; without latency the step without a frame or with
+    one; with latency the step at which no detection arrives or at which one
+    does, whose ring's predicts run only where used) gives the full step's
+    next state and row to 1e-12; and every branch is selected."""
+    s = scenarios.get("sine-high").replace(seed=63)
+    s = s.replace(estimation=s.estimation.replace(camera=s.estimation.camera.replace(p_miss=0.2, p_outlier=0.1,
+                                                                                     latency=latency)))
+    task = batch._task((s, None, False))
+    key = batch.variant(task)
+    full = episode_step.step_function(*key[:-1])
+    select, index = batch.step_selection(key, rows=True)
+    n = batch.steps(task) + 1
+    inputs = np.zeros((n, episode_step.INPUTS.size))
+    batch.fill_inputs(task, inputs)
+    p = batch.parameters(task)
+    state = batch.initial_state(task, key[6])
+    selected = []
+    for k in range(n):
+        nxt, row = (a.full().ravel() for a in full(state, inputs[k], p))
+        i = int(index(state, inputs[k], p))
+        got, got_row = (a.full().ravel() for a in select(i, state, inputs[k], p))
+        assert np.max(np.abs(got - nxt)) <= 1e-12 and np.max(np.abs(got_row - row)) <= 1e-12, (k, i)
+        selected.append(i)
+        state = nxt
+        if state[episode_step.STATE.slice("done")][0]:
+            break
+    assert selected[0] == 0 and set(selected[1:]) == {1, 2}
+
+
+def test_a_step_with_latency_at_which_a_detection_arrives_runs_only_the_predicts_it_uses():
+    """The parts of the step with latency at which a detection arrives (the filter
+    at the frame's step, one predict over a command of the ring, the rest of the
+    step) add up to the step with all LAG - 2 of the ring's predicts, less their
+    folding; with a lag of 5 steps (4 predicts) they take under three fifths of
+    its instructions (each with its common subexpressions evaluated once)."""
+    key = batch.variant(batch._task((_late(scenarios.get("straight"), 0.1), None, False)))
+    late, coast = episode_step.arrival_parts(*key[4:6])
+    rest, whole = (episode_step.step_function(*key[:-1], replayed=replayed) for replayed in (True, False))
+    rest, whole = (ca.Function(f.name(), f.sx_in(), f.call(f.sx_in()), {"cse": True}) for f in (rest, whole))
+    parts = late.n_instructions() + rest.n_instructions()
+    assert parts + (episode_step.LAG - 2) * coast.n_instructions() >= 0.9 * whole.n_instructions()
+    assert parts + 4 * coast.n_instructions() < 0.6 * whole.n_instructions()
+
+
 def test_episode_draws_are_the_numbers_the_camera_draws(monkeypatch):
     """Record every draw the camera takes in a closed-loop episode: they are the
     rows of ``episode_draws`` for the same seed, in order."""
@@ -410,6 +458,40 @@ def test_inputs_written_over_an_earlier_batch_are_the_episodes_own(engine):
     for (scenario, _, perfect), got in zip(then, batch.run_batch(then, engine)):
         want, failure = reference(scenario, perfect=perfect)
         assert_same_metrics(got, want.metrics, failure, None if perfect else want.sensing["tracked_fraction"])
+
+
+def test_a_walkers_states_are_computed_once_for_its_episodes_and_kept_by_identity(engine, monkeypatch):
+    """The walker's state on the grid is computed once for a batch of its episodes
+    (other seeds); a walker equal to it as a value, but with a heading of -0.0
+    (a velocity of -0.0 across, which atan2 reads), written over it in the same
+    buffers, gets its own states, to the sign of each zero."""
+    from interception.people.walkers import StraightWalker
+
+    calls = []
+    states = StraightWalker.states
+    monkeypatch.setattr(StraightWalker, "states", lambda self, t: calls.append(self) or states(self, t))
+    plus = StraightWalker(start=(8.0, 0.5), heading=0.0, speed=1.2)
+    minus = StraightWalker(start=(8.0, 0.5), heading=-0.0, speed=1.2)
+    assert plus == minus and np.signbit(minus.states([1.0])[1][0, 1]) != np.signbit(plus.states([1.0])[1][0, 1])
+    calls.clear()
+    base = scenarios.get("straight").replace(duration=6.0)
+    tasks = [batch._task((base.replace(walker=plus, seed=s), None, False)) for s in range(70, 76)]
+    key = batch.variant(tasks[0])
+    chunks = math.ceil((batch.steps(tasks[0]) + 1) / batch.CHUNK)
+    f = batch.rollout(key, chunks, len(tasks), False, engine)
+    n = chunks * batch.CHUNK
+    inputs = f.args[1].reshape(len(tasks), n, batch.INPUTS.size)
+    batch._WALKED.clear()
+    for j, task in enumerate(tasks):
+        f.written[j] = batch.fill_inputs(task, inputs[j], f.written[j])
+    assert calls == [plus]
+    later = batch._task((base.replace(walker=minus, seed=80), None, False))
+    f.written[0] = batch.fill_inputs(later, inputs[0], f.written[0])
+    position, velocity = states(minus, np.arange(n) * later.config.T)
+    for name, want in (("person", position), ("person_velocity", velocity)):
+        got = inputs[0][:, batch.INPUTS.slice(name)]
+        assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert calls == [plus, minus]
 
 
 @settings(max_examples=examples(40), deadline=None)
