@@ -30,6 +30,8 @@ ROWS = {
     "imm-continuous": ("imm", "continuous", 0.0),
     "imm-fade": ("imm", "time-to-go", 0.5),
     "imm-fade-continuous": ("imm", "continuous", 0.5),
+    # the IMM of three models: the straight walker, the turning walker and the steady turn
+    "imm3-fade-continuous": ("imm3", "continuous", 0.5),
 }
 MIN_DURATION = 12.0
 

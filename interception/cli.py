@@ -25,7 +25,7 @@ import sys
 
 #: The sensing's models of the person's motion (``EstimationConfig.model``, whose default,
 #: chosen by measurement, the commands use: see the book's chapter on people who turn).
-PREDICTION_MODELS = ("cv", "ct", "imm")
+PREDICTION_MODELS = ("cv", "ct", "imm", "imm3")
 
 
 #: What ``--turn-fade`` is (``ControllerConfig.turn_fade``).
@@ -133,7 +133,8 @@ def build_parser():
 
     turn_fade_help = TURN_FADE_HELP.format(high=MAX_TURN_FADE)
     model_help = ("the sensing's model of the person's motion, whose turn rate the goal is predicted with: "
-                  f"cv (straight, eq. 7), ct (coordinated turn), imm (both) (default: {EstimationConfig().model})")
+                  f"cv (straight, eq. 7), ct (coordinated turn), imm (both), imm3 (both and a steady turn) "
+                  f"(default: {EstimationConfig().model})")
     parser = _Parser(prog="interception", description="Prediction-based interception with a specified approach angle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 

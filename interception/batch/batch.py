@@ -58,6 +58,9 @@ BLOCK = 10
 assert CHUNK % BLOCK == 0
 #: Episodes per casadi call (and per task of a worker process).
 BATCH = 64
+#: The step's sensing of each model of the person's motion (``EstimationConfig.model``);
+#: the models "imm" and "ct" share one Function (imm_step: the parameter turn_only).
+SENSING_OF_MODEL = {"cv": "camera-ekf", "ct": "camera-imm", "imm": "camera-imm", "imm3": "camera-imm3"}
 #: How long to try to reach a Dask scheduler.
 DASK_TIMEOUT = "10s"
 
@@ -112,10 +115,9 @@ def variant(task):
     c, e = task.config, task.scenario.estimation
     f = e.filter_config()
     name = task.interceptor if interceptor_function(task.interceptor) is not None else None
-    # the models "imm" and "ct" share one Function (imm_step: the parameter turn_only)
-    sensing = "perfect" if task.perfect else ("camera-ekf" if e.model == "cv" else "camera-imm")
+    sensing = "perfect" if task.perfect else SENSING_OF_MODEL[e.model]
     if not task.perfect and e.camera.latency != 0 and latency_steps(c.T, e.camera.latency, steps(task)) > 0:
-        if sensing == "camera-imm":
+        if sensing in ("camera-imm", "camera-imm3"):
             raise ValueError(f"camera latency must be 0 for the batch engine with the sensing model {e.model!r} "
                              f"(it replays late detections through the constant-velocity EKF only), got "
                              f"{e.camera.latency!r} s; run the episode with simulation.simulate")
@@ -222,7 +224,8 @@ def _imm_parameters(e):
     ``imm.IMMConfig``, and turn_only for the model "ct"."""
     c = imm.IMMConfig(filter=e.filter_config())
     return dict(q_cv=c.q_cv, q_ct=c.q_ct, q_turn=c.q_turn, sojourn_cv=c.sojourn_cv, sojourn_ct=c.sojourn_ct,
-                mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"))
+                mu_ct=c.mu_ct, sigma_turn0=c.sigma_turn0, turn_only=float(e.model == "ct"),
+                q_st=c.q_st, q_turn_st=c.q_turn_st, sojourn_st=c.sojourn_st, mu_st=c.mu_st)
 
 
 def initial_state(task, sensing="camera-ekf"):
@@ -243,10 +246,11 @@ def _initial_state(sensing):
         s[layout.slice(P)] = np.eye(4).ravel()
     s[STATE.slice("scan")] = 1.0
     s[STATE.slice("min_moving")] = np.inf
-    if layout is episode_step.IMM_STATE:
-        s[layout.slice("imm_x")] = np.tile((0.0, 0.0, 1.0, 0.0, 0.0), 2)
-        s[layout.slice("imm_P")] = np.tile(np.eye(5).ravel(), 2)
-        s[layout.slice("imm_mu")] = (0.5, 0.5)
+    if layout in (episode_step.IMM_STATE, episode_step.IMM3_STATE):
+        n = layout.slice("imm_mu").stop - layout.slice("imm_mu").start
+        s[layout.slice("imm_x")] = np.tile((0.0, 0.0, 1.0, 0.0, 0.0), n)
+        s[layout.slice("imm_P")] = np.tile(np.eye(5).ravel(), n)
+        s[layout.slice("imm_mu")] = 1 / n
     s.setflags(write=False)
     return s
 

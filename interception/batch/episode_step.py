@@ -107,12 +107,14 @@ LATE_STATE = Layout(*STATE.fields, ("late_x", 4), ("late_P", 16), ("late_since",
 #: The state of the step with the tracked IMM (sensing ``"camera-imm"``, ``imm_step.FIELDS``): ``STATE``,
 #: then each model's x and P and the mode probabilities. Kept apart as ``LATE_STATE`` is.
 IMM_STATE = Layout(*STATE.fields, ("imm_x", 10), ("imm_P", 50), ("imm_mu", 2))
+#: The same with the IMM of three models (sensing ``"camera-imm3"``, ``imm_step.FIELDS3``).
+IMM3_STATE = Layout(*STATE.fields, ("imm_x", 15), ("imm_P", 75), ("imm_mu", 3))
 
 
 def state_layout(sensing):
     """The state's layout of the step with ``sensing``: ``LATE_STATE`` with camera latency,
-    ``IMM_STATE`` with the tracked IMM, else ``STATE``."""
-    return {"camera-ekf-latency": LATE_STATE, "camera-imm": IMM_STATE}.get(sensing, STATE)
+    ``IMM_STATE`` with the tracked IMM (``IMM3_STATE`` with three models), else ``STATE``."""
+    return {"camera-ekf-latency": LATE_STATE, "camera-imm": IMM_STATE, "camera-imm3": IMM3_STATE}.get(sensing, STATE)
 
 
 #: What changes from step to step: time, the walker's state, whether a frame is
@@ -126,17 +128,20 @@ FILTER = ("q", "gate", "sigma_velocity0", "reinit_after", "max_rejections", "fil
           "filter_depth_fraction", "filter_sigma_bearing", "confirm_hits", "confirm_window", "clutter")
 #: The tracked IMM's parameters (imm_step.PARAMETERS).
 IMM = ("q_cv", "q_ct", "q_turn", "sojourn_cv", "sojourn_ct", "mu_ct", "sigma_turn0", "turn_only")
+#: The steady turn's parameters (imm_step.STEADY_PARAMETERS), of the IMM of three models.
+IMM3 = ("q_st", "q_turn_st", "sojourn_st", "mu_st")
 #: What is constant over an episode: the policy's parameters, the camera's, the filter's, the episode's.
 PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAMERA), *((n, 1) for n in FILTER),
                     ("final_turn_timeout", 1), ("facing_tolerance", 1), ("start_xy", 2),
                     ("lag", 1),  # camera latency in control steps (1 to LAG; "camera-ekf-latency" only)
-                    *((n, 1) for n in IMM))
+                    *((n, 1) for n in IMM), *((n, 1) for n in IMM3))
 #: One row of the episode, as :class:`~interception.simulation.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
              ("tracked", 1), ("active", 1), ("track", 3))
-#: "camera-imm": the camera with the tracked IMM (:mod:`~interception.batch.imm_step`) of the sensing models "imm" and "ct".
-SENSING = ("camera-ekf", "perfect", "camera-ekf-latency", "camera-imm")
+#: "camera-imm": the camera with the tracked IMM (:mod:`~interception.batch.imm_step`) of the sensing models "imm" and "ct";
+#: "camera-imm3": with the IMM of three models (the sensing model "imm3").
+SENSING = ("camera-ekf", "perfect", "camera-ekf-latency", "camera-imm", "camera-imm3")
 
 
 def _clip(x, low, high):
@@ -617,7 +622,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
                                                                      quiet=quiet, replayed=parts)
         new.update(sensed)
         new["invalid"] = ca.logic_or(s["invalid"], invalid)
-    elif sensing == "camera-imm":
+    elif sensing in ("camera-imm", "camera-imm3"):
         from interception.batch import imm_step
 
         estimate, sensed, tracked, track, aim, invalid, omega_t = imm_step.camera_imm(
@@ -631,7 +636,7 @@ def step_function(labels="consistent", prediction="target", goal="stand-off", ho
 
     # 3. The policy; after the arrival its stop is latched.
     out = _control(estimate, s["last"], arrived, track, p, labels, prediction, goal, horizon, controller, aim,
-                   omega_t if sensing == "camera-imm" else 0)
+                   omega_t if sensing in ("camera-imm", "camera-imm3") else 0)
     v, omega, mode, saturation = out["v"], out["omega"], out["mode"], out["lambda"]
     new["last"] = ca.vertcat(out["v"], out["omega"])
 

@@ -31,8 +31,14 @@ The turning walker's EKF alone (``"ct"``, ``TurningIMM`` with the models
 turning model's state is taken unmixed, the gate is its own and its
 probability stays 1, so one compiled Function serves both.
 
+The IMM of three models (``"imm3"``: cv, ct and the steady turn st, the
+coordinated turn with its own noises ``q_st``, ``q_turn_st``) is the same
+algebra over three blocks: the number of models is that of the state's
+``imm_mu`` (``IMM3_STATE``, ``FILTER_STATE3``), and the transition matrix
+shares each model's leaving probability equally among the others.
+
 The model states are the last fields of the episode's state (``IMM_STATE``:
-``imm_x``, ``imm_P``, ``imm_mu``; models in the order cv, ct); the episode's
+``imm_x``, ``imm_P``, ``imm_mu``; models in the order cv, ct[, st]); the episode's
 ``x`` and ``P`` hold the combined estimate's first four states. The IMM's
 parameters (``imm.IMMConfig``) are the last of
 ``PARAMETERS`` (``IMM_PARAMETERS``).
@@ -47,12 +53,21 @@ from interception import generated as G
 from interception.batch import episode_step as es
 from interception.estimation import ekf_step, turning
 
-#: The models, in the order of their blocks in the state.
+#: The models, in the order of their blocks in the state; with three, the steady turn last.
 MODELS = ("cv", "ct")
-#: The IMM's fields of the episode's state: each model's x (5), P (5 x 5, column-major), mu.
-FIELDS = (("imm_x", 5 * len(MODELS)), ("imm_P", 25 * len(MODELS)), ("imm_mu", len(MODELS)))
+MODELS3 = ("cv", "ct", "st")
+
+
+def fields(models=MODELS):
+    """The IMM's fields of the episode's state: each model's x (5), P (5 x 5, column-major), mu."""
+    return (("imm_x", 5 * len(models)), ("imm_P", 25 * len(models)), ("imm_mu", len(models)))
+
+
+FIELDS, FIELDS3 = fields(MODELS), fields(MODELS3)
 #: The IMM's parameters (``IMMConfig``'s), and ``turn_only``: 1 for the turning walker's EKF alone.
 PARAMETERS = ("q_cv", "q_ct", "q_turn", "sojourn_cv", "sojourn_ct", "mu_ct", "sigma_turn0", "turn_only")
+#: The steady turn's parameters (``IMMConfig``'s), used by the IMM of three models only.
+STEADY_PARAMETERS = ("q_st", "q_turn_st", "sojourn_st", "mu_st")
 #: filterpy's floor of a likelihood that underflows (``sys.float_info.min``).
 LIKELIHOOD_FLOOR = sys.float_info.min
 _LOG_2PI = 1.8378770664093453  # log(2 pi), as scipy's multivariate_normal takes it
@@ -116,24 +131,37 @@ def _weighted(xs, Ps, w):
     return x, P
 
 
-def transition(T, p):
-    """The model transition matrix of a step of T seconds (rows: from cv, ct), ``IMMConfig.transition``."""
-    stay_cv, stay_ct = ca.exp(-T / p["sojourn_cv"]), ca.exp(-T / p["sojourn_ct"])
-    return [[stay_cv, 1 - stay_cv], [1 - stay_ct, stay_ct]]
+def transition(T, p, models=MODELS):
+    """The model transition matrix of a step of T seconds (row i: from ``models[i]``),
+    ``IMMConfig.transition``: p_stay on the diagonal, the rest shared equally by the others."""
+    n = len(models)
+    stay = [ca.exp(-T / p[f"sojourn_{m}"]) for m in models]
+    return [[stay[i] if i == j else (1 - stay[i]) / (n - 1) for j in range(n)] for i in range(n)]
+
+
+def _models(n):
+    """The models of an IMM of n blocks."""
+    return {2: MODELS, 3: MODELS3}[n]
 
 
 def _mixing(mu, M):
     """(cbar, omega): cbar = mu M, omega_ij = M_ij mu_i / cbar_j (filterpy's ``_compute_mixing_probabilities``)."""
     n = len(mu)
-    cbar = [mu[0] * M[0][j] + mu[1] * M[1][j] for j in range(n)]
+    cbar = []
+    for j in range(n):
+        c = mu[0] * M[0][j]
+        for i in range(1, n):
+            c = c + mu[i] * M[i][j]
+        cbar.append(c)
     omega = [[(M[i][j] * mu[i]) / cbar[j] for j in range(n)] for i in range(n)]
     return cbar, omega
 
 
 def _blocks(f):
     """Each model's (x 5 x 1, P 5 x 5) and mu (a list) from the state's IMM fields."""
-    xs = [f["imm_x"][5 * j:5 * j + 5] for j in range(len(MODELS))]
-    Ps = [ca.reshape(f["imm_P"][25 * j:25 * j + 25], 5, 5) for j in range(len(MODELS))]
+    n = f["imm_mu"].numel()
+    xs = [f["imm_x"][5 * j:5 * j + 5] for j in range(n)]
+    Ps = [ca.reshape(f["imm_P"][25 * j:25 * j + 25], 5, 5) for j in range(n)]
     return xs, Ps, list(ca.vertsplit(f["imm_mu"]))
 
 
@@ -152,17 +180,22 @@ def _predict(f, applied, p):
     """``TurningIMM.predict`` over the last step with the applied command: this
     step's transition matrix, the mixing, each model's predict, mu = cbar."""
     xs, Ps, mu = _blocks(f)
-    cbar, omega = _mixing(mu, transition(p["T"], p))
-    q = {"cv": p["q_cv"], "ct": p["q_ct"]}
+    models = _models(len(mu))
+    cbar, omega = _mixing(mu, transition(p["T"], p, models))
+    # the steady turn is the coordinated turn with its own noises
+    q = {"cv": ("cv", p["q_cv"], p["q_turn"]), "ct": ("ct", p["q_ct"], p["q_turn"])}
+    if "st" in models:
+        q["st"] = ("ct", p["q_st"], p["q_turn_st"])
     out_x, out_P = [], []
-    for j, model in enumerate(MODELS):
-        x0, P0 = _weighted(xs, Ps, [omega[i][j] for i in range(len(MODELS))])
+    for j, model in enumerate(models):
+        x0, P0 = _weighted(xs, Ps, [omega[i][j] for i in range(len(models))])
         # the turning walker alone: its own state, unmixed
         x0, P0 = es._where(p["turn_only"], xs[1], x0), es._where(p["turn_only"], Ps[1], P0)
-        x1, P1 = covariance_predict_function(model)(x0, P0, applied[0], applied[1], p["T"], q[model], p["q_turn"])
+        propagation, q_model, q_turn = q[model]
+        x1, P1 = covariance_predict_function(propagation)(x0, P0, applied[0], applied[1], p["T"], q_model, q_turn)
         out_x.append(x1)
         out_P.append(P1)
-    mu = [es._where(p["turn_only"], float(m == "ct"), c) for m, c in zip(MODELS, cbar)]
+    mu = [es._where(p["turn_only"], float(m == "ct"), c) for m, c in zip(models, cbar)]
     return out_x, out_P, mu
 
 
@@ -175,32 +208,41 @@ def _update(xs, Ps, mu, z, noise, p, bound, measurement):
     # the gate's NIS: H P H' + R at each model's prior (TurningIMM.gate_innovation), the same S
     nis = [post[2] for post in posts]
     log_det = [post[3] for post in posts]
-    nis_cv = es._where(p["turn_only"], ca.inf, nis[0])  # the turning walker alone has no straight model
-    ct_better = nis[1] < nis_cv
-    best = es._where(ct_better, nis[1], nis_cv)
-    best_log_det = es._where(ct_better, log_det[1], log_det[0])
+    best = es._where(p["turn_only"], ca.inf, nis[0])  # the turning walker alone has no straight model
+    best_log_det = log_det[0]
+    for j in range(1, len(posts)):  # the first on a tie
+        better = nis[j] < best
+        best, best_log_det = es._where(better, nis[j], best), es._where(better, log_det[j], best_log_det)
     accepted = ca.logic_and(best <= p["gate"], best + best_log_det <= bound)
     likelihood = []
     for post in posts:
         L = ca.exp(post[4])
         likelihood.append(es._where(L == 0, LIKELIHOOD_FLOOR, L))
     weights = [c * L for c, L in zip(mu, likelihood)]
-    total = weights[0] + weights[1]
-    mu_post = [es._where(p["turn_only"], float(m == "ct"), w / total) for m, w in zip(MODELS, weights)]
+    total = weights[0]
+    for w in weights[1:]:
+        total = total + w
+    mu_post = [es._where(p["turn_only"], float(m == "ct"), w / total) for m, w in zip(_models(len(mu)), weights)]
     return accepted, [post[0] for post in posts], [post[1] for post in posts], mu_post
 
 
-def _initial(depth, bearing, p):
-    """``TurningIMM._initialise``: each model at the detection's position with its
+def _initial(depth, bearing, p, n=2):
+    """``TurningIMM._initialise``: each of the n models at the detection's position with its
     covariance, velocity 0 +- sigma_velocity0, turn rate 0 +- sigma_turn0; mu
-    (1 - mu_ct, mu_ct), normalised as filterpy's ``IMMEstimator`` does."""
+    (1 - mu_ct, mu_ct) (``IMMConfig.initial_mu``; with three models (1 - mu_ct - mu_st,
+    mu_ct, mu_st)), normalised as filterpy's ``IMMEstimator`` does."""
     x4, P4, (c1, c2, C) = es._initial_state(depth, bearing, p)
     x = ca.vertcat(x4, 0)
     P = ca.densify(ca.diagcat(P4, p["sigma_turn0"] ** 2))
-    a, b = 1 - p["mu_ct"], p["mu_ct"]
-    total = a + b
-    mu = [es._where(p["turn_only"], 0.0, a / total), es._where(p["turn_only"], 1.0, b / total)]
-    return [x, x], [P, P], mu, (c1, c2, C)
+    if n == 2:
+        a, b = 1 - p["mu_ct"], p["mu_ct"]
+        total = a + b
+        mu = [es._where(p["turn_only"], 0.0, a / total), es._where(p["turn_only"], 1.0, b / total)]
+    else:
+        w = [1 - p["mu_ct"] - p["mu_st"], p["mu_ct"], p["mu_st"]]
+        total = w[0] + w[1] + w[2]
+        mu = [wj / total for wj in w]
+    return [x] * n, [P] * n, mu, (c1, c2, C)
 
 
 # ---------------------------------------------------------------- TrackedIMM over one step
@@ -234,7 +276,7 @@ def filter_step(f, z_depth, z_bearing, detected, applied, p, measurement, predic
     xs = [es._where(acquired, a, b) for a, b in zip(xs, old_x)]
     Ps = [es._where(acquired, a, b) for a, b in zip(Ps, old_P)]
     mu = [es._where(acquired, a, b) for a, b in zip(mu, old_mu)]
-    init_x, init_P, init_mu, (c1, c2, C) = _initial(z_depth, z_bearing, p)
+    init_x, init_P, init_mu, (c1, c2, C) = _initial(z_depth, z_bearing, p, len(mu))
     initialise = ca.logic_and(detected, ca.logic_or(ca.logic_not(acquired), lost))
     use = ca.logic_and(ca.logic_and(detected, acquired), ca.logic_not(lost))
     if measurement == "range-bearing":
@@ -267,8 +309,11 @@ def filter_step(f, z_depth, z_bearing, detected, applied, p, measurement, predic
     held = es._where(acquired, G.measure_range_bearing(0, 0, confirmed_xy[0], confirmed_xy[1])[1], es.NO_TRACK)
     recent = ca.logic_and(tracked, since <= p["confirm_window"])
     aim = es._where(recent, G.measure_range_bearing(*ca.vertsplit(x[:4]))[1], held)
-    # the turn rate the policy predicts with: the turning model's, weighted by its probability
-    omega_t = es._where(tracked, mu[1] * xs[1][4], 0)
+    # the turn rate the policy predicts with: the turning models', weighted by their probabilities
+    turn = mu[1] * xs[1][4]
+    for j in range(2, len(mu)):
+        turn = turn + mu[j] * xs[j][4]
+    omega_t = es._where(tracked, turn, 0)
     state = {"x": x[:4], "P": ca.reshape(P[:4, :4], 16, 1), "since": since, "rejections": rejections,
              "acquired": acquired, "hits": hits, "confirmed_xy": confirmed_xy, **_fields(xs, Ps, mu)}
     return state, ca.vertcat(x[2], x[3], x[0], x[1]), tracked, track, aim, omega_t
@@ -312,8 +357,16 @@ FILTER_STATE = es.Layout(*es.FILTER_STATE.fields, *FIELDS)
 #: (the IMM's models have their own), then ``IMMConfig``'s; ``turn_only`` is fixed by the model.
 FILTER_PARAMETERS = es.Layout(*(f for f in es.FILTER_PARAMETERS.fields if f[0] != "q"),
                               *((n, 1) for n in PARAMETERS if n != "turn_only"))
+#: The same of the IMM of three models: its three blocks, and the steady turn's parameters.
+FILTER_STATE3 = es.Layout(*es.FILTER_STATE.fields, *FIELDS3)
+FILTER_PARAMETERS3 = es.Layout(*FILTER_PARAMETERS.fields, *((n, 1) for n in STEADY_PARAMETERS))
 #: The models of the person's motion this filter serves (``EstimationConfig.model``), and turn_only.
-TURN_ONLY = {"imm": 0.0, "ct": 1.0}
+TURN_ONLY = {"imm": 0.0, "ct": 1.0, "imm3": 0.0}
+
+
+def layouts(model="imm"):
+    """(state, parameters) layouts of the filter of ``model`` ("imm", "ct" or "imm3")."""
+    return (FILTER_STATE3, FILTER_PARAMETERS3) if model == "imm3" else (FILTER_STATE, FILTER_PARAMETERS)
 
 
 @functools.cache
@@ -322,19 +375,22 @@ def filter_function(measurement="range-bearing", model="imm"):
     is the constant-velocity EKF's: ``(filter_state, z, detected, applied, parameters)
     -> (filter_state_next, estimate, tracked, track, reacquire_bearing, omega_t)``
     with z = (depth, bearing), applied = (v, omega) over the last step and
-    ``omega_t`` the turn rate the policy predicts with. ``model``: "imm", or "ct"
-    (the turning walker's EKF alone). Layouts: ``FILTER_STATE``, ``FILTER_PARAMETERS``."""
+    ``omega_t`` the turn rate the policy predicts with. ``model``: "imm", "ct"
+    (the turning walker's EKF alone) or "imm3" (with the steady turn). Layouts:
+    ``FILTER_STATE``, ``FILTER_PARAMETERS`` (``FILTER_STATE3``, ``FILTER_PARAMETERS3``
+    for "imm3": :func:`layouts`)."""
     if model not in TURN_ONLY:
         raise ValueError(f"model must be one of {', '.join(TURN_ONLY)}, got {model!r}")
-    fs, z, detected, applied = (ca.SX.sym("filter_state", FILTER_STATE.size), ca.SX.sym("z", 2),
+    state_layout, parameter_layout = layouts(model)
+    fs, z, detected, applied = (ca.SX.sym("filter_state", state_layout.size), ca.SX.sym("z", 2),
                                 ca.SX.sym("detected"), ca.SX.sym("applied", 2))
-    parameters = ca.SX.sym("parameters", FILTER_PARAMETERS.size)
-    f, p = FILTER_STATE.split(fs), FILTER_PARAMETERS.split(parameters)
+    parameters = ca.SX.sym("parameters", parameter_layout.size)
+    f, p = state_layout.split(fs), parameter_layout.split(parameters)
     p["turn_only"] = TURN_ONLY[model]
     prediction = predicted(f, applied, p)[3]
     state, estimate, tracked, track, aim, omega_t = filter_step(f, z[0], z[1], detected, applied, p, measurement,
                                                                 prediction)
     return ca.Function(f"filter_{model}_{measurement}".replace("-", "_"), [fs, z, detected, applied, parameters],
-                       [FILTER_STATE.join(state), estimate, tracked, track, aim, omega_t],
+                       [state_layout.join(state), estimate, tracked, track, aim, omega_t],
                        ["filter_state", "z", "detected", "applied", "parameters"],
                        ["filter_state_next", "estimate", "tracked", "track", "reacquire_bearing", "omega_t"])

@@ -22,10 +22,10 @@ from scipy.stats import chi2
 
 from interception import generated as G
 from interception.estimation.ekf import FilterConfig, TargetEKF
-from interception.estimation.imm import IMMConfig, TurningIMM
+from interception.estimation.imm import MODEL_SETS, IMMConfig, TurningIMM
 from interception.people.walkers import CircleWalker, SineWalker, UTurnWalker
 
-FILTERS = ("cv-ekf", "ct", "imm")
+FILTERS = ("cv-ekf", "ct", "imm", "imm3")
 RATE = 15.0
 
 
@@ -42,8 +42,7 @@ def make_filter(name, imm_config=None, filter_config=None):
         return TargetEKF(fc)
     if name not in FILTERS:
         raise ValueError(f"filter must be one of {', '.join(FILTERS)}, got {name!r}")
-    models = ("ct",) if name == "ct" else ("cv", "ct")
-    return TurningIMM((imm_config or IMMConfig()).replace(filter=fc, models=models))
+    return TurningIMM((imm_config or IMMConfig()).replace(filter=fc, models=MODEL_SETS[name]))
 
 
 def start(walker, ahead=6.0, side=3.0):

@@ -1,15 +1,21 @@
 """An interacting-multiple-model (IMM) estimator of a person who may turn.
 
-Two models of the person on one state, x = [v_tx^R, v_ty^R, xi1, xi2, omega_t]
-(the state of eq. (7) with the person's turn rate):
+Two or three models of the person on one state, x = [v_tx^R, v_ty^R, xi1, xi2,
+omega_t] (the state of eq. (7) with the person's turn rate):
 
 * ``"cv"``: the derived eq. (7), constant world velocity (a person who walks
   straight), the turn rate carried unchanged and unused (so that mixing keeps
   what is known of it);
 * ``"ct"``: the coordinated turn of ``derivations/turning.py``, its world
-  velocity turning at omega_t, with a random walk of the turn rate ``q_turn``.
+  velocity turning at omega_t, with a random walk of the turn rate ``q_turn``;
+* ``"st"`` (with ``models=("cv", "ct", "st")``): a steady turn, the same
+  coordinated turn with a small random walk of the turn rate (``q_turn_st``)
+  and a small white acceleration (``q_st``): a person who keeps turning at one
+  rate, whom the straight model's white acceleration can no longer follow as
+  well as this model does, so that its probability says that the person turns.
 
-Both have the same white world acceleration (``q_cv``, ``q_ct``).
+The straight and the turning model have the same white world acceleration
+(``q_cv``, ``q_ct``).
 
 Both are ``filterpy.kalman.ExtendedKalmanFilter``\\ s whose propagation and
 measurement are the generated functions (as in ``TargetEKF``), mixed by
@@ -19,8 +25,9 @@ both models share the 5-dimensional state; it calls ``predict(u)`` and
 measurement model. Three things are added around it:
 
 * the model transition matrix follows the step: the mean time a person keeps
-  walking straight (``sojourn_cv``) or turning (``sojourn_ct``) gives
-  p_stay = exp(-T / sojourn) for a step of T seconds;
+  walking straight (``sojourn_cv``), turning (``sojourn_ct``) or turning
+  steadily (``sojourn_st``) gives p_stay = exp(-T / sojourn) for a step of T
+  seconds, the rest shared equally by the other models;
 * a step without an accepted detection keeps the predicted mode
   probabilities (filterpy would reuse the last posterior ones);
 * the gate, track loss and initialisation are ``TargetEKF``'s (the
@@ -48,6 +55,8 @@ from interception import validation as check
 from interception.estimation.ekf import NO_TRACK, FilterConfig, TrackMemory, Update, covariance, detected_position, matrix
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2", "omega_t")
+#: The models each IMM sensing model (``EstimationConfig.model``) mixes.
+MODEL_SETS = {"ct": ("ct",), "imm": ("cv", "ct"), "imm3": ("cv", "ct", "st")}
 
 
 @dataclass(frozen=True)
@@ -61,7 +70,9 @@ class IMMConfig:
 
     #: The gate, track loss, initialisation and camera noise (its ``q`` is not used).
     filter: FilterConfig = field(default_factory=FilterConfig)
-    models: tuple = ("cv", "ct")  #: the models mixed, or ("ct",) for the turning walker's EKF alone
+    #: the models mixed (``MODEL_SETS``): ("cv", "ct"), ("cv", "ct", "st") with the steady turn,
+    #: or ("ct",) for the turning walker's EKF alone
+    models: tuple = ("cv", "ct")
     #: White world acceleration of the straight model, m^2/s^3 (per axis). The same as
     #: the turning model's, so that the two differ by the turn alone and the model
     #: probabilities say whether the person turns, not how erratic they are.
@@ -74,23 +85,42 @@ class IMMConfig:
     #: Initial turn-rate standard deviation, rad/s: that of the recorded people (0.15-0.17
     #: rad/s over 1.2 s on both scenes; 90 % turn slower than 0.24 rad/s).
     sigma_turn0: float = 0.15
+    #: The steady turn (models ("cv", "ct", "st")): its white world acceleration, m^2/s^3
+    #: (per axis), a tenth of the others', so that it explains a steady turn better than
+    #: the straight model's white acceleration does.
+    q_st: float = 0.005
+    q_turn_st: float = 2e-4  #: its random walk of the turn rate, rad^2/s^3: 0.014 rad/s drift in 1 s
+    sojourn_st: float = 5.0  #: mean time a person keeps turning steadily, s
+    mu_st: float = 0.1  #: probability of the steady turn at the first detection
 
     def __post_init__(self):
         if not isinstance(self.filter, FilterConfig):
             raise ValueError(f"filter must be a FilterConfig, got {self.filter!r}")
-        if tuple(self.models) not in (("cv", "ct"), ("ct",)):
-            raise ValueError(f"models must be ('cv', 'ct') or ('ct',), got {self.models!r}")
+        if tuple(self.models) not in MODEL_SETS.values():
+            raise ValueError(f"models must be one of {', '.join(map(str, MODEL_SETS.values()))}, got {self.models!r}")
         object.__setattr__(self, "models", tuple(self.models))
-        for name in ("q_cv", "q_ct", "q_turn"):
+        for name in ("q_cv", "q_ct", "q_turn", "q_st", "q_turn_st"):
             check.number(name, getattr(self, name), low=0.0)
-        for name in ("sojourn_cv", "sojourn_ct", "sigma_turn0"):
+        for name in ("sojourn_cv", "sojourn_ct", "sojourn_st", "sigma_turn0"):
             check.positive(name, getattr(self, name))
         check.number("mu_ct", self.mu_ct, low=0.0, high=1.0, low_open=True, high_open=True)
+        check.number("mu_st", self.mu_st, low=0.0, high=1.0, low_open=True, high_open=True)
+        if "st" in self.models and self.mu_ct + self.mu_st >= 1:
+            raise ValueError(f"mu_ct + mu_st must be < 1 (the straight model's initial probability is the rest), "
+                             f"got {self.mu_ct!r} + {self.mu_st!r}")
+
+    def initial_mu(self):
+        """The model probabilities at the first detection, in the order of ``models``."""
+        if self.models == ("cv", "ct"):
+            return np.array([1 - self.mu_ct, self.mu_ct])
+        return np.array([1 - self.mu_ct - self.mu_st, self.mu_ct, self.mu_st])
 
     def transition(self, T):
-        """The model transition matrix for a step of T seconds (rows: from cv, ct)."""
-        stay_cv, stay_ct = math.exp(-T / self.sojourn_cv), math.exp(-T / self.sojourn_ct)
-        return np.array([[stay_cv, 1 - stay_cv], [1 - stay_ct, stay_ct]])
+        """The model transition matrix for a step of T seconds (row i: from ``models[i]``):
+        p_stay = exp(-T / sojourn) on the diagonal, the rest shared equally by the other models."""
+        n = len(self.models)
+        stay = [math.exp(-T / getattr(self, f"sojourn_{m}")) for m in self.models]
+        return np.array([[stay[i] if i == j else (1 - stay[i]) / (n - 1) for j in range(n)] for i in range(n)])
 
     def replace(self, **changes):
         return replace(self, **changes)
@@ -107,7 +137,8 @@ class _ModelFilter(ExtendedKalmanFilter):
         super().__init__(dim_x=5, dim_z=2)
         self.model = model
         self._q, self._q_turn = q, q_turn
-        self._propagate = ekf_step.NumpyFunction(turning.predict_function(model))
+        # the steady turn is the coordinated turn with its own noises
+        self._propagate = ekf_step.NumpyFunction(turning.predict_function("cv" if model == "cv" else "ct"))
         self._innovate = ekf_step.NumpyFunction(turning.innovation_function(measurement))
         self.noise = None  #: the measurement's noise argument: (sigma_d0, c_d, sigma_b) or R
         self._x_next = None
@@ -155,8 +186,8 @@ class TurningIMM:
     def __init__(self, config=None):
         self.config = config or IMMConfig()
         c, f = self.config, self.config.filter
-        q = {"cv": c.q_cv, "ct": c.q_ct}
-        self.filters = [_ModelFilter(m, q[m], c.q_turn, f.measurement) for m in c.models]
+        q = {"cv": (c.q_cv, c.q_turn), "ct": (c.q_ct, c.q_turn), "st": (c.q_st, c.q_turn_st)}
+        self.filters = [_ModelFilter(m, *q[m], f.measurement) for m in c.models]
         self._innovate = ekf_step.NumpyFunction(turning.innovation_function(f.measurement))
         self._R_default = f.sigma_position ** 2 * np.eye(2)
         self._gate = f.gate
@@ -300,14 +331,15 @@ class TurningIMM:
         for flt in self.filters:
             flt.x, flt.P = x.copy(), P.copy()
         if len(self.filters) > 1:
-            self._imm = IMMEstimator(self.filters, np.array([1 - c.mu_ct, c.mu_ct]), c.transition(1.0))
+            self._imm = IMMEstimator(self.filters, c.initial_mu(), c.transition(1.0))
         self.initialised = True
         self.since_accepted, self.rejections = 0.0, 0
 
 
 #: The estimators of the person's motion a camera's sensing can run (``EstimationConfig.model``):
-#: the constant-velocity EKF of eq. (7), the turning walker's EKF alone, the IMM of both.
-SENSING_MODELS = ("cv", "ct", "imm")
+#: the constant-velocity EKF of eq. (7), the turning walker's EKF alone, the IMM of both, and
+#: the IMM of three models (with the steady turn).
+SENSING_MODELS = ("cv", "ct", "imm", "imm3")
 
 
 class TrackedIMM(TrackMemory):
@@ -318,9 +350,9 @@ class TrackedIMM(TrackMemory):
     ``TargetEKF``'s (the :class:`~interception.estimation.ekf.FilterConfig`), applied to
     the combined prediction; ``x`` and ``P`` are the combined estimate's first
     four states, eq. (7)'s order. :meth:`track` adds ``omega_t``, the turn rate
-    the policy predicts with: that of the turning model weighted by its
-    probability (the straight model predicts no turn), so that an IMM that is
-    not sure the person turns predicts less of a turn.
+    the policy predicts with: those of the turning models (and of the steady
+    turn) weighted by their probabilities (the straight model predicts no
+    turn), so that an IMM that is not sure the person turns predicts less of a turn.
 
     Examples
     --------
@@ -365,13 +397,14 @@ class TrackedIMM(TrackMemory):
 
     @property
     def omega_t(self):
-        """The turn rate to predict with, rad/s: the turning model's times its probability."""
+        """The turn rate to predict with, rad/s: the turning models' times their probabilities."""
         if not self.imm.initialised:
             return 0.0
+        total = 0.0
         for f, m in zip(self.imm.filters, self.imm.mu):
-            if f.model == "ct":
-                return float(m * f.x[4, 0])
-        return 0.0
+            if f.model != "cv":
+                total += m * f.x[4, 0]
+        return float(total)
 
     @property
     def lost(self):

@@ -146,7 +146,7 @@ _C_KEYWORDS = frozenset(
 def variant(scenario=None):
     """The structural choices of ``scenario``'s controller and filter (the default scenario's by default):
     (labels, prediction, goal, horizon, process, measurement, model), ``model`` the sensing's model of
-    the person's motion (``EstimationConfig.model``: "cv", "ct" or "imm")."""
+    the person's motion (``EstimationConfig.model``: "cv", "ct", "imm" or "imm3")."""
     scenario = scenario or scenarios.get(scenarios.DEFAULT)
     return (*batch.variant(batch.Task(scenario, scenario.controller))[:6], scenario.estimation.model)
 
@@ -171,7 +171,7 @@ def _filter(model, process="derived", measurement="range-bearing"):
     if model == "cv":
         return (episode_step.filter_function(process, measurement), episode_step.FILTER_STATE,
                 episode_step.FILTER_PARAMETERS)
-    return imm_step.filter_function(measurement, model), imm_step.FILTER_STATE, imm_step.FILTER_PARAMETERS
+    return (imm_step.filter_function(measurement, model), *imm_step.layouts(model))
 
 
 def parameter_layout(model="cv"):
@@ -249,7 +249,7 @@ def defaults(scenario=None):
     task = batch.Task(scenario, scenario.controller, False)
     choices = variant(scenario)
     model = choices[6]
-    sensing = "camera-ekf" if model == "cv" else "camera-imm"
+    sensing = batch.SENSING_OF_MODEL[model]
     values, state = batch.parameters(task), batch.initial_state(task, sensing)
     S, Q = episode_step.state_layout(sensing), episode_step.PARAMETERS
     control = _control(*choices[:4], model)
@@ -358,7 +358,8 @@ def _bound_check(name, bound):
 MODEL_CODES = {m: i for i, m in enumerate(SENSING_MODELS)}
 #: What each model's filter is, for the header.
 MODEL_DOCS = {"cv": "the constant-velocity EKF of eq. (7)", "ct": "the turning walker's EKF (coordinated turn)",
-              "imm": "the IMM of the straight and the turning walker"}
+              "imm": "the IMM of the straight and the turning walker",
+              "imm3": "the IMM of the straight walker, the turning walker and the steady turn"}
 
 
 def _model_checks(model, fading):

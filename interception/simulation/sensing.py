@@ -28,7 +28,7 @@ from interception import generated as G
 from interception import validation as check
 from interception.simulation.camera import Camera, CameraConfig, detection_interval, view_limit
 from interception.estimation.ekf import STATE, FastTargetEKF, FilterConfig, TargetEKF, matrix
-from interception.estimation.imm import SENSING_MODELS, IMMConfig, TrackedIMM
+from interception.estimation.imm import MODEL_SETS, SENSING_MODELS, IMMConfig, TrackedIMM
 
 
 @dataclass(frozen=True)
@@ -42,9 +42,9 @@ class EstimationConfig:
     filter: FilterConfig = field(default_factory=FilterConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     noise_from_camera: bool = True
-    #: the person's motion model: "cv" (eq. 7's EKF), "ct" (the turning walker's EKF) or
-    #: "imm" (both, ``imm.TrackedIMM``); with "ct" and "imm" the track
-    #: gives the policy the person's turn rate
+    #: the person's motion model: "cv" (eq. 7's EKF), "ct" (the turning walker's EKF),
+    #: "imm" (both, ``imm.TrackedIMM``) or "imm3" (both and the steady turn); with "ct",
+    #: "imm" and "imm3" the track gives the policy the person's turn rate
     model: str = "cv"
 
     def __post_init__(self):
@@ -73,7 +73,7 @@ def _tracker(config, fast=False, engine="vm"):
     evaluated by ``engine``)."""
     if config.model == "cv":
         return FastTargetEKF(config.filter_config(), engine) if fast else TargetEKF(config.filter_config())
-    return TrackedIMM(IMMConfig(filter=config.filter_config(), models=("ct",) if config.model == "ct" else ("cv", "ct")))
+    return TrackedIMM(IMMConfig(filter=config.filter_config(), models=MODEL_SETS[config.model]))
 
 
 class _Step:
