@@ -188,3 +188,18 @@ def test_compare_runs_the_imm_on_the_batch_engine():
     assert rows["imm"]["success_rate"] == np.mean([r["intercepted"] for r in runs])
     assert rows["imm"]["arrival_time_s"] != pytest.approx(rows["cv"]["arrival_time_s"], abs=1e-3)
     assert main(["compare", "--scenarios", "circle", "--prediction-model", "imm", "--perfect-sensing"]) == 2
+
+
+def test_the_imm_of_three_models_equals_the_readable_path():
+    """The sensing model "imm3" (the steady turn as the third model): the circle, the
+    sine walker and a recorded person, every row and metric to 1e-9, in the virtual machine."""
+    ids = pedestrians.people("ucy_zara01", 12.0)
+    tasks = [(with_model(scenarios.get("circle"), "imm3", 5), None, False),
+             (with_model(scenarios.get("sine-high"), "imm3", 3), None, False),
+             (with_model(scenarios.recorded("ucy_zara01", ids[0], seed=ids[0], min_duration=12.0), "imm3", ids[0]),
+              None, False)]
+    episodes = assert_equal_runs(tasks, "vm")
+    assert batch.variant(batch._task(tasks[0]))[6] == "camera-imm3"
+    # three models: the steady turn's block is the last of the state's, and it is used
+    two = batch.run_batch([(with_model(s, "imm", s.seed), c, p) for s, c, p in tasks[:1]], "vm", rows=True)
+    assert np.abs(episodes[0].estimate - two[0].estimate[:len(episodes[0].t)]).max() > 1e-3

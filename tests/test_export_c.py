@@ -16,6 +16,7 @@ import pytest
 from interception import build
 from interception.batch import episode_step, imm_step
 from interception.control import policy as _policy
+from interception.estimation.imm import SENSING_MODELS
 from interception.cli import main
 from interception.export import c
 
@@ -287,7 +288,7 @@ def test_bad_input_is_refused_and_changes_nothing(library, tmp_path):
     assert lines[10] == f"1 {_policy.APPROACH} 1"
     assert lines[11] == (f"-1 prediction_model must be INTERCEPTION_MODEL_{model.upper()}: the library was generated "
                          f"for the {model} filter (export it again with "
-                         + " or ".join(f"--prediction-model {m}" for m in ("cv", "ct", "imm") if m != model)
+                         + " or ".join(f"--prediction-model {m}" for m in SENSING_MODELS if m != model)
                          + " for another)")
     assert lines[12] == ("-1 turn_fade must be a finite number >= 0 and <= 10" if fade else
                          "-1 turn_fade must be 0: the library predicts a turn kept for ever (export it again with "
