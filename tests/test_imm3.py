@@ -69,3 +69,13 @@ def test_the_steady_turn_gives_the_policy_the_circle_walkers_turn_rate():
 def test_bad_config_of_three_models(change, message):
     with pytest.raises(ValueError, match=message):
         IMMConfig(**{"models": THREE, **change})
+
+
+def test_the_steady_turn_keeps_a_sharp_u_turn_tracked():
+    """The U-turn of ``test_imm.test_sharp_turn_keeps_the_track_more_often`` (1.2 rad/s, 20 runs):
+    the steady turn's long sojourn keeps its small covariance out of the turning model's mixing,
+    and the track is lost at most 4 times (the two models: 3); with a sojourn of 5 s, 8 times."""
+    from test_imm import _u_turn_losses
+
+    assert _u_turn_losses(IMMConfig(models=THREE), range(20)) <= 4
+    assert _u_turn_losses(IMMConfig(models=THREE, sojourn_st=5.0), range(20)) >= 8

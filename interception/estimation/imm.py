@@ -86,11 +86,14 @@ class IMMConfig:
     #: rad/s over 1.2 s on both scenes; 90 % turn slower than 0.24 rad/s).
     sigma_turn0: float = 0.15
     #: The steady turn (models ("cv", "ct", "st")): its white world acceleration, m^2/s^3
-    #: (per axis), a tenth of the others', so that it explains a steady turn better than
+    #: (per axis), less than the others', so that it explains a steady turn better than
     #: the straight model's white acceleration does.
-    q_st: float = 0.005
+    q_st: float = 0.02
     q_turn_st: float = 2e-4  #: its random walk of the turn rate, rad^2/s^3: 0.014 rad/s drift in 1 s
-    sojourn_st: float = 5.0  #: mean time a person keeps turning steadily, s
+    #: Mean time a person keeps walking steadily (straight or on one turn), s. Long, so that the
+    #: steady turn's small covariance is little mixed into the others': with 5 s the turning
+    #: model could not follow a sharp U-turn (8 track losses in 20 runs, against 4).
+    sojourn_st: float = 60.0
     mu_st: float = 0.1  #: probability of the steady turn at the first detection
 
     def __post_init__(self):
