@@ -303,7 +303,8 @@ def build_parser():
     exp.add_argument("--build", action="store_true", help="also run make there and the example")
     exp.add_argument("--prediction-model", choices=PREDICTION_MODELS,
                      help="the filter of the person's motion the library runs: cv (straight, eq. 7), ct "
-                          "(coordinated turn), imm (both; the goal is predicted with its turn rate) "
+                          "(coordinated turn), imm (both; the goal is predicted with its turn rate), imm3 "
+                          "(both and a steady turn) "
                           f"(default: {EstimationConfig().model})")
     exp.add_argument("--turn-fade", type=_turn_fade, metavar="RATE",
                      help=turn_fade_help)

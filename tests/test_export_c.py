@@ -344,3 +344,16 @@ def test_cli_export(tmp_path, capsys):
             main(["export", "c", str(tmp_path / "bad"), "--turn-fade", bad])
         assert exit_.value.code == 2
         assert f"argument --turn-fade: must be a finite number >= 0 and <= 10, got '{bad}'" in capsys.readouterr().err
+
+
+def test_the_imm_of_three_models_exports_and_replays_its_episode(tmp_path, capsys):
+    """``--prediction-model imm3``: the IMM with the steady turn as C, built, its example
+    replaying the default episode with the Python path's commands to 1e-11, every mode alike."""
+    _toolchain()
+    assert main(["export", "c", str(tmp_path / "imm3"), "--prediction-model", "imm3", "--build"]) == 0
+    out = capsys.readouterr().out
+    difference = float(re.search(r"largest difference from the Python commands (\S+);", out).group(1))
+    assert difference <= 1e-11 and "; 0 modes differ" in out
+    header = (tmp_path / "imm3" / "interception_config.h").read_text()
+    assert "#define INTERCEPTION_PREDICTION_MODEL INTERCEPTION_MODEL_IMM3" in header
+    assert "q_st" in header and "sojourn_st" in header

@@ -142,7 +142,7 @@ def test_the_prediction_model_is_the_sensings():
         for key in ("arrival_time_s", "min_distance_m", "path_length_m", "heading_error_deg"):
             assert math.isclose(row[key], episode.metrics[key], abs_tol=1e-9), key
         assert row["path_length_m"] != straight["path_length_m"]
-    with pytest.raises(ValueError, match="model must be one of cv, ct, imm, got 'kalman'"):
+    with pytest.raises(ValueError, match="model must be one of cv, ct, imm, imm3, got 'kalman'"):
         sweep.run(["circle"], {}, seeds=1, model="kalman")
     with pytest.raises(ValueError, match="with perfect sensing it must be 'cv'"):
         sweep.run(["circle"], {}, seeds=1, perfect=True, model="ct")
