@@ -263,9 +263,9 @@ SPECS = SPECS + (
          (_p("s1", prediction.blended_standoff_point[0], "m"), _p("s2", prediction.blended_standoff_point[1], "m"),
           _p("sigma", prediction.blended_heading, "rad"))),
     Spec("reach_weight", "(8), (12), out of reach",
-         "Weight of the line of sight in the desired heading where the point cannot be met: 0 where "
-         "the speed needed to meet it (min over tau of |xi + v_t^R tau| / tau) is at most v_max, "
-         "rising linearly to 1 where it is (1 + reach_width) v_max.",
+         "Weight of the line of sight in the desired heading where the point cannot be met: 1 where "
+         "the speed needed to meet it (min over tau of |xi + v_t^R tau| / tau) is at least v_max, "
+         "0 where it is at most (1 - reach_width) v_max, linear between.",
          RELATIVE + (_p("v_max", v_max, "m/s"), _p("reach_width", prediction.reach_width, "1")),
          (_p("w_reach", prediction.reach_weight, "1"),)),
     Spec("out_of_reach_weight", "(8), (12), out of reach",

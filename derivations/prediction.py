@@ -154,10 +154,17 @@ assert sp.simplify(_ratio.subs(tau, _closest) - (a2 + v_max ** 2 - (a1 / 2) ** 2
 #: exactly where the meeting condition has its double root: needed^2 - v_max^2 = -D / (4 a0).
 assert sp.simplify((a2 - (a1 / 2) ** 2 / a0) + discriminant / (4 * a0)) == 0
 #: The speed needed against the speed planned, rho = v_need / v_max (<= 1: the point can be
-#: met), and the weight of the line of sight in the desired heading: 0 where the point
-#: can be met, rising linearly to 1 at rho = 1 + reach_width. Continuous in (xi, v_t^R).
+#: met), and the weight of the line of sight in the desired heading: 1 wherever the point
+#: cannot be met (rho >= 1), 0 where it can be met at (1 - reach_width) v_max, linear
+#: between. Continuous in (xi, v_t^R), and Lipschitz in v_need with 1 / (reach_width v_max):
+#: near the arrival v_need is the point's speed across a line of sight a few decimetres long,
+#: which the estimate's noise turns by some degrees per step, and a band of 2 % of v_max
+#: (rising from rho = 1 to 1.02) turned the desired heading by up to pi within a step or two,
+#: back and forth (1200 rad/s of omega per m/s of estimated velocity, circle walker, IMM).
+#: Ending at rho = 1, a band of 10 % keeps the line of sight in full wherever the point is out of
+#: reach, which is what catches the circle walker (a band from rho = 1 to 1.1 loses it).
 reach_ratio = sp.sqrt(sp.Max(needed_speed_squared, 0)) / v_max
-reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width, 0), 1)
+reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width + 1, 0), 1)
 
 # ------------------------------------------------------------ near the arrival
 # The out-of-reach heading is for the arrival, not for the whole approach. Far

@@ -13,6 +13,7 @@ from interception.simulation import metrics
 from interception.simulation import simulation
 from interception.simulation import scenarios
 from interception.control.controller import ControllerConfig, InterceptionController
+from conftest import examples
 
 
 def _goal(ctrl, *estimate):
@@ -133,28 +134,41 @@ def test_simulate_json_reports_the_largest_goal_step(capsys):
 
 
 # ------------------------------------------------------------- out of reach
-def test_reach_weight_is_zero_where_the_point_can_be_met_and_rises_with_the_speed_needed():
+def test_reach_weight_is_one_where_the_point_cannot_be_met_and_falls_with_the_speed_needed():
     """The generated reach_weight against an independent computation: the speed
-    needed to meet the point, min over tau of |xi + v tau| / tau by a dense scan."""
+    needed to meet the point, min over tau of |xi + v tau| / tau by a dense scan; 1
+    wherever the meeting condition at v_plan has no root, 0 wherever it has one at
+    (1 - width) v_plan."""
     rng = np.random.default_rng(3)
     taus = np.geomspace(1e-3, 1e7, 400001)  # far enough for the infimum |v| of a point walking away
     width, v_plan = 0.2, 0.8
+    met = unmet = 0
     for _ in range(400):
         xi, v = rng.uniform(-6, 6, 2), rng.uniform(-1.6, 1.6, 2)
         w = float(G.reach_weight(*xi, *v, v_plan, width))
         needed = np.min(np.hypot(xi[0] + v[0] * taus, xi[1] + v[1] * taus) / taus)
-        assert w == pytest.approx(np.clip((needed / v_plan - 1) / width, 0, 1), abs=2e-3)
-        a2, a1, a0 = v @ v - v_plan ** 2, 2 * xi @ v, xi @ xi
-        if a2 < 0 or (a1 < 0 and a1 ** 2 >= 4 * a2 * a0):  # the meeting condition has a root
+        assert w == pytest.approx(np.clip((needed / v_plan - 1) / width + 1, 0, 1), abs=2e-3)
+
+        def meets(speed):  # the meeting condition at that speed has a root
+            a2, a1, a0 = v @ v - speed ** 2, 2 * xi @ v, xi @ xi
+            return a2 < 0 or (a1 < 0 and a1 ** 2 >= 4 * a2 * a0)
+        if not meets(v_plan):
+            assert w == 1.0
+            unmet += 1
+        if meets((1 - width) * v_plan):
             assert w == 0.0
+            met += 1
+    assert met > 50 and unmet > 50
 
 
 def test_out_of_reach_heading_does_not_move_the_goal():
     """The out-of-reach weight turns the desired heading only: the goal (e, alpha) is the
-    same for every reach_width, and the heading sigma differs where the point is out of reach."""
-    estimate = (0.6, 1.4, -1.15, -0.35)  # a stand-off point passing the robot at 1.2 m/s, out of reach
+    same for every reach_width, and the heading sigma differs where the weight does."""
+    # a stand-off point passing the robot at 0.6 m/s: within reach at v_plan (weight 0 with
+    # a band of 0.1), not at 0.8 v_plan (weight 0.4 with a band of 1)
+    estimate = (0.6, 1.4, -0.58, -0.17)
     a, b = (InterceptionController(ControllerConfig(horizon_mode="continuous", reach_width=r))(*estimate)
-            for r in (0.02, 50.0))
+            for r in (0.1, 1.0))
     assert (a.e, a.alpha, a.horizon) == pytest.approx((b.e, b.alpha, b.horizon), abs=1e-12)
     assert abs(a.sigma - b.sigma) > 0.3
 
@@ -175,14 +189,15 @@ def test_out_of_reach_weight_counts_near_the_arrival_only():
 
 @pytest.mark.parametrize("omega_t", [0.0, 0.4])
 def test_out_of_reach_heading_acts_near_the_arrival_only(omega_t):
-    """A person passing across the line of sight at 1.2 m/s (the goal the person, so the point
-    is the person): out of reach at v_plan. 1.5 m away (within 2 d, d = 1.1 m) the heading
-    turns to the goal's line of sight, for the turning goal too (it kept eq. 12's heading);
-    4 m away it is eq. (12)'s whatever reach_width. The goal itself does not move."""
+    """A person passing across the line of sight at 0.6 m/s (the goal the person, so the point
+    is the person): within reach at v_plan, not at 0.2 v_plan (a band of 0.8: weight 0.69).
+    1.5 m away (within 2 d, d = 1.1 m) the heading turns towards the goal's line of sight, for
+    the turning goal too (it kept eq. 12's heading); 4 m away it is eq. (12)'s whatever
+    reach_width. The goal itself does not move."""
     def commands(xi2):
-        return [InterceptionController(ControllerConfig(goal="person", reach_width=r))(0.0, xi2, 1.2, 0.0,
+        return [InterceptionController(ControllerConfig(goal="person", reach_width=r))(0.0, xi2, 0.6, 0.0,
                                                                                       omega_t=omega_t)
-                for r in (0.02, 50.0)]
+                for r in (0.1, 0.8)]
 
     near, far = commands(1.5), commands(4.0)
     for a, b in (near, far):
@@ -242,3 +257,28 @@ def test_simulate_json_goal_step_of_the_continuous_horizon_is_bounded(walker, ca
     assert main(["simulate", "--target", walker, "--horizon", "continuous", "--perfect-sensing", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert 0.0 < r["max_goal_step_m"] < MAX_GOAL_STEP_PERFECT
+
+
+@settings(max_examples=examples(300), deadline=None)
+@given(r=st.floats(0.05, 2.2), bearing=st.floats(-np.pi, np.pi), speed=st.floats(0.0, 2.0),
+       heading=st.floats(-np.pi, np.pi), width=st.floats(0.02, 1.0), v_plan=st.floats(0.3, 1.5),
+       dv=st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+def test_out_of_reach_weight_is_lipschitz_in_the_velocity_estimate(r, bearing, speed, heading, width, v_plan, dv):
+    """Near the arrival (the point within 2 d of the robot, d = 1.1 m) the weight of the line
+    of sight moves with the velocity estimate at most at 1 / (width v_plan) per m/s: the
+    speed needed is the point's speed across its line of sight (or its speed), Lipschitz
+    with 1. With the band of 2 % of v_plan that the heading had, an estimate 1 cm/s off
+    moved the weight by up to 0.6 and the heading by up to 2 rad near the arrival (circle
+    walker, IMM and fading turn: omega changed by 1200 rad/s per m/s)."""
+    dv = 0.01 * np.array(dv) / max(1.0, np.hypot(*dv))  # |dv| <= 1 cm/s
+    s = r * np.array([np.cos(bearing), np.sin(bearing)])
+    v = speed * np.array([np.cos(heading), np.sin(heading)])
+    a, b = (float(G.out_of_reach_weight(*s, *u, v_plan, width, 1.1)) for u in (v, v + dv))
+    assert abs(a - b) <= np.hypot(*dv) / (width * v_plan) * (1 + 1e-9) + 1e-12
+
+
+@pytest.mark.parametrize("width", [0.0, -0.1, 1.5, float("nan")])
+def test_reach_width_outside_its_range_is_refused(width):
+    """The band reaches down from v_plan, so it is a fraction of v_plan in (0, 1]."""
+    with pytest.raises(ValueError, match=r"reach_width must be a finite number > 0 and <= 1"):
+        ControllerConfig(reach_width=width)

@@ -96,7 +96,7 @@ def test_figures_are_written_as_png_and_svg(tmp_path, capsys):
 #: Success with prediction (ours, camera + EKF, the continuous horizon, seeds 0-19),
 #: measured on the Table I walkers, and the margin the guard allows: one seed in 20.
 #: The time-to-go horizon measured 1.0, 1.0, 0.2, 0.7 on the same seeds.
-MEASURED = {"straight": 1.0, "sine-low": 1.0, "sine-high": 0.6, "circle": 0.7}
+MEASURED = {"straight": 1.0, "sine-low": 1.0, "sine-high": 0.6, "circle": 0.85}
 MARGIN = 1 / SEEDS
 
 

@@ -151,8 +151,9 @@ class ControllerConfig:
     turn_fade: float = 0.0
     #: with the continuous horizon, where the goal cannot be met: near the arrival (the point
     #: within 2 d_stop) the desired heading turns to the goal's line of sight as the speed needed
-    #: to meet it rises from v_plan to (1 + reach_width) v_plan (generated ``out_of_reach_weight``); > 0
-    reach_width: float = 0.02
+    #: to meet it rises from (1 - reach_width) v_plan to v_plan, in full beyond (generated
+    #: ``out_of_reach_weight``); in (0, 1]
+    reach_width: float = 0.1
 
     def __post_init__(self):
         check.number("beta", self.beta, low=-np.pi, high=np.pi)
@@ -188,7 +189,7 @@ class ControllerConfig:
         check.choice("allow_reverse", self.allow_reverse, (True, False))
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
-        check.positive("reach_width", self.reach_width)
+        check.number("reach_width", self.reach_width, low=0.0, high=1.0, low_open=True)
         check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
         if self.turn_fade > 0 and self.prediction != "target":
             raise ValueError(f"turn_fade must be 0 with prediction {self.prediction!r} (a fading turn is "

@@ -127,7 +127,7 @@ BOUNDS = {
     "v_plan": (0.0, True, None, False), "tau_max": (0.0, False, None, False),
     "brake": (0.0, True, "1 / T", True), "stop_margin": (0.0, False, None, False),
     "v_person_max": (0.0, False, None, False), "unseen_after": (0.0, False, None, False),
-    "reach_width": (0.0, True, None, False),
+    "reach_width": (0.0, True, 1.0, False),
     "q": (0.0, False, None, False), "gate": (0.0, True, None, False),
     "sigma_velocity0": (0.0, True, None, False), "reinit_after": (0.0, True, None, False),
     "max_rejections": (1.0, False, None, False),
