@@ -112,9 +112,9 @@ def test_the_imm_library_is_its_step_and_its_filter_the_python_path(built, tmp_p
 
     The commands themselves are not held to the Python path's to 1e-12: filterpy's numpy
     products and casadi's round differently (the estimates agree to about 1e-14), and
-    near the arrival the fading turn's goal turns omega by up to about 1500 (rad/s) per
-    m/s of estimated velocity (circle walker, seed 4, at 5.98 s), so the commands of the
-    two paths there differ by up to about 2e-12."""
+    near the arrival the out-of-reach heading turns omega by up to a few hundred (rad/s)
+    per m/s of estimated velocity (1200 with the band of 2 % it first had: circle walker,
+    seed 4, at 5.98 s), so the commands of the two paths there differ by up to about 2e-12."""
     from interception.export.record import record
 
     library = built("imm-fade")
