@@ -154,8 +154,9 @@ class ControllerConfig:
     turn_fade: float = 0.0
     #: with the continuous horizon, where the goal cannot be met: near the arrival (the point
     #: within 2 d_stop) the desired heading turns to the goal's line of sight as the speed needed
-    #: to meet it rises from v_plan to (1 + reach_width) v_plan (generated ``out_of_reach_weight``); > 0
-    reach_width: float = 0.02
+    #: to meet it rises from (1 - reach_width) v_plan to v_plan, in full beyond (generated
+    #: ``out_of_reach_weight``); in (0, 1]
+    reach_width: float = 0.1
     #: with the continuous horizon: where the stand-off point is within sight_radius of the
     #: robot, its line of sight is the desired heading (in reach or not), the weight falling to
     #: 0 at 2 sight_radius (generated ``arrival_sight_weight``), m: the robot drives onto the
@@ -197,7 +198,7 @@ class ControllerConfig:
         check.choice("allow_reverse", self.allow_reverse, (True, False))
         check.number("v_person_max", self.v_person_max, low=0.0)
         check.number("unseen_after", self.unseen_after, low=0.0)
-        check.positive("reach_width", self.reach_width)
+        check.number("reach_width", self.reach_width, low=0.0, high=1.0, low_open=True)
         check.number("sight_radius", self.sight_radius, low=0.0, high=MAX_SIGHT_RADIUS)
         check.number("turn_fade", self.turn_fade, low=0.0, high=MAX_TURN_FADE)
         if self.turn_fade > 0 and self.prediction != "target":
