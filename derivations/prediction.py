@@ -175,3 +175,64 @@ reach_weight = sp.Min(sp.Max((reach_ratio - 1) / reach_width, 0), 1)
 nearness = sp.Min(sp.Max(2 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / d_standoff, 0), 1)
 #: The weight of the line of sight in the desired heading: out of reach (reach_weight), near the arrival.
 out_of_reach_weight = reach_weight * nearness
+
+# ------------------------------------------------------------ around the person
+# The stand-off point lies on the ray from the person along their walking
+# direction turned by beta (eq. 12). A robot on the other side of the person
+# (behind a person to be met head-on, in front of one to be met from behind)
+# that drives at it along eq. (14) passes the person within the stop band, whose
+# edge is only e_switch + v_max T beyond d: the stop latches there, at the
+# wrong angle (beta = pi, 0.4 m/s: 69 deg off). Eq. (14) converges onto the line
+# through its goal along the desired heading; it does not keep clear of a point
+# beside that line. The goal is therefore led round the person. With phi the
+# angle at the person from the arrival ray to the robot, the goal is the point
+# detour_lead closer to the ray than the robot (on the ray within detour_lead of
+# it), at the distance rho from the person, with the desired heading turned from
+# the ray's (inwards, eq. 12) to the tangent of the circle round the person, in
+# the sense that leads to the ray, as |phi| grows from detour_lead to
+# 2 detour_lead: the robot circles the person and comes in along the ray. rho is
+# d within the inner cone |phi| <= detour_inner (the stand-off point itself) and
+# rises to R = 2 d at |phi| = detour_outer, near the person only (in full within
+# R of them, none beyond 3 R), where there is no distance left to align in: far
+# away the robot has room to turn onto the ray, and a recorded person walking
+# towards it is met as before. Both ramps are gentle, so that the goal moves
+# little for a small change of the estimate. In the robot's frame now: for a
+# robot driving straight to the predicted point, its path relative to the
+# person is the straight line from where it is now to that point, so the
+# geometry of the person's frame now is the one that counts. Continuous in
+# (xi, sigma) but at phi = pi, the robot straight opposite, where the side to go
+# round is chosen.
+
+#: The lead of the goal round the person, the inner cone and where rho reaches R, rad.
+detour_lead = sp.pi / 4
+detour_inner = sp.Rational(3, 10) * detour_lead
+detour_outer = sp.Rational(3, 2) * detour_lead
+#: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
+detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
+_orbit = 2 * d_standoff
+_abs_phi = sp.Abs(detour_phi)
+#: The goal's angle from the ray, at the person: detour_lead less than the robot's.
+detour_angle = sp.sign(detour_phi) * sp.Max(_abs_phi - detour_lead, 0)
+_near_person = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+#: The goal's distance from the person: d in the inner cone, up to R = 2 d, near the person.
+detour_radius = d_standoff + (_orbit - d_standoff) * _near_person * sp.Min(
+    sp.Max(_abs_phi - detour_inner, 0) / (detour_outer - detour_inner), 1)
+#: The turn of the desired heading from the ray's (sigma_walk), at the goal: the goal's
+#: angle, and towards the tangent (+-pi/2 from inwards) as |phi| goes from detour_lead to 2 detour_lead.
+detour_turn = detour_angle + sp.sign(detour_phi) * sp.pi / 2 * sp.Min(
+    sp.Max(_abs_phi - detour_lead, 0) / detour_lead, 1)
+_detour_direction = sigma_walk + sp.pi + detour_angle  # from the person to the goal
+_detour_point = kin.xi + detour_radius * sp.Matrix([sp.cos(_detour_direction), sp.sin(_detour_direction)])
+_sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
+#: The goal led round the person, blended with the line of sight's stand-off point
+#: as blended_standoff_point blends (weight w of the walking direction).
+detour_standoff_point = walk_weight_symbol * _detour_point + (1 - walk_weight_symbol) * _sight_point
+#: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
+detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
+# In the inner cone the detour is the blended stand-off point of before, with its heading.
+_cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
+assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
+assert detour_turn.subs(_cone) == 0
+# Beyond 2 detour_lead the heading is the tangent: turned by a right angle from inwards at the goal.
+_far = {sigma_sight: sigma_walk + sp.Rational(5, 2) * detour_lead}
+assert sp.simplify(detour_turn.subs(_far) - (detour_angle.subs(_far) + sp.pi / 2)) == 0

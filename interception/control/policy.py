@@ -98,7 +98,11 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     2 d of the robot, d = d_stop + stop_margin), its desired heading turns
     continuously to the goal's line of sight (generated ``out_of_reach_weight``,
     over ``reach_width``), so that the robot drives onto it rather than turning
-    on the spot beside the person's path (see the book's prediction chapter).
+    on the spot beside the person's path (see the book's prediction chapter). And
+    where the robot is on the far side of the person from the arrival ray, the goal
+    is led round them (generated ``detour_standoff_point``) so that the robot
+    circles them at 2 d and comes in along the ray, instead of passing them within
+    the stop band at the wrong angle.
     """
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
@@ -163,7 +167,14 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # The walking direction's weight rises from 0 at v_walk_min to 1 at
         # 2 v_walk_min: the stand-off point is a blend, continuous in the estimate.
         w = G.walking_weight(vtx, vty, x["v_walk_min"])
-        s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d if goal == "stand-off" else 0)
+        d_goal = d if goal == "stand-off" else 0
+        s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
+        # led round the person where the robot is on the far side of them (not without
+        # prediction, tau_max = 0: there the goal is where the person is now)
+        r1, r2, sigma_round, turn = G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
+        planned = x["tau_max"] > 0
+        s1, s2, sigma_now = (ca.if_else(planned, a, b) for a, b in ((r1, s1), (r2, s2), (sigma_round, sigma_now)))
+        turn = ca.if_else(planned, turn, 0)
     else:
         sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_walk)
         s1, s2 = G.standoff_point(xi1, xi2, sigma_now, d)
@@ -194,9 +205,9 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # but the goal's line of sight, by a weight continuous in the estimate (0 where it
         # can be met; and without prediction, tau_max = 0, where nothing is planned to be met)
         reach = G.out_of_reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"], d)
-        goal_point.update(walk=w, reach=ca.if_else(x["tau_max"] > 0, reach, 0))
+        goal_point.update(walk=w, reach=ca.if_else(x["tau_max"] > 0, reach, 0), turn=turn)
         e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, vtx, vty, x["beta"],
-                                                          goal_point["walk"], goal_point["reach"])
+                                                          goal_point["walk"], goal_point["reach"], turn)
     else:
         e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, vtx, vty, x["beta"], x["v_walk_min"])
 
@@ -255,7 +266,7 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     coordinates = G.error_coordinates if labels == "consistent" else G.error_coordinates_paper
     if continuous:  # the straight goal's weights, with the walking direction there
         e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, w1, w2, x["beta"],
-                                                          straight["walk"], straight["reach"])
+                                                          straight["walk"], straight["reach"], straight["turn"])
     else:
         e, alpha, theta_e, sigma, vt = walking_or_sight(coordinates, xs1, xs2, w1, w2, x["beta"], x["v_walk_min"])
     arc = dict(zip(TURNED, (tau, xs1, xs2, e, alpha, theta_e, sigma, vt)))
@@ -263,10 +274,12 @@ def turning_goal(x, omega_t, straight, labels="consistent", goal="stand-off", ho
     return {n: ca.if_else(straight_walker, value, arc[n]) if n in arc else value for n, value in straight.items()}
 
 
-def continuous_heading(coordinates, xs1, xs2, w1, w2, beta, walk, reach):
+def continuous_heading(coordinates, xs1, xs2, w1, w2, beta, walk, reach, turn=0):
     """Eqs. (10)-(12) at the goal (xs1, xs2) in F_R of a person walking at (w1, w2),
     with the continuous horizon's desired heading: the blend (generated
-    ``blended_standoff_point``) of the walking direction's heading (eq. 12), by the
+    ``blended_standoff_point``) of the walking direction's heading (eq. 12), turned by
+    ``turn`` (generated ``detour_standoff_point``: towards the tangent of the circle the
+    robot goes round the person on; 0 on the arrival side), by the
     weight ``walk * (1 - reach)``, and of the goal's line of sight. ``walk``: the
     walking direction's weight (generated ``walking_weight``); ``reach``: the line of
     sight's where the goal is out of reach (generated ``out_of_reach_weight``).
@@ -274,7 +287,7 @@ def continuous_heading(coordinates, xs1, xs2, w1, w2, beta, walk, reach):
     Returns e, alpha, theta_e, sigma, vt on casadi symbols."""
     e, _, _, _, vt = coordinates(xs1, xs2, w1, w2, beta)
     _, sight, _, sigma_walk, _ = G.error_coordinates(xs1, xs2, w1, w2, beta)  # sight: the goal's bearing
-    sigma = G.blended_standoff_point(xs1, xs2, sigma_walk, sight, walk * (1 - reach), 0)[2]
+    sigma = G.blended_standoff_point(xs1, xs2, sigma_walk + turn, sight, walk * (1 - reach), 0)[2]
     # the desired heading sigma is that of a target walking at the robot along -sigma, with beta = 0
     _, alpha, theta_e, sigma, _ = coordinates(xs1, xs2, -ca.cos(sigma), -ca.sin(sigma), 0)
     return e, alpha, theta_e, sigma, vt
