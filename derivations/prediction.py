@@ -207,32 +207,53 @@ out_of_reach_weight = reach_weight * nearness
 detour_lead = sp.pi / 4
 detour_inner = sp.Rational(3, 10) * detour_lead
 detour_outer = sp.Rational(3, 2) * detour_lead
+#: Half the width of the sector straight opposite the ray where the two ways round are blended, rad.
+detour_tie = sp.pi / 8
 #: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
 detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
 _orbit = 2 * d_standoff
-_abs_phi = sp.Abs(detour_phi)
-#: The goal's angle from the ray, at the person: detour_lead less than the robot's.
-detour_angle = sp.sign(detour_phi) * sp.Max(_abs_phi - detour_lead, 0)
 _near_person = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
-#: The goal's distance from the person: d in the inner cone, up to R = 2 d, near the person.
-detour_radius = d_standoff + (_orbit - d_standoff) * _near_person * sp.Min(
-    sp.Max(_abs_phi - detour_inner, 0) / (detour_outer - detour_inner), 1)
-#: The turn of the desired heading from the ray's (sigma_walk), at the goal: the goal's
-#: angle, and towards the tangent (+-pi/2 from inwards) as |phi| goes from detour_lead to 2 detour_lead.
-detour_turn = detour_angle + sp.sign(detour_phi) * sp.pi / 2 * sp.Min(
-    sp.Max(_abs_phi - detour_lead, 0) / detour_lead, 1)
-_detour_direction = sigma_walk + sp.pi + detour_angle  # from the person to the goal
-_detour_point = kin.xi + detour_radius * sp.Matrix([sp.cos(_detour_direction), sp.sin(_detour_direction)])
+_to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray, one way round
+
+
+def _way_round(side, a):
+    """The goal and the turn of its heading going round on ``side`` (+1: towards the ray
+    with phi decreasing), the robot ``a`` (>= 0) from the ray that way."""
+    angle = side * sp.Max(a - detour_lead, 0)  # the goal's angle from the ray: detour_lead less than the robot's
+    radius = d_standoff + (_orbit - d_standoff) * _near_person * sp.Min(
+        sp.Max(a - detour_inner, 0) / (detour_outer - detour_inner), 1)  # d in the cone, up to R near the person
+    turn = angle + side * sp.pi / 2 * sp.Min(sp.Max(a - detour_lead, 0) / detour_lead, 1)  # towards the tangent
+    direction = sigma_walk + sp.pi + angle  # from the person to the goal
+    return kin.xi + radius * sp.Matrix([sp.cos(direction), sp.sin(direction)]), turn
+
+
+# Each way round is continuous in its own angle a; phi = pi, straight opposite, is where
+# the two ways meet: there the goal is their blend, by the weight of the way with phi > 0
+# rising from 0 at phi = -(pi - detour_tie) to 1 at phi = pi - detour_tie through pi.
+_opposite = sp.atan2(sp.sin(detour_phi - sp.pi), sp.cos(detour_phi - sp.pi))  # 0 straight opposite
+detour_side = sp.Min(sp.Max((detour_tie - _opposite) / (2 * detour_tie), 0), 1)
+_plus, _turn_plus = _way_round(1, sp.Piecewise((detour_phi, detour_phi >= 0), (detour_phi + 2 * sp.pi, True)))
+_minus, _turn_minus = _way_round(-1, sp.Piecewise((-detour_phi, detour_phi <= 0), (2 * sp.pi - detour_phi, True)))
+_detour_point = detour_side * _plus + (1 - detour_side) * _minus
+#: The turn of the desired heading from the ray's (sigma_walk): of each way, blended as directions.
+detour_turn = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
+                       detour_side * sp.cos(_turn_plus) + (1 - detour_side) * sp.cos(_turn_minus))
 _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
 #: The goal led round the person, blended with the line of sight's stand-off point
 #: as blended_standoff_point blends (weight w of the walking direction).
 detour_standoff_point = walk_weight_symbol * _detour_point + (1 - walk_weight_symbol) * _sight_point
 #: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
 detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
+# Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).
+for _a in (sp.Rational(1, 10) * detour_inner, sp.Rational(9, 10) * detour_lead):
+    _both = [w.subs(_to_go, _a) for w in (_way_round(1, _to_go)[0] - _way_round(-1, _to_go)[0])]
+    assert [sp.simplify(q) for q in _both] == [0, 0]
+    assert _way_round(1, _to_go)[1].subs(_to_go, _a) == _way_round(-1, _to_go)[1].subs(_to_go, _a) == 0
 # In the inner cone the detour is the blended stand-off point of before, with its heading.
 _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
 assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
-assert detour_turn.subs(_cone) == 0
-# Beyond 2 detour_lead the heading is the tangent: turned by a right angle from inwards at the goal.
-_far = {sigma_sight: sigma_walk + sp.Rational(5, 2) * detour_lead}
-assert sp.simplify(detour_turn.subs(_far) - (detour_angle.subs(_far) + sp.pi / 2)) == 0
+# Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
+for _sw in (sp.Rational(1, 3), -2):
+    _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 1, kin.xi[1]: 2,
+            d_standoff: 1}
+    assert abs(sp.N(sp.exp(sp.I * (detour_turn - sp.Rational(3, 2) * detour_lead - sp.pi / 2)).subs(_far)) - 1) < 1e-12

@@ -170,11 +170,14 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         d_goal = d if goal == "stand-off" else 0
         s1, s2, sigma_now = G.blended_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
         # led round the person where the robot is on the far side of them (not without
-        # prediction, tau_max = 0: there the goal is where the person is now)
-        r1, r2, sigma_round, turn = G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
-        planned = x["tau_max"] > 0
-        s1, s2, sigma_now = (ca.if_else(planned, a, b) for a, b in ((r1, s1), (r2, s2), (sigma_round, sigma_now)))
-        turn = ca.if_else(planned, turn, 0)
+        # prediction, tau_max = 0: there the goal is where the person is now; nor for the
+        # goal at the person, which has no stand-off point to come round to)
+        turn = 0
+        if goal == "stand-off":
+            r1, r2, sigma_round, turn = G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
+            planned = x["tau_max"] > 0
+            s1, s2, sigma_now = (ca.if_else(planned, a, b) for a, b in ((r1, s1), (r2, s2), (sigma_round, sigma_now)))
+            turn = ca.if_else(planned, turn, 0)
     else:
         sigma_now = ca.if_else(vt_now < x["v_walk_min"], bearing, sigma_walk)
         s1, s2 = G.standoff_point(xi1, xi2, sigma_now, d)
