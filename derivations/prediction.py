@@ -208,7 +208,7 @@ detour_lead = sp.pi / 4
 detour_inner = sp.Rational(3, 10) * detour_lead
 detour_outer = sp.Rational(3, 2) * detour_lead
 #: Half the width of the sector straight opposite the ray where the two ways round are blended, rad.
-detour_tie = sp.pi / 8
+detour_tie = sp.pi / 16
 #: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
 detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
 _orbit = 2 * d_standoff

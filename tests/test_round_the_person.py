@@ -1,0 +1,155 @@
+"""Arriving from the far side of the person: the goal led round them (generated
+``detour_standoff_point``, derivations/prediction.py).
+
+* The defect: ``simulate --perfect-sensing --beta 3.14159 --speed 0.4`` (and 0.6)
+  arrived 69 deg (84 deg) off the approach angle, the robot passing the person
+  within the stop band on its way to the stand-off point behind them.
+* The generated point against its geometry: the stand-off point in the inner cone,
+  on the circle of radius 2 d beyond it, pi/4 closer to the ray than the robot,
+  the heading the circle's tangent towards the ray, and no leap straight opposite.
+* Over approach angles, walking speeds and start poses (hypothesis): every person
+  walking at 0.4-0.6 m/s is intercepted with perfect sensing (measured 400 of 400
+  random draws; 338 before), and the robot's own motion never brings it within d_stop.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from conftest import examples
+
+from interception import generated as G
+from interception.batch import batch
+from interception.cli import main
+from interception.control.controller import ControllerConfig
+from interception.people.walkers import StraightWalker
+from interception.simulation.scenarios import SCENARIOS, Scenario
+
+D = 1.1  # d_stop + stop_margin, the stand-off distance of the goal
+LEAD = np.pi / 4
+
+
+@pytest.mark.parametrize("speed", ["0.4", "0.6"])
+def test_cli_from_behind_holds_the_angle(capsys, speed):
+    """Before: arrived at 9.22 s 69.4 deg off (0.4 m/s) and 84 deg off (0.6 m/s)."""
+    assert main(["simulate", "--perfect-sensing", "--beta", "3.14159", "--speed", speed, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["intercepted"], report
+    assert abs(report["approach_angle_error_deg"]) < 5.0
+    assert report["min_distance_robot_moving_m"] >= report["d_stop_m"]
+
+
+@pytest.mark.parametrize("perfect", [True, False])
+def test_from_behind_the_straight_walker_from_every_start(perfect):
+    """The straight walker at 0.4 and 0.6 m/s, beta = pi, from four start poses round them:
+    before, every one arrived 32-88 deg off (perfect sensing), and none was intercepted with
+    the camera. (At 0.8 m/s, v_plan, the perfect robot arrives 21 deg off: the results chapter.)"""
+    starts = [(0.0, 0.0, 0.0), (3.0, -2.0, 1.0), (12.0, 2.0, 2.5), (2.0, 9.0, -0.5)]
+    tasks = []
+    for speed in (0.4, 0.6):
+        for start in starts:
+            s = SCENARIOS["straight"].with_speed(speed).replace(robot_start=start)
+            tasks.append(batch.Task(s, s.controller.replace(beta=np.pi), perfect))
+    results = batch.run(tasks)
+    assert all(r["intercepted"] for r in results), [(r["failure"], r["approach_angle_error_deg"]) for r in results]
+    assert min(r["min_distance_robot_moving_m"] for r in results) >= 1.0
+
+
+def _detour(phi, r=1.5, sigma_walk=0.4, w=1.0):
+    """The generated point and headings for the robot at angle phi from the arrival ray,
+    seen from the person at distance r: the person at xi in F_R."""
+    bearing = sigma_walk + phi  # the line of sight's direction: the robot at bearing + pi from the person
+    xi = r * np.array([np.cos(bearing), np.sin(bearing)])
+    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D))
+    return xi, np.array([s1, s2]), sigma, turn
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.1, -0.2, 0.3 * LEAD * 0.99])
+@pytest.mark.parametrize("w", [0.0, 0.4, 1.0])
+def test_within_the_inner_cone_it_is_the_stand_off_point(phi, w):
+    xi, s, sigma, turn = _detour(phi, w=w)
+    s1, s2, sigma0 = (float(o) for o in G.blended_standoff_point(*xi, 0.4, 0.4 + phi, w, D))
+    assert s == pytest.approx([s1, s2], abs=1e-12) and sigma == pytest.approx(sigma0, abs=1e-12)
+    assert turn == 0.0
+
+
+@pytest.mark.parametrize("phi", [2.2, -2.2, 1.8, -2.5])
+def test_on_the_far_side_it_goes_round_on_the_circle(phi):
+    """Near the person (within 2 d), |phi| >= 2 pi/4 short of the tie: the goal is on the circle of
+    radius 2 d, pi/4 closer to the ray than the robot, on the robot's side, and the desired heading
+    is the circle's tangent, in the sense that brings the robot towards the ray."""
+    sigma_walk = 0.4
+    xi, s, _, turn = _detour(phi, r=1.5, sigma_walk=sigma_walk)
+    offset = s - xi  # from the person to the goal
+    ray = -np.array([np.cos(sigma_walk), np.sin(sigma_walk)])  # from the person to the stand-off point
+    angle = np.arctan2(ray[0] * offset[1] - ray[1] * offset[0], ray @ offset)
+    assert np.hypot(*offset) == pytest.approx(2 * D, abs=1e-12)
+    assert angle == pytest.approx(np.sign(phi) * (abs(phi) - LEAD), abs=1e-12)
+    heading = np.array([np.cos(sigma_walk + turn), np.sin(sigma_walk + turn)])
+    assert heading @ offset == pytest.approx(0.0, abs=1e-12)  # along the tangent
+    # moving along it takes the goal's angle from the ray towards 0
+    ahead = offset + 1e-6 * heading
+    assert abs(np.arctan2(ray[0] * ahead[1] - ray[1] * ahead[0], ray @ ahead)) < abs(angle)
+
+
+def test_far_from_the_person_the_radius_is_the_stand_off_distance():
+    """Beyond 3 R = 6.6 m the goal keeps the distance d: there is room to turn onto the ray."""
+    xi, s, _, _ = _detour(2.0, r=7.0)
+    assert np.hypot(*(s - xi)) == pytest.approx(D, abs=1e-12)
+
+
+def test_no_leap_straight_opposite_the_ray():
+    """The two ways round meet at phi = pi: the goal and its heading are continuous there
+    (either way alone would put the goal 3.1 m from the other's)."""
+    phis = np.pi + np.linspace(-0.6, 0.6, 2401)
+    points, headings = [], []
+    for phi in phis:
+        _, s, sigma, _ = _detour(float(np.angle(np.exp(1j * phi))), r=1.5)
+        points.append(s)
+        headings.append(sigma)
+    steps = np.hypot(*np.diff(np.array(points), axis=0).T)
+    assert np.max(steps) < 0.01  # 5e-4 rad apart: the slope below 20 m/rad
+    turns = np.abs(np.angle(np.exp(1j * np.diff(headings))))
+    assert np.max(turns) < 0.01
+
+
+# ---------------------------------------------------------------- over beta, speed and start pose
+def _walker(speed, beta, distance, bearing, heading, facing, seed=0):
+    start = distance * np.array([np.cos(bearing), np.sin(bearing)])
+    return Scenario("round", "", (0.0, 0.0, facing),
+                    StraightWalker(start=tuple(start), heading=heading, speed=speed),
+                    ControllerConfig(beta=beta), duration=60.0, seed=seed)
+
+
+ANY = dict(
+    speed=st.floats(0.4, 0.6),
+    beta=st.floats(-np.pi, np.pi),
+    distance=st.floats(5.0, 10.0),
+    bearing=st.floats(-np.pi, np.pi),
+    heading=st.floats(-np.pi, np.pi),
+    facing=st.floats(-np.pi, np.pi),
+)
+
+
+@settings(max_examples=examples(20), deadline=None)
+@given(**ANY)
+def test_every_approach_angle_is_held_perfect(speed, beta, distance, bearing, heading, facing):
+    """Perfect sensing: intercepted (arrived within 15 deg of beta, facing the person), the robot's
+    own motion never within d_stop. Measured over 400 random draws: 400 (before: 338)."""
+    [r] = batch.run([(s := _walker(speed, beta, distance, bearing, heading, facing), s.controller, True)])
+    assert r["intercepted"], r
+    assert r["min_distance_robot_moving_m"] >= s.controller.d_stop
+
+
+@settings(max_examples=examples(10), deadline=None)
+@given(**ANY, seed=st.integers(0, 1000))
+def test_every_approach_is_safe_with_the_camera(speed, beta, distance, bearing, heading, facing, seed):
+    """Camera and EKF: the robot arrives (or stands, having lost the track) and its own motion never
+    brings it within 0.95 d_stop, whatever beta (intercepted in 346 of 400 draws, 86.5 %: the
+    misses arrive from the side, 15-30 deg off, see the results chapter)."""
+    s = _walker(speed, beta, distance, bearing, heading, facing, seed)
+    [r] = batch.run([(s, s.controller, False)])
+    assert r["arrived"] or r["failure"] == "lost track", r
+    assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95 * s.controller.d_stop
