@@ -124,7 +124,13 @@ def build_parser():
     sim.add_argument("--target", default=scenarios.DEFAULT, choices=list(scenarios.SCENARIOS),
                      help="the scenario (default: %(default)s)")
     pos = _number(0.0, low_open=True, what="a finite number")
-    sim.add_argument("--beta", type=_number(-math.pi, high=math.pi), help="approach angle in rad, in [-pi, pi]")
+    sim.add_argument("--beta", type=_number(-math.pi, high=math.pi),
+                     help="approach angle in rad, in [-pi, pi]: 0 in front of the person facing them (default), "
+                          "pi behind them facing their back; a robot on the far side goes round them at "
+                          "2 (d_stop + stop_margin). Held within 15 deg for people walking at 0.4-0.6 m/s (perfect "
+                          "sensing; 7 in 8 with the camera); "
+                          "from behind a person walking away at about v_plan (0.8 m/s) it arrives about "
+                          "20 deg off, and below 0.4 m/s the walking direction counts only in part")
     sim.add_argument("--horizon", type=_horizon,
                      help="prediction horizon: 'continuous' (default: the time to go, continued continuously "
                           "where the goal cannot be met), 'time-to-go' (tau_max there: the goal leaps) or n samples "

@@ -8,8 +8,8 @@
   on the circle of radius 2 d beyond it, pi/4 closer to the ray than the robot,
   the heading the circle's tangent towards the ray, and no leap straight opposite.
 * Over approach angles, walking speeds and start poses (hypothesis): every person
-  walking at 0.4-0.6 m/s is intercepted with perfect sensing (measured 400 of 400
-  random draws; 338 before), and the robot's own motion never brings it within d_stop.
+  walking at 0.4-0.6 m/s is intercepted with perfect sensing (``bench/approach_angle_sweep.py``:
+  400 of 400 random draws; 338 before), and the robot's own motion never brings it within d_stop.
 """
 
 import json
@@ -137,7 +137,7 @@ ANY = dict(
 @given(**ANY)
 def test_every_approach_angle_is_held_perfect(speed, beta, distance, bearing, heading, facing):
     """Perfect sensing: intercepted (arrived within 15 deg of beta, facing the person), the robot's
-    own motion never within d_stop. Measured over 400 random draws: 400 (before: 338)."""
+    own motion never within d_stop (``bench/approach_angle_sweep.py``: 400 of 400, 338 before)."""
     [r] = batch.run([(s := _walker(speed, beta, distance, bearing, heading, facing), s.controller, True)])
     assert r["intercepted"], r
     assert r["min_distance_robot_moving_m"] >= s.controller.d_stop
@@ -147,8 +147,8 @@ def test_every_approach_angle_is_held_perfect(speed, beta, distance, bearing, he
 @given(**ANY, seed=st.integers(0, 1000))
 def test_every_approach_is_safe_with_the_camera(speed, beta, distance, bearing, heading, facing, seed):
     """Camera and EKF: the robot arrives (or stands, having lost the track) and its own motion never
-    brings it within 0.95 d_stop, whatever beta (intercepted in 346 of 400 draws, 86.5 %: the
-    misses arrive from the side, 15-30 deg off, see the results chapter)."""
+    brings it within 0.95 d_stop, whatever beta (``bench/approach_angle_sweep.py --camera``: intercepted
+    350 of 400, 256 before; the misses arrive from the side, 15-30 deg off, see the results chapter)."""
     s = _walker(speed, beta, distance, bearing, heading, facing, seed)
     [r] = batch.run([(s, s.controller, False)])
     assert r["arrived"] or r["failure"] == "lost track", r
