@@ -381,12 +381,12 @@ def test_the_fading_goal_is_the_spiral_at_its_horizon(horizon):
         xi = [*rng.uniform(3, 8, 1), *rng.uniform(-4, 4, 1), *rng.uniform(-1.2, 1.2, 2)]
         w = rng.uniform(-1, 1)
         c = ctrl(*xi, omega_t=w)
-        # the straight goal's stand-off point (the blended one with the continuous horizon)
+        # the straight goal's stand-off point (with the continuous horizon: blended, and led round the person)
         d = config.d_stop + config.stop_margin
         _, bearing, _, sigma_walk, vt = (float(q) for q in G.error_coordinates(*xi, config.beta))
         if horizon == "continuous":
             weight = float(G.walking_weight(xi[2], xi[3], config.v_walk_min))
-            s = [float(q) for q in G.blended_standoff_point(xi[0], xi[1], sigma_walk, bearing, weight, d)[:2]]
+            s = [float(q) for q in G.detour_standoff_point(xi[0], xi[1], sigma_walk, bearing, weight, d)[:2]]
         else:
             sigma = bearing if vt < config.v_walk_min else sigma_walk
             s = [float(q) for q in G.standoff_point(xi[0], xi[1], sigma, d)]
