@@ -192,10 +192,12 @@ out_of_reach_weight = reach_weight * nearness
 # the sense that leads to the ray, as |phi| grows from detour_lead to
 # 2 detour_lead: the robot circles the person and comes in along the ray. rho is
 # d within the inner cone |phi| <= detour_inner (the stand-off point itself) and
-# rises to R = 2 d at |phi| = detour_outer, near the person only (in full within
-# R of them, none beyond 3 R), where there is no distance left to align in: far
-# away the robot has room to turn onto the ray, and a recorded person walking
-# towards it is met as before. Both ramps are gentle, so that the goal moves
+# rises to R = 2 d at |phi| = detour_outer. All of it acts near the person only (in
+# full within R of them, none beyond 3 R), where there is no distance left to align
+# in: far away the robot has room to turn onto the ray, and a recorded person walking
+# towards it is met as before. And it acts only for a person walking at
+# 2 v_walk_min or faster (w = 1), fading in from 1.5 v_walk_min (w = 1/2): the
+# walking direction of a person who stands and shifts is noise. Both ramps are gentle, so that the goal moves
 # little for a small change of the estimate. In the robot's frame now: for a
 # robot driving straight to the predicted point, its path relative to the
 # person is the straight line from where it is now to that point, so the
@@ -219,10 +221,10 @@ _to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray
 def _way_round(side, a):
     """The goal and the turn of its heading going round on ``side`` (+1: towards the ray
     with phi decreasing), the robot ``a`` (>= 0) from the ray that way."""
-    angle = side * sp.Max(a - detour_lead, 0)  # the goal's angle from the ray: detour_lead less than the robot's
+    angle = side * sp.Max(a - detour_lead, 0) * _near_person  # the goal's angle from the ray: detour_lead less than the robot's
     radius = d_standoff + (_orbit - d_standoff) * _near_person * sp.Min(
         sp.Max(a - detour_inner, 0) / (detour_outer - detour_inner), 1)  # d in the cone, up to R near the person
-    turn = angle + side * sp.pi / 2 * sp.Min(sp.Max(a - detour_lead, 0) / detour_lead, 1)  # towards the tangent
+    turn = angle + side * sp.pi / 2 * sp.Min(sp.Max(a - detour_lead, 0) / detour_lead, 1) * _near_person
     direction = sigma_walk + sp.pi + angle  # from the person to the goal
     return kin.xi + radius * sp.Matrix([sp.cos(direction), sp.sin(direction)]), turn
 
@@ -239,9 +241,11 @@ _detour_point = detour_side * _plus + (1 - detour_side) * _minus
 detour_turn = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
                        detour_side * sp.cos(_turn_plus) + (1 - detour_side) * sp.cos(_turn_minus))
 _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
-#: The goal led round the person, blended with the line of sight's stand-off point
-#: as blended_standoff_point blends (weight w of the walking direction).
-detour_standoff_point = walk_weight_symbol * _detour_point + (1 - walk_weight_symbol) * _sight_point
+#: The goal led round the person (in full from w = 1, none up to w = 1/2), blended with the
+#: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
+_u = sp.Min(sp.Max(2 * walk_weight_symbol - 1, 0), 1)
+_walk_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+detour_standoff_point = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
 #: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
 detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
 # Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).
@@ -254,6 +258,6 @@ _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
 assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
 # Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
 for _sw in (sp.Rational(1, 3), -2):
-    _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 1, kin.xi[1]: 2,
+    _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 0.3, kin.xi[1]: 0.4,
             d_standoff: 1}
     assert abs(sp.N(sp.exp(sp.I * (detour_turn - sp.Rational(3, 2) * detour_lead - sp.pi / 2)).subs(_far)) - 1) < 1e-12
