@@ -148,7 +148,7 @@ def test_every_approach_angle_is_held_perfect(speed, beta, distance, bearing, he
 def test_every_approach_is_safe_with_the_camera(speed, beta, distance, bearing, heading, facing, seed):
     """Camera and EKF: the robot arrives (or stands, having lost the track) and its own motion never
     brings it within 0.95 d_stop, whatever beta (``bench/approach_angle_sweep.py --camera``: intercepted
-    350 of 400, 256 before; the misses arrive from the side, 15-30 deg off, see the results chapter)."""
+    345 of 400, 256 before; the misses arrive from the side, 15-30 deg off, see the results chapter)."""
     s = _walker(speed, beta, distance, bearing, heading, facing, seed)
     [r] = batch.run([(s, s.controller, False)])
     assert r["arrived"] or r["failure"] == "lost track", r
