@@ -204,3 +204,89 @@ arrival_nearness = sp.Piecewise(
 #: The weight of the line of sight in the desired heading: the out-of-reach weight, or near
 #: the arrival the arrival's, whichever is larger (in [0, 1], continuous in xi).
 arrival_sight_weight = sp.Max(reach_weight_symbol, arrival_nearness)
+
+# ------------------------------------------------------------ around the person
+# The stand-off point lies on the ray from the person along their walking
+# direction turned by beta (eq. 12). A robot on the other side of the person
+# (behind a person to be met head-on, in front of one to be met from behind)
+# that drives at it along eq. (14) passes the person within the stop band, whose
+# edge is only e_switch + v_max T beyond d: the stop latches there, at the
+# wrong angle (beta = pi, 0.4 m/s: 69 deg off). Eq. (14) converges onto the line
+# through its goal along the desired heading; it does not keep clear of a point
+# beside that line. The goal is therefore led round the person. With phi the
+# angle at the person from the arrival ray to the robot, the goal is the point
+# detour_lead closer to the ray than the robot (on the ray within detour_lead of
+# it), at the distance rho from the person, with the desired heading turned from
+# the ray's (inwards, eq. 12) to the tangent of the circle round the person, in
+# the sense that leads to the ray, as |phi| grows from detour_lead to
+# 2 detour_lead: the robot circles the person and comes in along the ray. rho is
+# d within the inner cone |phi| <= detour_inner (the stand-off point itself) and
+# rises to R = 2 d at |phi| = detour_outer. All of it acts near the person only (in
+# full within R of them, none beyond 3 R), where there is no distance left to align
+# in: far away the robot has room to turn onto the ray, and a recorded person walking
+# towards it is met as before. And it acts only for a person walking at
+# 2 v_walk_min or faster (w = 1), fading in from 1.5 v_walk_min (w = 1/2): the
+# walking direction of a person who stands and shifts is noise. Both ramps are gentle, so that the goal moves
+# little for a small change of the estimate. In the robot's frame now: for a
+# robot driving straight to the predicted point, its path relative to the
+# person is the straight line from where it is now to that point, so the
+# geometry of the person's frame now is the one that counts. Continuous in
+# (xi, sigma) but at phi = pi, the robot straight opposite, where the side to go
+# round is chosen.
+
+#: The lead of the goal round the person, the inner cone and where rho reaches R, rad.
+detour_lead = sp.pi / 4
+detour_inner = sp.Rational(3, 10) * detour_lead
+detour_outer = sp.Rational(3, 2) * detour_lead
+#: Half the width of the sector straight opposite the ray where the two ways round are blended, rad.
+detour_tie = sp.pi / 16
+#: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
+detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
+_orbit = 2 * d_standoff
+_near_person = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+_to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray, one way round
+
+
+def _way_round(side, a):
+    """The goal and the turn of its heading going round on ``side`` (+1: towards the ray
+    with phi decreasing), the robot ``a`` (>= 0) from the ray that way."""
+    angle = side * sp.Max(a - detour_lead, 0) * _near_person  # the goal's angle from the ray: detour_lead less than the robot's
+    radius = d_standoff + (_orbit - d_standoff) * _near_person * sp.Min(
+        sp.Max(a - detour_inner, 0) / (detour_outer - detour_inner), 1)  # d in the cone, up to R near the person
+    turn = angle + side * sp.pi / 2 * sp.Min(sp.Max(a - detour_lead, 0) / detour_lead, 1) * _near_person
+    direction = sigma_walk + sp.pi + angle  # from the person to the goal
+    return kin.xi + radius * sp.Matrix([sp.cos(direction), sp.sin(direction)]), turn
+
+
+# Each way round is continuous in its own angle a; phi = pi, straight opposite, is where
+# the two ways meet: there the goal is their blend, by the weight of the way with phi > 0
+# rising from 0 at phi = -(pi - detour_tie) to 1 at phi = pi - detour_tie through pi.
+_opposite = sp.atan2(sp.sin(detour_phi - sp.pi), sp.cos(detour_phi - sp.pi))  # 0 straight opposite
+detour_side = sp.Min(sp.Max((detour_tie - _opposite) / (2 * detour_tie), 0), 1)
+_plus, _turn_plus = _way_round(1, sp.Piecewise((detour_phi, detour_phi >= 0), (detour_phi + 2 * sp.pi, True)))
+_minus, _turn_minus = _way_round(-1, sp.Piecewise((-detour_phi, detour_phi <= 0), (2 * sp.pi - detour_phi, True)))
+_detour_point = detour_side * _plus + (1 - detour_side) * _minus
+#: The turn of the desired heading from the ray's (sigma_walk): of each way, blended as directions.
+detour_turn = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
+                       detour_side * sp.cos(_turn_plus) + (1 - detour_side) * sp.cos(_turn_minus))
+_sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
+#: The goal led round the person (in full from w = 1, none up to w = 1/2), blended with the
+#: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
+_u = sp.Min(sp.Max(2 * walk_weight_symbol - 1, 0), 1)
+_walk_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+detour_standoff_point = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
+#: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
+detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
+# Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).
+for _a in (sp.Rational(1, 10) * detour_inner, sp.Rational(9, 10) * detour_lead):
+    _both = [w.subs(_to_go, _a) for w in (_way_round(1, _to_go)[0] - _way_round(-1, _to_go)[0])]
+    assert [sp.simplify(q) for q in _both] == [0, 0]
+    assert _way_round(1, _to_go)[1].subs(_to_go, _a) == _way_round(-1, _to_go)[1].subs(_to_go, _a) == 0
+# In the inner cone the detour is the blended stand-off point of before, with its heading.
+_cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
+assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
+# Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
+for _sw in (sp.Rational(1, 3), -2):
+    _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 0.3, kin.xi[1]: 0.4,
+            d_standoff: 1}
+    assert abs(sp.N(sp.exp(sp.I * (detour_turn - sp.Rational(3, 2) * detour_lead - sp.pi / 2)).subs(_far)) - 1) < 1e-12
