@@ -184,9 +184,13 @@ def test_compare_runs_the_imm_on_the_batch_engine():
     s = scenarios.get("circle")
     runs = [compare._python_episode(("ours", with_model(s, "imm", k), False, False)) for k in range(2)]
     arrivals = [r["arrival_time_s"] for r in runs if r["arrived"]]
+    angles = [abs(r["approach_angle_error_deg"]) for r in runs if r["arrived"]]
     assert rows["imm"]["arrival_time_s"] == pytest.approx(np.mean(arrivals), abs=1e-9)
+    assert rows["imm"]["approach_angle_error_deg"] == pytest.approx(np.mean(angles), abs=1e-9)
     assert rows["imm"]["success_rate"] == np.mean([r["intercepted"] for r in runs])
-    assert rows["imm"]["arrival_time_s"] != pytest.approx(rows["cv"]["arrival_time_s"], abs=1e-3)
+    # the approach angle, not the arrival time: arrivals fall on the 0.02 s control grid, and
+    # two seeds' mean arrival can be the same with either filter (6.16 s at this version)
+    assert rows["imm"]["approach_angle_error_deg"] != pytest.approx(rows["cv"]["approach_angle_error_deg"], abs=0.1)
     assert main(["compare", "--scenarios", "circle", "--prediction-model", "imm", "--perfect-sensing"]) == 2
 
 
