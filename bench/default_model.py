@@ -33,6 +33,9 @@ ROWS = {
     "imm-sight0.4": ("imm", 0.0, 0.4),
     "imm-fade0.5": ("imm", 0.5, 0.0),
     "imm-fade0.5-sight0.4": ("imm", 0.5, 0.4),
+    # other fade rates (1/s)
+    "imm-fade0.2": ("imm", 0.2, 0.0),
+    "imm-fade1": ("imm", 1.0, 0.0),
 }
 MIN_DURATION = 12.0
 SEEDS = {"": range(0, 20), " 100-119": range(100, 120)}
@@ -109,7 +112,7 @@ def text(row, s):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--processes", type=int, default=2)
-    parser.add_argument("--rows", default=",".join(ROWS))
+    parser.add_argument("--rows", default=",".join(list(ROWS)[:6]), help="names of ROWS (default: the first six)")
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--held-out", default="100,119", help="the first and last held-out seed of Table I")
     parser.add_argument("--draws", type=int, default=1, help="draws of the recordings beside seed = person id")
