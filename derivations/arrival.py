@@ -57,6 +57,28 @@ v^2 / (2 a_max) + v (T + c / a_max) + c T = x,
 (0 for x <= c T), in the form that has the limit x / T - c as a_max -> oo (then
 brake T < 1 makes the brake limit the tighter one except within c / (1/T -
 brake) of d_stop, inside the stop band).
+
+**The braking margin.** The plan is made on the estimated distance, which may
+be too long: a robot that brakes at a_max spends inside d_stop whatever the
+estimate's error exceeds the clearance it set aside. Without a deceleration
+limit that binds within one sample (a_max T >= v_max: the robot halts from any
+speed within a sample), the stop halts at once on entering the stop band, whose
+depth absorbs the error, and the allowance is ``stop_margin``. With one, it is
+
+    m = max(stop_margin, k sigma_r),   k = 3                  (``braking_margin``)
+
+with sigma_r the standard deviation of the estimated distance along the line
+of sight; the track's sigma_pos (the square root of the largest eigenvalue of
+the position covariance) bounds it from above, so m covers at least k standard
+deviations. k = 3 is the Gaussian one-sided quantile 0.99865 (an estimate too
+long by more than 3 sigma_r once in 740 samples), about the chi-square
+quantile 0.99 of two degrees of freedom (sqrt(9.21) = 3.03): the braking is
+planned on the clearance less m, and the stop band is m deep too, so that the
+plan's speed, which is 0 where the clearance less m is used up, still reaches
+the band. If sigma_r does not grow from one sample to the next, a robot whose
+speed is within the stopping speed of the clearance less m stays within it
+(the property of ``stopping_speed``), and stands outside d_stop whenever the
+true distance is at most m shorter than the estimate.
 """
 
 import sympy as sp
@@ -211,6 +233,18 @@ _slack = sp.Max(clearance - closing * T, 0)
 #: The largest speed from which braking at a_max (after one sample) stands within the clearance x
 #: against a person closing at c (rationalized; 0 when x <= c T).
 stopping_speed = 2 * _slack / (_b + sp.sqrt(_b ** 2 + 2 * _slack / a_max))
+
+
+sigma_range = sp.Symbol("sigma_r", nonnegative=True)  # the estimated distance's standard deviation
+#: How many standard deviations of the estimated distance the braking margin covers: the
+#: Gaussian one-sided quantile 0.99865, about the chi-square quantile 0.99 of two degrees
+#: of freedom (sqrt(9.21) = 3.03).
+RANGE_QUANTILE = 3
+#: The clearance set aside for the estimate's error of the distance: stop_margin, and with a
+#: deceleration limit that binds within one sample (a_max T < v_max) at least RANGE_QUANTILE
+#: standard deviations of the estimated distance.
+braking_margin = sp.Piecewise((stop_margin, a_max * T >= v_max),
+                              (sp.Max(stop_margin, RANGE_QUANTILE * sigma_range), True))
 
 
 def stopping_speed_identity():

@@ -420,6 +420,14 @@ SPECS = SPECS + (
          (_p("x", arrival.clearance, "m"), _p("c", arrival.closing, "m/s"), _p("T", T_sym, "s"),
           _p("a_max", arrival.a_max, "m/s^2")),
          (_p("v_stop", arrival.stopping_speed, "m/s"),)),
+    Spec("braking_margin", "deceleration limit: the estimate's error of the distance",
+         "The clearance set aside for the error of the estimated distance, for the stopping speed and the "
+         "stop band's depth: stop_margin where the robot halts from v_max within one sample (a_max T >= "
+         "v_max), else max(stop_margin, 3 sigma_r), sigma_r the estimated distance's standard deviation "
+         "(the track's sigma_pos bounds it from above); 3: the Gaussian one-sided quantile 0.99865.",
+         (_p("stop_margin", arrival.stop_margin, "m"), _p("sigma_r", arrival.sigma_range, "m"),
+          _p("a_max", arrival.a_max, "m/s^2"), _p("T", T_sym, "s"), _p("v_max", v_max, "m/s")),
+         (_p("margin", arrival.braking_margin, "m"),)),
 )
 
 BY_NAME = {s.name: s for s in SPECS}

@@ -163,3 +163,101 @@ def test_hotel_closest_while_driving_is_the_estimate_error_not_the_robots_motion
         assert excess.max() - config.stop_margin >= shortfall, (excess.max(), shortfall)
     wider = simulation.simulate(scenario, config.replace(stop_margin=float(excess.max())), sensing=scenario.sensing())
     assert wider.metrics["min_distance_robot_moving_m"] >= config.d_stop
+
+
+def _approach_with_biased_distance(d0, c, excess, sigma_pos, a_max=1.0, seconds=12.0):
+    """The closest true distance while driving of a limited robot facing a person d0 away,
+    who walks straight at it at c (m/s, known exactly), and whose estimated distance is
+    ``excess`` too long, with the track's ``sigma_pos`` given to the controller. The robot
+    starts at the largest speed the policy allows on that estimate (which it may have after
+    a sample of the unlimited law): min(v_max, brake x, v_stop(x - braking margin, c)), x
+    the estimated clearance; at rest where d0 is beyond 2 m."""
+    config = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False)
+    ctrl = InterceptionController(config)
+    x = d0 + excess - config.d_stop
+    margin = float(G.braking_margin(config.stop_margin, sigma_pos, a_max, config.T, config.v_max))
+    v0 = min(config.v_max, config.brake * x, float(G.stopping_speed(max(x - margin, 0.0), c, config.T, a_max)))
+    ctrl._last = (v0 if d0 <= 2.0 else 0.0, 0.0)
+    pose, person = np.zeros(3), np.array([d0, 0.0])
+    velocity = np.array([-c, 0.0])
+    closest = np.inf
+    for _ in range(int(seconds / config.T)):
+        xi1, xi2, vtx, vty = (float(o) for o in G.relative_state(*pose, *person, *velocity))
+        scale = 1.0 + excess / np.hypot(xi1, xi2)
+        cmd = ctrl(xi1 * scale, xi2 * scale, vtx, vty, sigma_pos=sigma_pos)
+        if cmd.v * np.cos(cmd.bearing) > 0:
+            closest = min(closest, float(np.hypot(*(person - pose[:2]))))
+        if cmd.v == 0 and cmd.mode == "stop":
+            break
+        pose = np.array([float(o) for o in G.unicycle_step(*pose, cmd.v, cmd.omega, config.T)])
+        person = person + velocity * config.T
+        if np.hypot(*(person - pose[:2])) < 0.2:  # the person walked into a standing robot
+            break
+    return closest, config
+
+
+def test_a_distance_too_long_beyond_stop_margin_brings_the_limited_robot_inside_d_stop():
+    """The mechanism of the recorded incursions with the limits (ETH hotel person 139,
+    0.953 m before the goal was led round: the estimate 0.157 m too long, 2.7 sigma_pos):
+    braking planned on a clearance less only stop_margin (0.1 m) spends the rest of the
+    estimate's error inside d_stop; planned less 3 sigma_pos (the track's), it does not."""
+    excess = 0.157
+    unaware, config = _approach_with_biased_distance(1.4, 0.0, excess, sigma_pos=0.0)
+    assert unaware < config.d_stop - 0.02, unaware  # 0.057 m of error beyond the margin, less what braking spares
+    aware, _ = _approach_with_biased_distance(1.4, 0.0, excess, sigma_pos=excess / 2.7)
+    assert aware >= config.d_stop, aware
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(d0=st.floats(1.2, 3.0), c=st.floats(0.0, 0.8), share=st.floats(0.0, 1.0),
+       sigma_pos=st.floats(0.0, 0.1), a_max=st.floats(0.5, 3.0))
+def test_the_limited_robot_stands_outside_d_stop_while_the_distance_error_is_within_3_sigma(
+        d0, c, share, sigma_pos, a_max):
+    """With the distance estimated too long by up to 3 sigma_pos (the generated
+    braking_margin's k), or up to stop_margin, whichever is larger, and the person's
+    velocity known, the robot braking at a_max stays outside d_stop on the true distance."""
+    config = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False)
+    excess = share * float(G.braking_margin(config.stop_margin, sigma_pos, a_max, config.T, config.v_max))
+    closest, _ = _approach_with_biased_distance(d0, c, excess, sigma_pos, a_max=a_max)
+    assert closest >= config.d_stop - 1e-9, (closest, excess)
+
+
+@settings(max_examples=examples(200))
+@given(x=st.floats(0.0, 5.0), c=st.floats(0.0, 1.4), a_max=st.floats(0.3, 3.0), share=st.floats(0.0, 1.0),
+       sigma=st.floats(0.0, 0.3), shrink=st.floats(0.0, 1.0))
+def test_the_braking_margins_plan_stays_feasible_from_sample_to_sample(x, c, a_max, share, sigma, shrink):
+    """From any v within the stopping speed of the estimated clearance x less the braking
+    margin, one sample at v (the person closing at c) leaves x' = x - (v + c) T, and the speed
+    the rate limit forces next, v - a_max T, is still within the stopping speed of x' less the
+    margin, for a sigma_pos that does not grow (the filter's covariance shrinks at a detection)."""
+    config = ControllerConfig(a_max=a_max)
+    T, m = config.T, float(G.braking_margin(config.stop_margin, sigma, a_max, config.T, config.v_max))
+    later = float(G.braking_margin(config.stop_margin, shrink * sigma, a_max, config.T, config.v_max))
+    assert config.stop_margin <= later <= m
+    v = share * float(G.stopping_speed(max(x - m, 0.0), c, T, a_max))
+    forced = v - a_max * T
+    if forced > 0:
+        following = x - (v + c) * T
+        assert forced <= float(G.stopping_speed(max(following - later, 0.0), c, T, a_max)) + 1e-12
+
+
+@settings(max_examples=examples(100))
+@given(stop_margin=st.floats(0.0, 0.5), sigma=st.floats(0.0, 1.0), a_max=st.floats(0.1, 1e9),
+       T=st.floats(0.005, 0.2), v_max=st.floats(0.1, 3.0))
+def test_the_braking_margin_is_stop_margin_where_the_robot_halts_within_a_sample(stop_margin, sigma, a_max, T,
+                                                                                   v_max):
+    """stop_margin where a_max T >= v_max (no limit: the default's NO_LIMIT among them), else
+    max(stop_margin, 3 sigma): the default controller is the same whatever sigma_pos."""
+    m = float(G.braking_margin(stop_margin, sigma, a_max, T, v_max))
+    want = stop_margin if a_max * T >= v_max else max(stop_margin, 3.0 * sigma)
+    assert m == pytest.approx(want, abs=1e-12)
+
+
+def test_without_limits_sigma_pos_changes_no_command_near_the_person():
+    """The default (no limits): the speed limit and the stop band are the same for any
+    trusted sigma_pos, sample by sample on an approach to a person standing 3 m away."""
+    commands = []
+    for sigma_pos in (0.0, 0.2):
+        closest, _ = _approach_with_biased_distance(3.0, 0.0, 0.0, sigma_pos, a_max=np.inf)
+        commands.append(closest)
+    assert commands[0] == commands[1]

@@ -335,7 +335,11 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     alongside, and the brake limit's, see ``derivations/arrival.py``), so that a
     robot trailing them arrives; and the
     speed limit near the person includes the generated ``stopping_speed``, from
-    which braking at ``a_max`` still stops outside d_stop. Both act on the
+    which braking at ``a_max`` still stops outside d_stop, planned on the clearance
+    less the generated ``braking_margin``: ``stop_margin``, and where the deceleration
+    limit binds within one sample (a_max T < v_max) at least 3 ``sigma_pos``, the
+    estimate's error of the distance to a Gaussian one-sided quantile of 0.99865; the
+    stop band is as deep. Both act on the
     generated ``unseen_clearance`` (``derivations/unseen.py``): the clearance a
     person last seen ``track_age`` s ago may have left, had they closed on the
     robot at up to ``v_person_max`` faster than estimated while unseen beyond
@@ -366,7 +370,12 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
                                               x["xi1"] - ca.cos(arrival_sigma), x["xi2"] - ca.sin(arrival_sigma))
     widening = G.arrival_widening(trailing, walk_angle, horizon, p["k1"], p["brake"], p["stop_margin"],
                                   p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
-    near = distance <= p["d_stop"] + p["stop_margin"] + p["e_switch"] + p["v_max"] * p["T"] + widening
+    # The stop band is as deep as the braking plan's margin (generated braking_margin:
+    # stop_margin, and with a deceleration limit that binds within one sample at least
+    # 3 sigma_pos, which bounds the estimated distance's standard deviation), so that the
+    # plan, which stands where the clearance less that margin is used up, reaches it.
+    margin = G.braking_margin(p["stop_margin"], sigma_pos, p["a_max"], p["T"], p["v_max"])
+    near = distance <= p["d_stop"] + margin + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only
     # on a trusted track: an estimate that is not trusted must not end the approach.
@@ -386,9 +395,9 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # (generated unseen_clearance; d - d_stop on a fresh track).
     clearance = G.unseen_clearance(distance, p["d_stop"], track_age, p["v_person_max"], p["unseen_after"])
     approach = ca.fmax(-(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9), 0)
-    # (the clearance less stop_margin, the allowance for the estimate's error: braking is
-    # planned on the estimated distance, which may be that much too long)
-    v_stop = G.stopping_speed(ca.fmax(clearance - p["stop_margin"], 0), approach, p["T"], p["a_max"])
+    # (the clearance less the braking margin, the allowance for the estimate's error: braking
+    # is planned on the estimated distance, which may be that much too long)
+    v_stop = G.stopping_speed(ca.fmax(clearance - margin, 0), approach, p["T"], p["a_max"])
     room = ca.fmin(p["brake"] * clearance, v_stop)
     v_limit = ca.fmin(p["v_max"], ca.fmax(room, 1e-9))
     # One common factor keeps V_dot <= 0 (eq. 18 is linear in v and omega); it
