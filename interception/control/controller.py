@@ -114,7 +114,9 @@ class ControllerConfig:
     d_stop: float = 1.0  #: stand-off distance, m: v = 0 once the person is within d_stop + e_switch
     brake: float = 3.0  #: near the person |v| <= brake (distance - d_stop), 1/s; brake T < 1
     #: allowance for the error of the estimated distance, m: the stop acts this much early
-    #: (about 3 standard deviations of the estimate at the stand-off; 0 for exact sensing)
+    #: (about 3 standard deviations of the estimate at the stand-off; 0 for exact sensing).
+    #: Where a_max T < v_max (a deceleration limit that binds), at least 3 sigma_pos of the
+    #: track, for the braking plan and the stop band (generated ``braking_margin``)
     stop_margin: float = 0.1
     e_switch: float = 0.05  #: below this distance to the goal the switch law replaces eq. (14), m
     #: slower targets are approached along the line of sight (with the continuous horizon,
