@@ -261,3 +261,32 @@ def test_without_limits_sigma_pos_changes_no_command_near_the_person():
         closest, _ = _approach_with_biased_distance(3.0, 0.0, 0.0, sigma_pos, a_max=np.inf)
         commands.append(closest)
     assert commands[0] == commands[1]
+
+
+def test_zara01_person_34_inside_d_stop_is_the_closing_speed_estimate_not_the_distance():
+    """UCY zara01 person 34 with the limits and the camera + EKF: the one recorded person
+    the limited robot still comes inside d_stop of (0.927 m; 0.892 m with braking planned
+    on stop_margin alone). With the true state it stays outside; the estimated distance
+    stays within the braking margin while the robot closes, so what the plan misses is the
+    person's speed towards the robot: they turn into its path (0.6 m/s towards it) while
+    the estimate still has them crossing (under 0.3 m/s)."""
+    scenario = scenarios.recorded("ucy_zara01", 34, seed=34, min_duration=12.0)
+    config = scenario.controller.replace(**LIMITS)
+    exact = simulation.simulate(scenario, config, sensing=scenario.sensing(True))
+    assert exact.metrics["min_distance_robot_moving_m"] >= config.d_stop
+    ep = simulation.simulate(scenario, config, sensing=scenario.sensing())
+    closest = ep.metrics["min_distance_robot_moving_m"]
+    if closest >= config.d_stop:
+        return
+    stop = int(np.argmax(ep.mode == "stop"))
+    estimated = np.hypot(ep.estimate[:stop, 0], ep.estimate[:stop, 1])
+    sigma = ep.track[:stop, 2]
+    near = ep.distance[:stop] < 3.0
+    margin = np.array([float(G.braking_margin(config.stop_margin, s, config.a_max, config.T, config.v_max))
+                       for s in sigma[near]])
+    assert np.all(estimated[near] - ep.distance[:stop][near] <= margin)
+    rel = ep.person[:stop] - ep.pose[:stop, :2]
+    towards = -np.sum(ep.person_velocity[:stop] * rel, axis=1) / np.hypot(*rel.T)
+    towards_estimated = np.maximum(-np.sum(ep.estimate[:stop, :2] * ep.estimate[:stop, 2:], axis=1) / estimated, 0)
+    last = slice(stop - int(0.5 / config.T), stop)
+    assert (towards[last] - towards_estimated[last]).max() > 0.3, (towards[last], towards_estimated[last])
