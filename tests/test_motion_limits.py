@@ -137,7 +137,8 @@ def test_stopping_speed_stays_feasible_from_sample_to_sample(x, c, a_max, share)
 
 def _hotel_139(**changes):
     """ETH hotel person 139 with the limits: the closest approach while driving of
-    that recording with the camera + EKF (0.953 m with the defaults)."""
+    that recording with the camera + EKF (0.953 m before the goal was led round the person,
+    braking on stop_margin alone; 1.152 m with the braking margin)."""
     scenario = scenarios.recorded("eth_hotel", 139, seed=139, min_duration=12.0)
     config = scenario.controller.replace(**LIMITS, **changes)
     return scenario, config
