@@ -70,6 +70,39 @@ class CasadiPrinter(PythonCodePrinter):
     def _print_Not(self, expr):
         return f"logic_not({self._print(expr.args[0])})"
 
+    def _print_WrappedAngle(self, expr):
+        # a - 2 pi k, k the whole number of turns that brings a into (-pi, pi]: an angle
+        # already there is returned as it is (k = 0), without atan2, sin and cos
+        a = self._print(expr.args[0])
+        return f"(({a}) - 2*pi*ceil((({a}) - pi)/(2*pi)))"
+
+
+class WrappedAngle(sp.Function):
+    """``atan2(sin(a), cos(a))`` (``symbols.wrap``), as the generated code computes it:
+    ``a - 2 pi ceil((a - pi) / (2 pi))``, the same angle in (-pi, pi] up to rounding,
+    and ``a`` itself when it is there already."""
+
+    nargs = 1
+
+
+def _wrapped(expr):
+    """The angle a of ``expr`` if it is a wrap, ``atan2(sin(a), cos(a))`` (or, as sympy
+    writes the wrap of a difference, ``atan2(-sin(-a), cos(-a))``), else None."""
+    if not isinstance(expr, sp.atan2) or not isinstance(expr.args[1], sp.cos):
+        return None
+    y, u = expr.args[0], expr.args[1].args[0]
+    if y == sp.sin(u):
+        return u
+    if y == -sp.sin(u):
+        return -u
+    return None
+
+
+def generated_form(expr):
+    """The expression as it is generated: each wrap of an angle (``atan2(sin(a),
+    cos(a))``, ``symbols.wrap``) as :class:`WrappedAngle`."""
+    return expr.replace(lambda e: _wrapped(e) is not None, lambda e: WrappedAngle(_wrapped(e)))
+
 
 def to_casadi(spec):
     """Build the casadi SX Function of one catalog entry."""
@@ -78,7 +111,7 @@ def to_casadi(spec):
     # in the order of those numbers: the same spec could give other bytes.
     # Symbols named after the ports (same assumptions) print the same always.
     plain = {p.expr: sp.Symbol(f"in_{p.name}", **p.expr.assumptions0) for p in spec.inputs}
-    exprs = [p.expr.xreplace(plain) for p in spec.outputs]
+    exprs = [generated_form(p.expr.xreplace(plain)) for p in spec.outputs]
     args = [ca.SX.sym(p.name) for p in spec.inputs]
     values = dict(zip(plain.values(), args))
     if spec.shared:
