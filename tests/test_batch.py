@@ -433,6 +433,41 @@ def test_draws_in_c_are_numpys_bit_for_bit():
             assert np.array_equal(got, camera.episode_draws(seed, frames, native=False)), (seed, frames)
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.one_of(st.integers(0, 2**64 - 1), st.integers(0, 2**200)), frames=st.integers(0, 40))
+def test_generator_made_in_c_is_numpys_default_rng(seed, frames):
+    """The seed's Generator made in C (SeedSequence and PCG64) gives the numbers of
+    numpy's default_rng(seed) on the same C draws, bit for bit, for any whole number
+    seed (one word, two, many)."""
+    from interception.simulation import draws
+
+    if draws.native() is None:
+        pytest.skip("no C compiler or no numpy random library here")
+    got, want = np.empty((frames + 1, 6)), np.empty((frames + 1, 6))
+    assert draws.seeded_draws(seed, frames, got)
+    assert draws.episode_draws(np.random.default_rng(seed), frames, want)
+    assert np.array_equal(got, want)
+
+
+def test_generator_made_in_c_at_the_edges_of_the_words():
+    """Seeds at the ends of one and two 32-bit words, numpy integers, and the seeds
+    it leaves to numpy (None, bool, a SeedSequence, negative: numpy's own error)."""
+    from interception.simulation import draws
+
+    if draws.native() is None:
+        pytest.skip("no C compiler or no numpy random library here")
+    for seed in (0, 1, 2**32 - 1, 2**32, 2**64 - 1, 2**64, 2**96, np.int64(5), np.uint64(2**64 - 1), np.uint32(7)):
+        got, want = np.empty((301, 6)), np.empty((301, 6))
+        assert draws.seeded_draws(seed, 300, got), seed
+        draws.episode_draws(np.random.default_rng(seed), 300, want)
+        assert np.array_equal(got, want), seed
+        assert np.array_equal(camera.episode_draws(seed, 300), want), seed
+    for seed in (None, True, np.random.SeedSequence(3), -1, 2.0):
+        assert not draws.seeded_draws(seed, 3, np.empty((4, 6))), seed
+    with pytest.raises(ValueError):
+        camera.episode_draws(-1, 3)
+
+
 def test_draws_without_the_c_library_are_the_numpy_calls(monkeypatch):
     from interception.simulation import draws
 

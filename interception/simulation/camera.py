@@ -70,14 +70,17 @@ def episode_draws(seed, frames, native=True):
     """Every draw of an episode, drawn up front: the same numbers, in the same
     order, as a ``Camera(seed=seed)`` that locks on and then takes ``frames`` frames.
     With ``native`` (and a C compiler), numpy's generator functions are called in
-    C, one call for the episode (:mod:`~interception.simulation.draws`): the same numbers.
+    C, one call for the episode (:mod:`~interception.simulation.draws`), on the
+    Generator of the seed made in C too for a whole number seed >= 0: the same numbers.
 
     Returns an array (frames + 1, DRAWS_PER_FRAME): row 0 the lock-on's, row j the
     j-th frame's (columns as in :func:`frame_draws`).
     """
-    rng = np.random.default_rng(seed)
     frames = int(frames)
     out = np.empty((frames + 1, DRAWS_PER_FRAME))
+    if native and _draws.seeded_draws(seed, frames, out):  # the Generator too made in C, from the seed
+        return out
+    rng = np.random.default_rng(seed)
     if native and _draws.episode_draws(rng, frames, out):  # the same calls in C: one call for the episode
         return out
     out[0] = lock_on_draws(rng)

@@ -50,6 +50,112 @@ void interception_episode_draws(bitgen_t *g, int64_t frames, double *out) {
         o[5] = random_standard_uniform(g);
     }
 }
+
+/* numpy's default_rng(seed) for a whole number seed >= 0, in C: SeedSequence(seed)'s
+   pool (mix_entropy over the seed's 32-bit words, least significant first) and
+   generate_state(4, uint64), then PCG64 seeded with it (pcg64_set_seed: the
+   128-bit LCG with the XSL-RR output), the generator numpy's PCG64 is. */
+#define SS_XSHIFT 16
+static uint32_t ss_hashmix(uint32_t value, uint32_t *hash_const) {
+    value ^= *hash_const;
+    *hash_const *= 0x931e8875u;
+    value *= *hash_const;
+    value ^= value >> SS_XSHIFT;
+    return value;
+}
+
+static uint32_t ss_mix(uint32_t x, uint32_t y) {
+    uint32_t result = 0xca01f9ddu * x - 0x4973f715u * y;
+    result ^= result >> SS_XSHIFT;
+    return result;
+}
+
+static void seed_state(const uint32_t *entropy, int64_t n, uint64_t words[4]) {
+    uint32_t pool[4], hash_const = 0x43b0d7e5u, state[8];
+    int64_t i, s, d;
+    for (i = 0; i < 4; i++) pool[i] = ss_hashmix(i < n ? entropy[i] : 0u, &hash_const);
+    for (s = 0; s < 4; s++)
+        for (d = 0; d < 4; d++)
+            if (s != d) pool[d] = ss_mix(pool[d], ss_hashmix(pool[s], &hash_const));
+    for (s = 4; s < n; s++)
+        for (d = 0; d < 4; d++) pool[d] = ss_mix(pool[d], ss_hashmix(entropy[s], &hash_const));
+    hash_const = 0x8b51f9ddu;
+    for (i = 0; i < 8; i++) {
+        uint32_t value = pool[i % 4] ^ hash_const;
+        hash_const *= 0x58f38dedu;
+        value *= hash_const;
+        value ^= value >> SS_XSHIFT;
+        state[i] = value;
+    }
+    for (i = 0; i < 4; i++) words[i] = (uint64_t)state[2 * i] | ((uint64_t)state[2 * i + 1] << 32);
+}
+
+#ifdef __SIZEOF_INT128__
+typedef struct { __uint128_t state, inc; int has_uint32; uint32_t uinteger; } pcg64_t;
+#define PCG_MULTIPLIER (((__uint128_t)0x2360ED051FC65DA4ULL << 64) + 0x4385DF649FCCF645ULL)
+
+static uint64_t pcg64_next64(void *st) {
+    pcg64_t *r = (pcg64_t *)st;
+    uint64_t high, low;
+    unsigned rot;
+    r->state = r->state * PCG_MULTIPLIER + r->inc;
+    high = (uint64_t)(r->state >> 64);
+    low = (uint64_t)r->state;
+    rot = (unsigned)(r->state >> 122);
+    high ^= low;
+    return (high >> rot) | (high << ((-rot) & 63));
+}
+
+static uint32_t pcg64_next32(void *st) {
+    pcg64_t *r = (pcg64_t *)st;
+    uint64_t next;
+    if (r->has_uint32) {
+        r->has_uint32 = 0;
+        return r->uinteger;
+    }
+    next = pcg64_next64(st);
+    r->has_uint32 = 1;
+    r->uinteger = (uint32_t)(next >> 32);
+    return (uint32_t)(next & 0xffffffffu);
+}
+
+static double pcg64_next_double(void *st) {
+    return (double)(pcg64_next64(st) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* The draws of interception_episode_draws from default_rng(seed), the seed given as
+   its n 32-bit words; returns 1 (0: not built with 128-bit integers, nothing drawn). */
+int interception_seeded_draws(const uint32_t *entropy, int64_t n, int64_t frames, double *out) {
+    uint64_t words[4];
+    pcg64_t rng;
+    bitgen_t g;
+    seed_state(entropy, n, words);
+    rng.state = 0;
+    rng.inc = ((((__uint128_t)words[2] << 64) + words[3]) << 1) | 1u;
+    rng.has_uint32 = 0;
+    rng.uinteger = 0;
+    g.state = &rng;
+    g.next_uint64 = pcg64_next64;
+    g.next_uint32 = pcg64_next32;
+    g.next_double = pcg64_next_double;
+    g.next_raw = pcg64_next64;
+    pcg64_next64(&rng);
+    rng.state += ((__uint128_t)words[0] << 64) + words[1];
+    pcg64_next64(&rng);
+    interception_episode_draws(&g, frames, out);
+    return 1;
+}
+#else
+int interception_seeded_draws(const uint32_t *entropy, int64_t n, int64_t frames, double *out) {
+    return 0;
+}
+#endif
+
+/* The same for a seed below 2^64: its one or two words. */
+int interception_seeded_draws64(uint64_t seed, int64_t frames, double *out) {
+    uint32_t entropy[2] = {(uint32_t)seed, (uint32_t)(seed >> 32)};
+    return interception_seeded_draws(entropy, seed >> 32 ? 2 : 1, frames, out);
+}
 """
 
 
@@ -84,11 +190,20 @@ def native():
                 return None
             os.replace(built, path)  # atomic: concurrent builders leave one complete library
     try:
-        function = ctypes.CDLL(str(path)).interception_episode_draws
+        library = ctypes.CDLL(str(path))
     except OSError:
         return None
+    function = library.interception_episode_draws
     function.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p]
     function.restype = None
+    seeded = library.interception_seeded_draws
+    seeded.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p]
+    seeded.restype = ctypes.c_int
+    function.seeded = seeded
+    seeded64 = library.interception_seeded_draws64
+    seeded64.argtypes = [ctypes.c_uint64, ctypes.c_int64, ctypes.c_void_p]
+    seeded64.restype = ctypes.c_int
+    function.seeded64 = seeded64
     return function
 
 
@@ -107,3 +222,20 @@ def episode_draws(rng, frames, out):
         # the bitgen_t from the generator's capsule (its .ctypes builds five ctypes objects a call)
         function(_POINTER(generator.capsule, b"BitGenerator"), int(frames), out.ctypes.data)
     return True
+
+
+def seeded_draws(seed, frames, out):
+    """Fill ``out`` as :func:`episode_draws` does from ``np.random.default_rng(seed)``,
+    the Generator too made in C (numpy's ``SeedSequence`` and ``PCG64``, the same
+    algorithms: the same numbers, bit for bit), for a whole number seed >= 0; False
+    (nothing drawn) for another seed (None, a SeedSequence, a Generator...) or
+    without the C library. Making the Generator in numpy takes most of an episode's draws."""
+    function = native()
+    if function is None or isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        return False
+    seed = int(seed)
+    if seed < 1 << 64:
+        return bool(function.seeded64(seed, int(frames), out.ctypes.data))
+    # SeedSequence's words of the seed: 32 bits each, the least significant first
+    entropy = np.frombuffer(seed.to_bytes(4 * -(-seed.bit_length() // 32), "little"), "<u4").astype(np.uint32)
+    return bool(function.seeded(entropy.ctypes.data, entropy.size, int(frames), out.ctypes.data))
