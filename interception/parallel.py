@@ -6,22 +6,44 @@ back (a lambda or a closure works too). Elsewhere they are spawned and the
 function and items are pickled. A worker that dies (killed, out of memory)
 fails the call instead of hanging it.
 
+With ``keep`` the workers are kept for the next call with ``keep`` and as many
+workers, instead of being started (forked) for every call: the function and
+the items are then pickled to them (they were forked before the call), and
+they run the code as it was when they started. They end at the interpreter's
+exit, or with :func:`shutdown`.
+
 Usage::
 
     results = parallel_map(oracle.solve, scenarios, processes=2, progress=True, label="oracles")
 """
 
+import atexit
 import collections
 import concurrent.futures
 import math
 import multiprocessing
 import numbers
+from concurrent.futures.process import BrokenProcessPool
 
 #: The function and items of the maps in progress, by token, which forked workers inherit.
 _FORKED = {}
+#: The pools of workers kept between maps (``keep``), by number of workers.
+_KEPT = {}
 
 
-def parallel_map(fn, items, processes=1, progress=False, label="items", weight=None, chunksize=1, here=False):
+def shutdown():
+    """End the worker processes kept by ``parallel_map(..., keep=True)`` (waiting for
+    their tasks); the next such map starts new ones."""
+    while _KEPT:
+        _, pool = _KEPT.popitem()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+atexit.register(shutdown)
+
+
+def parallel_map(fn, items, processes=1, progress=False, label="items", weight=None, chunksize=1, here=False,
+                 keep=False):
     """``[fn(item) for item in items]``, computed in ``processes`` worker processes.
 
     Parameters
@@ -44,6 +66,10 @@ def parallel_map(fn, items, processes=1, progress=False, label="items", weight=N
         This process takes tasks too, as one of the ``processes`` (``processes - 1``
         workers): none waits idle while the others work, one fewer is started,
         and its results need not travel.
+    keep : bool
+        Keep the workers for the next map with ``keep`` and as many workers (not
+        started again for each map); ``fn`` and the items are pickled to them.
+        :func:`shutdown` ends them (so does the interpreter's exit).
 
     Returns
     -------
@@ -74,39 +100,63 @@ def parallel_map(fn, items, processes=1, progress=False, label="items", weight=N
                 results.append(fn(item))
                 bar and bar.update(weight(item))
             return results
-        return _in_workers(fn, items, tasks, processes, bar, weight, here)
+        return _in_workers(fn, items, tasks, processes, bar, weight, here, keep)
     finally:
         bar and bar.close()
 
 
-def _in_workers(fn, items, tasks, processes, bar, weight, here=False):
+def _in_workers(fn, items, tasks, processes, bar, weight, here=False, keep=False):
     fork = "fork" in multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if fork else None)
     results = [None] * len(items)
     token = id(items)
     workers = processes - 1 if here else processes
-    if fork:
+    inherit = fork and not keep  # kept workers were forked before this map: send them fn and the items
+    if inherit:
         _FORKED[token] = (fn, items)
 
     def done(task, out):
         results[task.start:task.stop] = out
         if bar:
             bar.update(sum(weight(items[i]) for i in task))
+
+    submitted = []
+
+    def submit(task):
+        future = pool.submit(_forked, token, task.start, task.stop) if inherit else \
+            pool.submit(_call, fn, items[task.start:task.stop])
+        submitted.append(future)
+        return future
+
+    def run():
+        if not here:
+            futures = {submit(task): task for task in tasks}
+            for future in concurrent.futures.as_completed(futures):
+                done(futures[future], future.result())
+        else:
+            _alongside(fn, items, tasks, workers, submit, done)
     try:
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-            def submit(task):
-                return pool.submit(_forked, token, task.start, task.stop) if fork else \
-                    pool.submit(_call, fn, items[task.start:task.stop])
+        if keep:
+            pool = _KEPT.get(workers)
+            if pool is None:
+                pool = _KEPT[workers] = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context)
             try:
-                if not here:
-                    futures = {submit(task): task for task in tasks}
-                    for future in concurrent.futures.as_completed(futures):
-                        done(futures[future], future.result())
-                else:
-                    _alongside(fn, items, tasks, workers, submit, done)
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)  # the first error ends the map
+                run()
+            except BrokenProcessPool:
+                _KEPT.pop(workers, None)  # a worker died: the next map starts new ones
+                pool.shutdown(wait=True, cancel_futures=True)
                 raise
+            except BaseException:
+                for future in submitted:  # the first error ends the map; the workers stay
+                    future.cancel()
+                raise
+        else:
+            with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+                try:
+                    run()
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)  # the first error ends the map
+                    raise
     finally:
         _FORKED.pop(token, None)
     return results

@@ -91,3 +91,62 @@ def test_here_an_error_in_this_process_or_a_worker_is_raised():
         with pytest.raises(ArithmeticError, match="item 3"):
             parallel_map(_fail_on_three, items, 2, here=True)
     assert parallel._FORKED == {}
+
+
+def _pid(x):
+    return os.getpid()
+
+
+def test_kept_workers_serve_the_next_map_and_shut_down():
+    """With ``keep`` the next map runs in the same workers (not started again), the
+    results are the loop's in order, with or without ``here``; shutdown ends them
+    and the next map starts new ones."""
+    try:
+        items = list(range(12))
+        first = parallel_map(_square_and_pid, items, 3, keep=True)
+        second = parallel_map(_square_and_pid, items, 3, keep=True)
+        assert [r for r, _ in first] == [r for r, _ in second] == [x * x for x in items]
+        workers = {p for _, p in first} | {p for _, p in second}
+        assert os.getpid() not in workers and len(workers) <= 3  # 3 workers for both maps: not started again
+        beside = parallel_map(_square_and_pid, items, 4, here=True, keep=True)  # 3 workers: the same pool
+        assert [r for r, _ in beside] == [x * x for x in items]
+        assert {p for _, p in beside} - {os.getpid()} <= workers
+        assert parallel._FORKED == {}
+    finally:
+        parallel.shutdown()
+    assert parallel._KEPT == {}
+    again = set(parallel_map(_pid, range(6), 2, keep=True))
+    try:
+        assert not again & workers  # new workers
+    finally:
+        parallel.shutdown()
+
+
+def test_kept_workers_raise_an_error_and_stay():
+    try:
+        with pytest.raises(ArithmeticError, match="item 3"):
+            parallel_map(_fail_on_three, range(6), 2, keep=True)
+        with pytest.raises(ArithmeticError, match="item 3"):
+            parallel_map(_fail_on_three, [0, 1, 3, 4], 2, here=True, keep=True)
+        assert parallel_map(_fail_on_three, [0, 1, 2], 2, keep=True) == [0, 1, 2]
+        assert parallel._FORKED == {}
+    finally:
+        parallel.shutdown()
+
+
+def _die(x):
+    if x == 2:
+        os._exit(1)
+    return x
+
+
+def test_a_kept_worker_that_dies_fails_the_map_and_is_replaced():
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        with pytest.raises(BrokenProcessPool):
+            parallel_map(_die, range(4), 2, keep=True)
+        assert parallel._KEPT == {}
+        assert parallel_map(_die, [0, 1, 3], 2, keep=True) == [0, 1, 3]
+    finally:
+        parallel.shutdown()

@@ -63,6 +63,10 @@ BATCH = 64
 SENSING_OF_MODEL = {"cv": "camera-ekf", "ct": "camera-imm", "imm": "camera-imm", "imm3": "camera-imm3"}
 #: How long to try to reach a Dask scheduler.
 DASK_TIMEOUT = "10s"
+#: Keep the worker processes of :func:`run` from one run to the next (``parallel_map``'s
+#: ``keep``: the batches are pickled to them; ``interception.parallel.shutdown`` ends them),
+#: rather than fork them for every run.
+KEEP_WORKERS = True
 
 
 class Task(NamedTuple):
@@ -575,7 +579,8 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
     workers, ``interception.parallel.parallel_map`` with ``here``), or, with
     ``scheduler`` (the address of a Dask scheduler, or a ``dask.distributed``
     Client or cluster), on a Dask cluster: the same batches, each run by
-    :func:`run_batch` on a worker."""
+    :func:`run_batch` on a worker. The worker processes are kept for the next
+    run (``KEEP_WORKERS``)."""
     tasks = [_task(t) for t in tasks]
     grouped, order = _batches(tasks)
     for (key, _), _ in grouped:  # build (or load) before the workers start
@@ -589,7 +594,7 @@ def run(tasks, engine="auto", processes=1, progress=False, label="episodes", sch
         for (key, chunks), size in {(k, len(members)) for k, members in grouped}:  # here, once for all workers
             rollout(key, chunks, size, False, engine)
         results = parallel_map(functools.partial(run_batch, engine=engine), batches, processes, progress, label,
-                               weight=len, here=True)
+                               weight=len, here=True, keep=KEEP_WORKERS)
     else:
         bar = None
         if progress:
