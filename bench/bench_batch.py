@@ -1,5 +1,5 @@
 """The batch engine against the single-episode Python path, side by side in one
-run (by hand: `.venv/bin/python bench/bench_batch.py [--quick]`).
+run (by hand: `.venv/bin/python bench/bench_batch.py [--quick] [--before TREE]`).
 
 Episodes of 20 s at 50 Hz (1001 control steps at most) with the camera (15 Hz)
 and the EKF in the loop, on three workloads:
@@ -25,20 +25,17 @@ numpy (the camera's random numbers, one C call an episode:
 interception.simulation.draws; the walker's states on the time grid), the
 casadi evaluation, and the summary (the metrics from the final state).
 
-The engine as it was beside today's, in the same run, alternately (the lines
-"the engine as it was" and the casadi evaluation "as it was", checked equal;
-the ratio "now / as it was" is the median of the ratios of pairs measured back
-to back, which a load that changes during the run leaves nearly alone):
-the chunk was a ``mapaccum`` of one step that selected the whole step (also at
-a frame once the camera had locked on) or the step without a frame or none,
-each step's state copied out of the step and into the accumulated outputs,
-the parameters repeated per step; and the walker's states were computed and
-written for every episode. Today the chunk's steps are written out one after
-the other in blocks of ten (the blocks rolled out by ``mapaccum``), each
-selected Function writing the state where the next reads it,
-with a step for a frame of an acquired camera (without the lock-on's part);
-and a walker's states are computed once per walker object and grid, and not
-written again into a buffer that holds them (``batch.fill_inputs``).
+``--before TREE``: the engine as it was, a checkout of it (for example ``git
+worktree add /tmp/before <commit>``), measured beside this one: each rate and
+the breakdown alternately here and in a process that imports ``interception``
+from TREE (this file's measurements use only what both have), in pairs back to
+back; the ratio "now / as it was" is the median of the pairs' ratios, which a
+load that changes during the run leaves nearly alone. Measured so in one run
+against the engine before it (b6f78df): an angle's wrap without atan2, sin and
+cos in the generated code (the step without a frame: 10 atan2, 22 sin, 19 cos
+against 17, 28, 25), the Generator of each episode's seed made in C
+(interception.simulation.draws) and the worker processes kept from one run to
+the next (parallel_map's ``keep``).
 Compiler flags measured on the chunk (chase, in one run, earlier): -O3, and
 -O2 with -fno-math-errno, were no faster than -O2 (0.82x), -O1 slower
 (0.75x); build.FLAGS stays -O2.
@@ -47,12 +44,13 @@ These machines are shared and noisy: each figure is the best of a few repeats.
 """
 
 import argparse
-import contextlib
-import functools
+import json
 import os
+import pathlib
+import subprocess
+import sys
 import time
 
-import casadi as ca
 import numpy as np
 
 from interception.simulation import simulation
@@ -64,6 +62,8 @@ from interception.people.walkers import StraightWalker
 DURATION = 20.0
 #: The camera latency of the last workload, s (5 control steps, replayed by both paths).
 LATENCY = 0.1
+#: Seeds of a measurement start here (new to the engine: none of the tests' or the scenarios').
+SEED0 = 10_000_000
 
 
 def workloads():
@@ -95,120 +95,41 @@ def python_rate(scenario, episodes, repeat):
     return episodes / best(go, repeat)
 
 
-def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False):
-    """Episodes per second on new seeds, or (``sweep``) as a sweep runs them:
+def batch_rate(scenario, episodes, engine, processes, repeat, sweep=False, seed0=SEED0):
+    """Episodes per second on new seeds (from ``seed0``), or (``sweep``) as a sweep runs them:
     20 seeds for each of episodes / 20 values of k1, whose draws the engine keeps."""
     if sweep:
         gains = np.linspace(1.0, 2.0, episodes // 20)
-        tasks = [(scenario.replace(seed=seed), scenario.controller.replace(k1=k1), False)
+        tasks = [(scenario.replace(seed=seed0 + seed), scenario.controller.replace(k1=k1), False)
                  for k1 in gains for seed in range(20)]
     else:
-        tasks = [(scenario.replace(seed=seed), None, False) for seed in range(episodes)]
-    batch.run(tasks[:batch.BATCH], engine)  # build or load, and warm up
-
-    def go():
+        tasks = [(scenario.replace(seed=seed0 + seed), None, False) for seed in range(episodes)]
+    batch.run([(scenario.replace(seed=seed), None, False) for seed in range(batch.BATCH * processes)],
+              engine, processes)  # build or load, warm up (and start the workers)
+    times = []
+    for r in range(repeat):
+        if not sweep and r:
+            tasks = [(t[0].replace(seed=t[0].seed + episodes), None, False) for t in tasks]  # new seeds again
         batch._DRAWN.clear()  # nothing kept from an earlier run
+        t0 = time.perf_counter()
         batch.run(tasks, engine, processes)
-    return len(tasks) / best(go, repeat)
-
-
-@functools.cache
-def chunk_before(variant):
-    """The compiled chunk as it was: a ``mapaccum`` of one step, which selects the
-    whole step (at a frame too) or the reduced step (without a frame; with
-    latency, where no detection arrives) or none, each step's state copied
-    out of the step and into the accumulated outputs, the parameters repeated
-    per step."""
-    step = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]))
-    layout = batch.episode_step.state_layout(variant[6])
-    s, u, p = (ca.SX.sym(n, L.size) for n, L in (("s", layout), ("u", batch.INPUTS), ("p", batch.PARAMETERS)))
-    name = step.name().replace("episode_step", "chunk_before")
-
-    def stepped(state, inputs, label, function=step):
-        return ca.Function(f"{name}_{label}", [s, u, p], [function(state, inputs, p)[0]], {"cse": True})
-
-    s_on, u_on = batch._fixed(s, batch.STATE.slice("done"), 0), batch._fixed(u, batch.INPUTS.slice("live"), 1)
-    live = stepped(s_on, u_on, "live")
-    S, U, P = ca.MX.sym("s", layout.size), ca.MX.sym("u", batch.INPUTS.size), ca.MX.sym("p", batch.PARAMETERS.size)
-    acquired = S[layout.slice("acquired")] == 1
-    if variant[6] == "camera-ekf-latency":
-        quiet = batch.episode_step.step_function(*variant[:-1], controller=batch.interceptor_function(variant[-1]),
-                                                 quiet=True)
-        other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1), u_on, "quiet", quiet)
-        arrives = batch.episode_step.arriving_detection(S, P[batch.PARAMETERS.slice("lag")])
-        reduced = ca.logic_and(acquired, arrives == 0)
-    else:
-        other = stepped(batch._fixed(s_on, layout.slice("acquired"), 1),
-                        batch._fixed(u_on, batch.INPUTS.slice("frame"), 0), "coast")
-        reduced = ca.logic_and(acquired, U[batch.INPUTS.slice("frame")] == 0)
-    select = ca.Function.conditional(f"{name}_select", [live, other], ca.Function(f"{name}_idle", [s, u, p], [s]))
-    ended = ca.logic_not(ca.logic_and(S[batch.STATE.slice("done")] == 0, U[batch.INPUTS.slice("live")] == 1))
-    one = ca.Function(f"{name}_one", [S, U, P], select.call([ca.if_else(ended, 2, ca.if_else(reduced, 1, 0)), S, U, P]))
-    S0, UU = ca.MX.sym("state", layout.size), ca.MX.sym("inputs", batch.INPUTS.size, batch.CHUNK)
-    out = one.mapaccum(batch.CHUNK).call([S0, UU, ca.repmat(P, 1, batch.CHUNK)])
-    return build.compiled(ca.Function(name, [S0, UU, P], [out[0][:, -1]]), "compiled")
-
-
-@functools.lru_cache(maxsize=16)
-def rollout_before(variant, chunks, episodes, rows=False, engine="compiled"):
-    """batch.rollout as it was: the chunks of :func:`chunk_before`, those after the episode's end skipped."""
-    assert not rows and engine == "compiled"
-    c = chunk_before(variant)
-    size = batch.episode_step.state_layout(variant[6]).size
-    s, u = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK)
-    p = ca.MX.sym("p", batch.PARAMETERS.size)
-    skip = ca.Function.conditional(f"{c.name()}_skip", [c], ca.Function("idle", [s, u, p], [s]))
-    once = ca.Function(f"{c.name()}_once", [s, u, p], skip.call([s[batch.STATE.slice("done")], s, u, p]))
-    S0, U, P = ca.MX.sym("s", size), ca.MX.sym("u", batch.INPUTS.size, batch.CHUNK * chunks), \
-        ca.MX.sym("p", batch.PARAMETERS.size)
-    out = once.mapaccum(chunks).call([S0, U, ca.repmat(P, 1, chunks)])
-    return batch._Buffered(ca.Function(f"episode_before_{chunks}", [S0, U, P], [out[0][:, -1]]), episodes)
-
-
-def fill_before(task, out, written=None):
-    """The inputs as they were prepared: the walker's states computed and written for every episode."""
-    n = out.shape[0]
-    T, last = task.config.T, batch.steps(task)
-    cam = None if task.perfect else task.scenario.estimation.camera
-    key = (T, n, last, None, ()) if cam is None else (T, n, last, cam.rate, cam.occlusions)
-    static, t, frame_rows, count = batch._static_inputs(*key)
-    if written != key:
-        out[:] = static
-    position, velocity = task.scenario.walker.states(t)
-    out[:, batch._IN["person"]] = position
-    out[:, batch._IN["person_velocity"]] = velocity
-    if cam is not None:
-        drawn = batch._draws(task.scenario.seed, count)
-        out[0, batch._IN["draws"]] = drawn[0]
-        out[frame_rows, batch._IN["draws"]] = drawn[1:]
-    return key
-
-
-@contextlib.contextmanager
-def engine_before():
-    """batch.run on the rollout and the inputs as they were, in this process."""
-    now = batch.rollout, batch.fill_inputs
-    batch.rollout, batch.fill_inputs = rollout_before, fill_before
-    try:
-        yield
-    finally:
-        batch.rollout, batch.fill_inputs = now
+        times.append(time.perf_counter() - t0)
+    return len(tasks) / min(times)
 
 
 def breakdown(scenario, episodes=batch.BATCH, repeat=7):
     """Per episode, ms, compiled, in one process, new seeds: preparing the inputs
-    (as it was: the walker's states computed for every episode; now: once per
-    walker), of which the camera's draws (one C call) and the walker's states, the
-    casadi evaluation (as it was and now, checked equal), and the summary (the
-    metrics from the final state)."""
-    tasks = [batch._task((scenario.replace(seed=seed), None, False)) for seed in range(episodes)]
+    (of which the camera's draws, one C call, and the walker's states), the casadi
+    evaluation, and the summary (the metrics from the final state)."""
+    tasks = [batch._task((scenario.replace(seed=SEED0 + seed), None, False)) for seed in range(episodes)]
     key = batch.variant(tasks[0])
     chunks = -(-(batch.steps(tasks[0]) + 1) // batch.CHUNK)
-    f, g = batch.rollout(key, chunks, episodes, False, "compiled"), rollout_before(key, chunks, episodes)
+    f = batch.rollout(key, chunks, episodes, False, "compiled")
     n = chunks * batch.CHUNK
     counts = [int(batch.frame_steps(t.config.T, t.scenario.estimation.camera.rate, n)[:batch.steps(t) + 1].sum())
               for t in tasks]
     grid = np.arange(n) * tasks[0].config.T
+    states, inputs, params = (a.reshape(episodes, -1) for a in f.args)
 
     def draws():
         for t, c in zip(tasks, counts):
@@ -218,40 +139,42 @@ def breakdown(scenario, episodes=batch.BATCH, repeat=7):
         for t in tasks:
             t.scenario.walker.states(grid)
 
-    def prepare(rollout, fill):
-        states, inputs, params = (a.reshape(episodes, -1) for a in rollout.args)
+    def prepare():
+        batch._DRAWN.clear()  # new seeds
+        for j, t in enumerate(tasks):
+            states[j] = batch.initial_state(t, key[6])
+            f.written[j] = batch.fill_inputs(t, inputs[j].reshape(n, batch.INPUTS.size), f.written[j])
+            params[j] = batch.parameters(t)
 
-        def go():
-            batch._DRAWN.clear()  # new seeds
-            for j, t in enumerate(tasks):
-                states[j] = batch.initial_state(t, key[6])
-                rollout.written[j] = fill(t, inputs[j].reshape(n, batch.INPUTS.size), rollout.written[j])
-                params[j] = batch.parameters(t)
-        return go
-
-    prepare_before, prepare_now = prepare(g, fill_before), prepare(f, batch.fill_inputs)
-    prepare_before()
-    prepare_now()
-    assert all(np.array_equal(a, b) for a, b in zip(g.args, f.args))
+    prepare()
     f()
-    g()
     final = f.res[0].reshape(episodes, -1).copy()
-    assert np.array_equal(g.res[0].reshape(episodes, -1), final)  # the same numbers (== : a zero of either sign)
 
     def summary():
         for j, t in enumerate(tasks):
             batch.summarize(t, final[j])
 
-    pairs = {"prepare inputs": [(best(prepare_before, 1), best(prepare_now, 1)) for _ in range(repeat)],
-             "casadi evaluation": [(best(g, 1), best(f, 1)) for _ in range(repeat)]}
-    per = {"prepare inputs, as it was": min(b for b, _ in pairs["prepare inputs"]),
-           "prepare inputs, now": min(a for _, a in pairs["prepare inputs"]),
-           "  the camera's draws": best(draws, repeat), "  the walker's states": best(walkers, repeat),
-           "casadi evaluation": min(a for _, a in pairs["casadi evaluation"]),
-           "casadi evaluation, as it was": min(b for b, _ in pairs["casadi evaluation"]),
+    per = {"prepare inputs": best(prepare, repeat), "  the camera's draws": best(draws, repeat),
+           "  the walker's states": best(walkers, repeat), "casadi evaluation": best(f, repeat),
            "summary (metrics)": best(summary, repeat)}
-    ratios = {k: float(np.median([b / a for b, a in v])) for k, v in pairs.items()}
-    return {k: 1e3 * v / episodes for k, v in per.items()}, ratios
+    return {k: 1e3 * v / episodes for k, v in per.items()}
+
+
+def measure(spec):
+    """One measurement of ``spec`` (a dict: what, workload, and batch_rate's or breakdown's arguments)."""
+    scenario = workloads()[spec["workload"]]
+    if spec["what"] == "rate":
+        return batch_rate(scenario, spec["episodes"], spec["engine"], spec["processes"], spec["repeat"],
+                          spec.get("sweep", False), spec.get("seed0", SEED0))
+    return breakdown(scenario)
+
+
+def measure_in(tree, spec):
+    """:func:`measure` in a process that imports ``interception`` from ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, str(pathlib.Path(__file__).resolve()), "--measure", json.dumps(spec)],
+                         cwd=tree, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.splitlines()[-1])
 
 
 class Recorded(dict):
@@ -265,11 +188,17 @@ class Recorded(dict):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer episodes and repeats")
+    parser.add_argument("--before", metavar="TREE", help="a checkout of the engine as it was, measured beside")
+    parser.add_argument("--measure", help=argparse.SUPPRESS)  # one measurement (JSON), for --before
     args = parser.parse_args(argv)
-    quick = args.quick
+    if args.measure:
+        print(json.dumps(measure(json.loads(args.measure))))
+        return
+    quick, before = args.quick, args.before
     compiled = build.compiler() is not None
     print(f"{DURATION:g} s episodes at 50 Hz, camera + EKF; C compiler: {build.compiler() or 'none'}; "
-          f"cores: {batch.cpu_count()}; load average {os.getloadavg()[0]:.1f} (1 min)")
+          f"cores: {batch.cpu_count()}; load average {os.getloadavg()[0]:.1f} (1 min)"
+          + (f"; the engine as it was: {before}" if before else ""))
     for name, scenario in workloads().items():
         s = scenario.replace(seed=0)
         steps = len(simulation.simulate(s, sensing=s.sensing()).t)
@@ -278,40 +207,51 @@ def main(argv=None):
         rates.loads = loads
         rates["python"] = python_rate(scenario, 4 if quick else 10, 1 if quick else 3)
         rates["batch, casadi VM"] = batch_rate(scenario, 128 if quick else 512, "vm", 1, 1 if quick else 3)
+        paired = {}
         if compiled:
             n, repeat = (512, 3) if quick else (2048, 5)
-            # as it was and now, in pairs measured back to back, so that both see the same share of the
-            # machine; the ratio is the median of the pairs' ratios
-            paired = {}
             for processes, label in ((1, "batch, compiled"), (2, "batch, compiled, 2 processes")):
-                now, before = [], []
-                for _ in range(repeat):
-                    now.append(batch_rate(scenario, processes * n, "compiled", processes, 1))
-                    with engine_before():
-                        before.append(batch_rate(scenario, processes * n, "compiled", processes, 1))
+                spec = dict(what="rate", workload=name, episodes=processes * n, engine="compiled",
+                            processes=processes, repeat=1)
+                now, was = [], []
+                for r in range(repeat):  # as it was and now in pairs back to back, on the same seeds
+                    spec["seed0"] = SEED0 + 10 * r * processes * n
+                    now.append(measure(spec))
+                    if before:
+                        was.append(measure_in(before, spec))
                 rates[label] = max(now)
-                rates["  the engine as it was" + label[len("batch, compiled"):]] = max(before)
-                paired[processes] = float(np.median(np.divide(now, before)))
+                if before:
+                    rates["  the engine as it was" + label[len("batch, compiled"):]] = max(was)
+                    paired[processes] = float(np.median(np.divide(now, was)))
             if scenario.estimation.camera.latency == 0:
                 rates["  same, as a sweep (20 seeds)"] = batch_rate(scenario, 2 * n, "compiled", 2, repeat, sweep=True)
         for label, rate in rates.items():
             ratio = rate / rates["python"]
             print(f"  {label:36s} {rate:9.1f} episodes/s   {ratio:7.1f} x python   (load {loads[label]:.1f})")
-        if compiled:
+        if paired:
             print(f"  now / as it was (median of {repeat} pairs measured back to back): {paired[1]:.2f}x in one "
                   f"process, {paired[2]:.2f}x in two")
         if compiled and scenario.estimation.camera.latency == 0:
-            print("  compiled, per episode in one process (ms; ratio to the casadi evaluation):")
-            parts, ratios = breakdown(scenario)
+            print("  compiled, per episode in one process (ms; ratio to the casadi evaluation now):")
+            spec = dict(what="breakdown", workload=name)
+            parts = [measure(spec) for _ in range(2)]
+            parts = {k: min(p[k] for p in parts) for k in parts[0]}
+            if before:
+                was = [measure_in(before, spec) for _ in range(2)]
+                was = {k: min(p[k] for p in was) for k in was[0]}
             for label, ms in parts.items():
-                print(f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}")
-            before = (parts["prepare inputs, as it was"] + parts["casadi evaluation, as it was"]
-                      + parts["summary (metrics)"])
-            now = parts["prepare inputs, now"] + parts["casadi evaluation"] + parts["summary (metrics)"]
-            print(f"    as it was / now (median of the pairs measured back to back): casadi evaluation "
-                  f"{ratios['casadi evaluation']:.2f}x, inputs {ratios['prepare inputs']:.2f}x; "
-                  f"these parts of an episode, best of each: {before / now:.2f}x; "
-                  f"casadi's share now {parts['casadi evaluation'] / now:.0%}")
+                line = f"    {label:30s} {ms:7.3f} ms   {ms / parts['casadi evaluation']:5.2f}"
+                if before:
+                    line += f"   as it was {was[label]:7.3f} ms   {was[label] / parts['casadi evaluation']:5.2f}"
+                print(line)
+            total = parts["prepare inputs"] + parts["casadi evaluation"] + parts["summary (metrics)"]
+            print(f"    casadi's share now {parts['casadi evaluation'] / total:.0%}", end="")
+            if before:
+                was_total = was["prepare inputs"] + was["casadi evaluation"] + was["summary (metrics)"]
+                print(f"; as it was / now: these parts of an episode {was_total / total:.2f}x, casadi evaluation "
+                      f"{was['casadi evaluation'] / parts['casadi evaluation']:.2f}x, inputs "
+                      f"{was['prepare inputs'] / parts['prepare inputs']:.2f}x", end="")
+            print()
     print("\ngoal: >= 2000 episodes/s through the batch engine on 2 cores for new seeds")
 
 
