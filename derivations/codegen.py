@@ -71,16 +71,19 @@ class CasadiPrinter(PythonCodePrinter):
         return f"logic_not({self._print(expr.args[0])})"
 
     def _print_WrappedAngle(self, expr):
-        # a - 2 pi k, k the whole number of turns that brings a into (-pi, pi]: an angle
-        # already there is returned as it is (k = 0), without atan2, sin and cos
+        # an angle in (-pi, pi] as it is (a zero's sign aside: casadi's if_else adds the
+        # branches, -0 + 0), another a - 2 pi k, k the whole number of turns that brings it
+        # there (the division alone could round an angle just above -pi to k = -1)
         a = self._print(expr.args[0])
-        return f"(({a}) - 2*pi*ceil((({a}) - pi)/(2*pi)))"
+        return f"if_else(logic_and(({a}) > -pi, ({a}) <= pi), {a}, ({a}) - 2*pi*ceil((({a}) - pi)/(2*pi)))"
 
 
 class WrappedAngle(sp.Function):
     """``atan2(sin(a), cos(a))`` (``symbols.wrap``), as the generated code computes it:
-    ``a - 2 pi ceil((a - pi) / (2 pi))``, the same angle in (-pi, pi] up to rounding,
-    and ``a`` itself when it is there already."""
+    ``a`` itself when it is in (-pi, pi] (0 for -0), else ``a - 2 pi ceil((a - pi) / (2 pi))``, the
+    same angle, in (-pi, pi] up to rounding (which may leave it an ulp beyond an end;
+    atan2 of the sine and cosine would round too: to about 1e-16 for |a| near 1, 1e-13
+    near 1000)."""
 
     nargs = 1
 

@@ -254,3 +254,28 @@ def test_shared_build_equals_the_plain_one_and_is_smaller():
                 rng.uniform(0.3, 1.5), rng.uniform(0.2, 1.0)]
         a, b = float(shared(*args)), float(plain(*args))
         assert abs(a - b) <= 1e-12 * max(1.0, abs(b))
+
+
+def test_a_wrap_is_generated_without_atan2_sin_or_cos():
+    """The wrap of an angle, atan2(sin a, cos a) in the derivations (also as sympy writes
+    that of a difference, atan2(-sin(-a), cos(-a))), is generated as arithmetic: an angle
+    in (-pi, pi] as it is, bit for bit (a zero's sign aside), another the same angle in
+    (-pi, pi] to rounding, the equal of atan2(sin a, cos a) on the circle."""
+    from interception import generated as G
+
+    a, b = sp.symbols("a b", real=True)
+    for expr in (sp.atan2(sp.sin(a), sp.cos(a)), sp.atan2(-sp.sin(b - a), sp.cos(b - a))):
+        assert codegen.generated_form(expr).has(codegen.WrappedAngle)
+    assert not codegen.generated_form(sp.atan2(sp.sin(a), sp.cos(b))).has(codegen.WrappedAngle)
+    f = G.wrap_angle
+    ops = {f.instruction_id(k) for k in range(f.n_instructions())}
+    assert not ops & {ca.OP_ATAN2, ca.OP_SIN, ca.OP_COS}
+    inside = [math.pi, math.nextafter(-math.pi, 0), math.nextafter(math.pi, 0), 1e-300, -1e-300, 0.5, -2.0, 3.0]
+    for x in inside:
+        assert float(f(x)) == x
+    for x in (-math.pi, 3 * math.pi, -3 * math.pi, math.nextafter(math.pi, 4), 7.0, -7.0, 100.25, -1000.5,
+              *(k * 2 * math.pi + d for k in (-5, -1, 1, 5) for d in (-3.0, -1e-9, 0.0, 1e-9, 3.0))):
+        got, want = float(f(x)), math.atan2(math.sin(x), math.cos(x))
+        assert -math.pi - 1e-15 <= got <= math.pi + 1e-15, x
+        on_circle = abs(math.remainder(got - want, 2 * math.pi))
+        assert on_circle <= 1e-15 * max(1.0, abs(x)) * 8, x
