@@ -10,7 +10,8 @@ With ``keep`` the workers are kept for the next call with ``keep`` and as many
 workers, instead of being started (forked) for every call: the function and
 the items are then pickled to them (they were forked before the call), and
 they run the code as it was when they started. They end at the interpreter's
-exit, or with :func:`shutdown`.
+exit, or with :func:`shutdown`. A worker process keeps none: its maps start
+their own workers.
 
 Usage::
 
@@ -23,11 +24,13 @@ import concurrent.futures
 import math
 import multiprocessing
 import numbers
+import os
 from concurrent.futures.process import BrokenProcessPool
 
 #: The function and items of the maps in progress, by token, which forked workers inherit.
 _FORKED = {}
-#: The pools of workers kept between maps (``keep``), by number of workers.
+#: The pools of workers kept between maps (``keep``), by number of workers: (the process
+#: that started them, the pool). A process forked from that one does not use them (nor end them).
 _KEPT = {}
 
 
@@ -35,8 +38,17 @@ def shutdown():
     """End the worker processes kept by ``parallel_map(..., keep=True)`` (waiting for
     their tasks); the next such map starts new ones."""
     while _KEPT:
-        _, pool = _KEPT.popitem()
-        pool.shutdown(wait=True, cancel_futures=True)
+        _, (owner, pool) = _KEPT.popitem()
+        if owner == os.getpid():
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _kept_pool(workers, context):
+    owner, pool = _KEPT.get(workers, (None, None))
+    if owner != os.getpid():  # none yet, or another process's (this one was forked from it)
+        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context)
+        _KEPT[workers] = (os.getpid(), pool)
+    return pool
 
 
 atexit.register(shutdown)
@@ -100,6 +112,9 @@ def parallel_map(fn, items, processes=1, progress=False, label="items", weight=N
                 results.append(fn(item))
                 bar and bar.update(weight(item))
             return results
+        # a worker process keeps none of its own: it would not end them at its exit (atexit does
+        # not run there) and would wait for them
+        keep = keep and multiprocessing.parent_process() is None
         return _in_workers(fn, items, tasks, processes, bar, weight, here, keep)
     finally:
         bar and bar.close()
@@ -137,9 +152,7 @@ def _in_workers(fn, items, tasks, processes, bar, weight, here=False, keep=False
             _alongside(fn, items, tasks, workers, submit, done)
     try:
         if keep:
-            pool = _KEPT.get(workers)
-            if pool is None:
-                pool = _KEPT[workers] = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context)
+            pool = _kept_pool(workers, context)
             try:
                 run()
             except BrokenProcessPool:

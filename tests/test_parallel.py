@@ -150,3 +150,24 @@ def test_a_kept_worker_that_dies_fails_the_map_and_is_replaced():
         assert parallel_map(_die, [0, 1, 3], 2, keep=True) == [0, 1, 3]
     finally:
         parallel.shutdown()
+
+
+def _map_in_a_child(x):
+    """A map with kept workers inside a worker forked from a process that keeps some."""
+    return parallel_map(_square_and_pid, [x, x + 1], 2, keep=True)
+
+
+def test_a_worker_process_keeps_no_workers_of_its_own():
+    """A map with ``keep`` in a worker process (forked, it inherits the kept pool of
+    the process it was forked from) starts workers of its own and ends them: the maps
+    return, the worker processes end."""
+    try:
+        parent = {p for _, p in parallel_map(_square_and_pid, range(4), 2, keep=True)}
+        inner = parallel_map(_map_in_a_child, [1, 2, 3], 2)
+        assert [[r for r, _ in out] for out in inner] == [[1, 4], [4, 9], [9, 16]]
+        assert not {p for out in inner for _, p in out} & parent
+        # beside: the items this process takes use its kept workers, the worker's its own
+        inner = parallel_map(_map_in_a_child, [1, 2, 3], 2, here=True)
+        assert [[r for r, _ in out] for out in inner] == [[1, 4], [4, 9], [9, 16]]
+    finally:
+        parallel.shutdown()
