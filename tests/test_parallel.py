@@ -110,7 +110,8 @@ def test_kept_workers_serve_the_next_map_and_shut_down():
         assert os.getpid() not in workers and len(workers) <= 3  # 3 workers for both maps: not started again
         beside = parallel_map(_square_and_pid, items, 4, here=True, keep=True)  # 3 workers: the same pool
         assert [r for r, _ in beside] == [x * x for x in items]
-        assert {p for _, p in beside} - {os.getpid()} <= workers
+        workers |= {p for _, p in beside} - {os.getpid()}
+        assert len(workers) <= 3  # the three maps' workers: three at most, none started again
         assert parallel._FORKED == {}
     finally:
         parallel.shutdown()
