@@ -243,7 +243,29 @@ detour_tie = sp.pi / 16
 #: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
 detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
 _orbit = 2 * d_standoff
-_near_person = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+_near = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+
+# Where it is needed: the straight path from the robot to the stand-off point on the ray.
+# In the person's frame now the robot is at -xi and that point at -d u (u the walking
+# direction's unit vector); c, the path's closest distance from the person, is d (its end)
+# wherever the robot is on the arrival side of the line through the point across the ray,
+# and less beyond it: at phi from the ray, far away, d sin(phi). Only a path that dips
+# inside d passes the person within the stop band (its edge e_switch + v_max T short of d
+# is a few centimetres inside it). The detour's weight rises continuously from 0 where
+# c = d to 1 where c = detour_clear d, in d^2 - c^2 (exactly 0 on the arrival side,
+# where the path's closest point is its end).
+#: The closest distance, in units of d, from which the detour acts in full.
+detour_clear = sp.Rational(1, 2)
+_u_walk = sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+_path = kin.xi - d_standoff * _u_walk  # from the robot to the stand-off point (in F_R)
+_path_sq = (_path.T * _path)[0]
+_ahead = sp.Max(d_standoff * (d_standoff - (_u_walk.T * kin.xi)[0]), 0)  # -S.(R - S), S the point from the person
+_t_closest = sp.Min(_ahead / sp.Max(_path_sq, sp.Float(1e-300)), 1)  # along the path from its end
+#: d^2 - c^2: how far inside d (squared) the straight path to the stand-off point comes.
+detour_shortfall = 2 * _t_closest * _ahead - _t_closest ** 2 * _path_sq
+#: The weight of the detour by the straight path's clearance: 0 where c = d, 1 from c = detour_clear d.
+detour_need = sp.Min(detour_shortfall / ((1 - detour_clear ** 2) * d_standoff ** 2), 1)
+_near_person = _near * detour_need
 _to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray, one way round
 
 
@@ -274,17 +296,23 @@ _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigm
 #: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
 _u = sp.Min(sp.Max(2 * walk_weight_symbol - 1, 0), 1)
 _walk_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
-detour_standoff_point = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
+_detour_blend = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
+# Where the detour does not act (near the person, the straight path clear) the point, its heading
+# and the turn are blended_standoff_point's exactly, not their equal up to rounding.
+_idle = _near_person <= 0
+detour_standoff_point = sp.Matrix([sp.Piecewise((b, _idle), (r, True))
+                                   for b, r in zip(blended_standoff_point, _detour_blend)])
 #: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
-detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
+detour_heading = sp.Piecewise((blended_heading, _idle), (blended_heading.subs(sigma_walk, sigma_walk + detour_turn), True))
+detour_turn = sp.Piecewise((0, _idle), (detour_turn, True))
 # Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).
 for _a in (sp.Rational(1, 10) * detour_inner, sp.Rational(9, 10) * detour_lead):
     _both = [w.subs(_to_go, _a) for w in (_way_round(1, _to_go)[0] - _way_round(-1, _to_go)[0])]
     assert [sp.simplify(q) for q in _both] == [0, 0]
     assert _way_round(1, _to_go)[1].subs(_to_go, _a) == _way_round(-1, _to_go)[1].subs(_to_go, _a) == 0
-# In the inner cone the detour is the blended stand-off point of before, with its heading.
+# In the inner cone the detour is the blended stand-off point of before, with its heading, where it acts too.
 _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
-assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
+assert sp.simplify((_detour_blend - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
 # Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
 for _sw in (sp.Rational(1, 3), -2):
     _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 0.3, kin.xi[1]: 0.4,
