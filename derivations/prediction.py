@@ -245,26 +245,30 @@ detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sig
 _orbit = 2 * d_standoff
 _near = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
 
-# Where it is needed: the straight path from the robot to the stand-off point on the ray.
-# In the person's frame now the robot is at -xi and that point at -d u (u the walking
-# direction's unit vector); c, the path's closest distance from the person, is d (its end)
-# wherever the robot is on the arrival side of the line through the point across the ray,
-# and less beyond it: at phi from the ray, far away, d sin(phi). Only a path that dips
-# inside d passes the person within the stop band (its edge e_switch + v_max T short of d
-# is a few centimetres inside it). The detour's weight rises continuously from 0 where
-# c = d to 1 where c = detour_clear d, in d^2 - c^2 (exactly 0 on the arrival side,
-# where the path's closest point is its end).
-#: The closest distance, in units of d, from which the detour acts in full.
-detour_clear = sp.Rational(1, 2)
+# Where it is needed: the straight path from the robot to the ray's point at R = 2 d, the
+# circle the robot is to come in from. In the person's frame now the robot is at -xi and
+# that point at -R u (u the walking direction's unit vector); c, the path's closest
+# distance from the person, is R (its end) wherever the robot is on the arrival side of
+# the line through the point across the ray, and less beyond it: at phi from the ray, far
+# away, R sin(phi); on the circle itself, R cos(phi / 2). A path that cuts inside R leaves
+# eq. (14) no room to come onto the ray before the stop band (whose edge is a few
+# centimetres inside d): a path to the stand-off point itself, judged against d, releases
+# the robot at about a right angle to the ray, and with the camera it arrives 17-25 deg
+# off (beta = pi, 0.4-0.6 m/s). The detour's weight rises continuously from 0 where c = R
+# to 1 where c = detour_clear R, in R^2 - c^2 (exactly 0 on the arrival side, where the
+# path's closest point is its end). It does not act for a robot that closes from beside
+# or ahead of the ray's line across (a person at 1.2 m/s met at beta = 1: 10 of 10).
+#: The closest distance, in units of R, from which the detour acts in full.
+detour_clear = sp.Rational(9, 10)
 _u_walk = sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
-_path = kin.xi - d_standoff * _u_walk  # from the robot to the stand-off point (in F_R)
+_path = kin.xi - _orbit * _u_walk  # from the robot to the ray's point at R (in F_R)
 _path_sq = (_path.T * _path)[0]
-_ahead = sp.Max(d_standoff * (d_standoff - (_u_walk.T * kin.xi)[0]), 0)  # -S.(R - S), S the point from the person
+_ahead = sp.Max(_orbit * (_orbit - (_u_walk.T * kin.xi)[0]), 0)  # -S.(R - S), S the point from the person
 _t_closest = sp.Min(_ahead / sp.Max(_path_sq, sp.Float(1e-300)), 1)  # along the path from its end
-#: d^2 - c^2: how far inside d (squared) the straight path to the stand-off point comes.
+#: R^2 - c^2: how far inside R (squared) the straight path to the ray's point at R comes, m^2.
 detour_shortfall = 2 * _t_closest * _ahead - _t_closest ** 2 * _path_sq
-#: The weight of the detour by the straight path's clearance: 0 where c = d, 1 from c = detour_clear d.
-detour_need = sp.Min(detour_shortfall / ((1 - detour_clear ** 2) * d_standoff ** 2), 1)
+#: The weight of the detour by the straight path's clearance: 0 where c = R, 1 from c = detour_clear R.
+detour_need = sp.Min(detour_shortfall / ((1 - detour_clear ** 2) * _orbit ** 2), 1)
 _near_person = _near * detour_need
 _to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray, one way round
 
