@@ -293,8 +293,26 @@ _plus, _turn_plus = _way_round(1, sp.Piecewise((detour_phi, detour_phi >= 0), (d
 _minus, _turn_minus = _way_round(-1, sp.Piecewise((-detour_phi, detour_phi <= 0), (2 * sp.pi - detour_phi, True)))
 _detour_point = detour_side * _plus + (1 - detour_side) * _minus
 #: The turn of the desired heading from the ray's (sigma_walk): of each way, blended as directions.
-detour_turn = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
+_turn_round = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
                        detour_side * sp.cos(_turn_plus) + (1 - detour_side) * sp.cos(_turn_minus))
+
+# The person kept in view. On the circle the tangent at the goal (pi/4 ahead) leaves the
+# person pi/4 off the heading; but while the robot is still outside it, or the person walks
+# on faster than it goes round, the tangent can point away from them, and a camera that has
+# to pan across the back loses them. Where the turned heading would leave the person more
+# than detour_view_bend off it, the heading is bent towards the line of sight, as a blend of
+# directions by a weight rising (in the cosine of that angle) from 0 at detour_view_bend to 1
+# at detour_view_full, times the detour's own weight: the person then stays within
+# detour_view_bend of the heading (for a camera seeing that far round: the default one, its
+# pan within +-170 deg and 30 deg of image beyond it, sees to pi).
+#: From where the heading is bent towards the person, and where it points at them, rad.
+detour_view_bend = sp.pi / 2
+detour_view_full = sp.Rational(3, 4) * sp.pi
+_off = sigma_sight - sigma_walk - _turn_round  # the person's angle from the turned heading
+_see = _near_person * sp.Min(sp.Max((sp.cos(detour_view_bend) - sp.cos(_off))
+                                    / (sp.cos(detour_view_bend) - sp.cos(detour_view_full)), 0), 1)
+detour_turn = sp.atan2((1 - _see) * sp.sin(_turn_round) + _see * sp.sin(sigma_sight - sigma_walk),
+                       (1 - _see) * sp.cos(_turn_round) + _see * sp.cos(sigma_sight - sigma_walk))
 _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
 #: The goal led round the person (in full from w = 1, none up to w = 1/2), blended with the
 #: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
