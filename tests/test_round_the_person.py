@@ -10,6 +10,9 @@
 * Over approach angles, walking speeds and start poses (hypothesis): every person
   walking at 0.4-0.6 m/s is intercepted with perfect sensing (``bench/approach_angle_sweep.py``:
   400 of 400 random draws; 338 before), and the robot's own motion never brings it within d_stop.
+* Where it acts: only where the straight path to the ray's point at 2 d would cut inside that
+  circle; elsewhere the goal is the blended stand-off point bit for bit. Going round, the
+  desired heading keeps the person within a right angle of it.
 """
 
 import json
@@ -153,3 +156,50 @@ def test_every_approach_is_safe_with_the_camera(speed, beta, distance, bearing, 
     [r] = batch.run([(s, s.controller, False)])
     assert r["arrived"] or r["failure"] == "lost track", r
     assert r["min_distance_robot_moving_m"] is None or r["min_distance_robot_moving_m"] >= 0.95 * s.controller.d_stop
+
+
+# ---------------------------------------------------------------- where it acts, and the person in view
+@pytest.mark.parametrize("phi, r", [(0.5, 3.0), (1.2, 7.0), (-1.4, 9.0), (1.5, 20.0), (-0.9, 4.0), (2.0, 7.0)])
+@pytest.mark.parametrize("w", [0.6, 1.0])
+def test_where_the_straight_path_clears_the_circle_it_is_the_stand_off_point_exactly(phi, r, w):
+    """On the arrival side of the line across the ray through its point at R = 2 d (there the
+    straight path to that point keeps R from the person), and beyond 3 R, the goal, its heading
+    and the turn are blended_standoff_point's, bit for bit: the default scenario's person met at
+    beta = 1 (before: 7 of 10, two 16-18 deg off, 8.5 s without the person in view) is met as
+    without the detour, and two filters equal to 1e-16 keep equal commands."""
+    sigma_walk = 0.4
+    bearing = sigma_walk + phi
+    xi = r * np.array([np.cos(bearing), np.sin(bearing)])
+    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D))
+    b1, b2, b_sigma = (float(o) for o in G.blended_standoff_point(*xi, sigma_walk, bearing, w, D))
+    assert (s1, s2, sigma, turn) == (b1, b2, b_sigma, 0.0)
+
+
+def test_the_default_person_met_from_the_side_is_met_as_without_the_detour():
+    """The default scenario at beta = 1 rad starts the robot 109 deg from the arrival ray, far out:
+    the straight path to the ray's point at 2 d would pass 1.9 d from the person, outside the circle."""
+    from interception.simulation import scenarios
+    base = scenarios.get(scenarios.DEFAULT)
+    [r] = batch.run([(base.replace(seed=8), base.controller.replace(beta=1.0), False)])
+    assert r["intercepted"], r
+    assert r["track_lost_s"] <= 0.2
+
+
+@settings(max_examples=examples(200), deadline=None)
+@given(r=st.floats(1.2, 2 * D), phi=st.floats(np.pi / 2, np.pi - np.pi / 16), side=st.sampled_from([-1, 1]),
+       sigma_walk=st.floats(-np.pi, np.pi))
+def test_going_round_the_person_stays_within_a_right_angle_of_the_heading(r, phi, side, sigma_walk):
+    """Within R of the person and beyond a right angle from the ray the detour acts in full: the
+    desired heading (the circle's tangent, bent towards the person where it would leave them more
+    than pi/2 off) keeps them within pi/2 of it, inside the camera's view (pan +-170 deg, 60 deg
+    of image) with a wide margin."""
+    _, _, sigma, _ = _detour(side * phi, r=r, sigma_walk=sigma_walk)
+    bearing = sigma_walk + side * phi
+    assert abs(float(np.angle(np.exp(1j * (bearing - sigma))))) <= np.pi / 2 + 1e-9
+
+
+def test_the_bend_towards_the_person_is_continuous():
+    """Along a ring just outside the circle, the heading moves little for a small step round."""
+    phis = np.linspace(0.5, np.pi - np.pi / 16, 4001)
+    headings = [_detour(float(phi), r=2.6)[2] for phi in phis]
+    assert np.max(np.abs(np.angle(np.exp(1j * np.diff(headings))))) < 0.01
