@@ -324,7 +324,7 @@ _detour_blend = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_poin
 _idle = _near_person <= 0
 detour_standoff_point = sp.Matrix([sp.Piecewise((b, _idle), (r, True))
                                    for b, r in zip(blended_standoff_point, _detour_blend)])
-#: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
+#: Its desired heading (eq. 12 turned): the blend's, with the walking direction's heading turned by detour_turn.
 detour_heading = sp.Piecewise((blended_heading, _idle), (blended_heading.subs(sigma_walk, sigma_walk + detour_turn), True))
 detour_turn = sp.Piecewise((0, _idle), (detour_turn, True))
 # Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).

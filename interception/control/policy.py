@@ -103,7 +103,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     where the robot is on the far side of the person from the arrival ray, the goal
     is led round them (generated ``detour_standoff_point``) so that the robot
     circles them at 2 d and comes in along the ray, instead of passing them within
-    the stop band at the wrong angle.
+    the stop band at the wrong angle: only where the straight path to the ray's
+    point at 2 d would cut inside that circle (elsewhere the stand-off point bit
+    for bit), with the heading bent towards the person where the circle's tangent
+    would leave them more than pi/2 off it.
     With ``sight_radius`` > 0 the line of sight of the point is also the desired
     heading where the point is within ``sight_radius`` of the robot, in reach or
     not, its weight falling to 0 at twice that (generated ``arrival_sight_weight``):
