@@ -243,7 +243,33 @@ detour_tie = sp.pi / 16
 #: The angle at the person from the arrival ray (sigma_walk + pi) to the robot (sigma_sight + pi).
 detour_phi = sp.atan2(sp.sin(sigma_sight - sigma_walk), sp.cos(sigma_sight - sigma_walk))
 _orbit = 2 * d_standoff
-_near_person = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+_near = sp.Min(sp.Max((3 - sp.sqrt(kin.xi[0] ** 2 + kin.xi[1] ** 2) / _orbit) / 2, 0), 1)
+
+# Where it is needed: the straight path from the robot to the ray's point at R = 2 d, the
+# circle the robot is to come in from. In the person's frame now the robot is at -xi and
+# that point at -R u (u the walking direction's unit vector); c, the path's closest
+# distance from the person, is R (its end) wherever the robot is on the arrival side of
+# the line through the point across the ray, and less beyond it: at phi from the ray, far
+# away, R sin(phi); on the circle itself, R cos(phi / 2). A path that cuts inside R leaves
+# eq. (14) no room to come onto the ray before the stop band (whose edge is a few
+# centimetres inside d): a path to the stand-off point itself, judged against d, releases
+# the robot at about a right angle to the ray, and with the camera it arrives 17-25 deg
+# off (beta = pi, 0.4-0.6 m/s). The detour's weight rises continuously from 0 where c = R
+# to 1 where c = detour_clear R, in R^2 - c^2 (exactly 0 on the arrival side, where the
+# path's closest point is its end). It does not act for a robot that closes from beside
+# or ahead of the ray's line across (a person at 1.2 m/s met at beta = 1: 10 of 10).
+#: The closest distance, in units of R, from which the detour acts in full.
+detour_clear = sp.Rational(9, 10)
+_u_walk = sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
+_path = kin.xi - _orbit * _u_walk  # from the robot to the ray's point at R (in F_R)
+_path_sq = (_path.T * _path)[0]
+_ahead = sp.Max(_orbit * (_orbit - (_u_walk.T * kin.xi)[0]), 0)  # -S.(R - S), S the point from the person
+_t_closest = sp.Min(_ahead / sp.Max(_path_sq, sp.Float(1e-300)), 1)  # along the path from its end
+#: R^2 - c^2: how far inside R (squared) the straight path to the ray's point at R comes, m^2.
+detour_shortfall = 2 * _t_closest * _ahead - _t_closest ** 2 * _path_sq
+#: The weight of the detour by the straight path's clearance: 0 where c = R, 1 from c = detour_clear R.
+detour_need = sp.Min(detour_shortfall / ((1 - detour_clear ** 2) * _orbit ** 2), 1)
+_near_person = _near * detour_need
 _to_go = sp.Symbol("a", nonnegative=True)  # the angle from the robot to the ray, one way round
 
 
@@ -267,24 +293,48 @@ _plus, _turn_plus = _way_round(1, sp.Piecewise((detour_phi, detour_phi >= 0), (d
 _minus, _turn_minus = _way_round(-1, sp.Piecewise((-detour_phi, detour_phi <= 0), (2 * sp.pi - detour_phi, True)))
 _detour_point = detour_side * _plus + (1 - detour_side) * _minus
 #: The turn of the desired heading from the ray's (sigma_walk): of each way, blended as directions.
-detour_turn = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
+_turn_round = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp.sin(_turn_minus),
                        detour_side * sp.cos(_turn_plus) + (1 - detour_side) * sp.cos(_turn_minus))
+
+# The person kept in view. On the circle the tangent at the goal (pi/4 ahead) leaves the
+# person pi/4 off the heading; but while the robot is still outside it, or the person walks
+# on faster than it goes round, the tangent can point away from them, and a camera that has
+# to pan across the back loses them. Where the turned heading would leave the person more
+# than detour_view_bend off it, the heading is bent towards the line of sight, as a blend of
+# directions by a weight rising (in the cosine of that angle) from 0 at detour_view_bend to 1
+# at detour_view_full, times the detour's own weight: the person then stays within
+# detour_view_bend of the heading (for a camera seeing that far round: the default one, its
+# pan within +-170 deg and 30 deg of image beyond it, sees to pi).
+#: From where the heading is bent towards the person, and where it points at them, rad.
+detour_view_bend = sp.pi / 2
+detour_view_full = sp.Rational(3, 4) * sp.pi
+_off = sigma_sight - sigma_walk - _turn_round  # the person's angle from the turned heading
+_see = _near_person * sp.Min(sp.Max((sp.cos(detour_view_bend) - sp.cos(_off))
+                                    / (sp.cos(detour_view_bend) - sp.cos(detour_view_full)), 0), 1)
+detour_turn = sp.atan2((1 - _see) * sp.sin(_turn_round) + _see * sp.sin(sigma_sight - sigma_walk),
+                       (1 - _see) * sp.cos(_turn_round) + _see * sp.cos(sigma_sight - sigma_walk))
 _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
 #: The goal led round the person (in full from w = 1, none up to w = 1/2), blended with the
 #: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
 _u = sp.Min(sp.Max(2 * walk_weight_symbol - 1, 0), 1)
 _walk_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_walk), sp.sin(sigma_walk)])
-detour_standoff_point = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
-#: Its desired heading: the blend's, with the walking direction's heading turned by detour_turn.
-detour_heading = blended_heading.subs(sigma_walk, sigma_walk + detour_turn)
+_detour_blend = walk_weight_symbol * (_u * _detour_point + (1 - _u) * _walk_point) + (1 - walk_weight_symbol) * _sight_point
+# Where the detour does not act (near the person, the straight path clear) the point, its heading
+# and the turn are blended_standoff_point's exactly, not their equal up to rounding.
+_idle = _near_person <= 0
+detour_standoff_point = sp.Matrix([sp.Piecewise((b, _idle), (r, True))
+                                   for b, r in zip(blended_standoff_point, _detour_blend)])
+#: Its desired heading (eq. 12 turned): the blend's, with the walking direction's heading turned by detour_turn.
+detour_heading = sp.Piecewise((blended_heading, _idle), (blended_heading.subs(sigma_walk, sigma_walk + detour_turn), True))
+detour_turn = sp.Piecewise((0, _idle), (detour_turn, True))
 # Within detour_lead of the ray both ways agree (so the side's weight need not be 0 or 1 there).
 for _a in (sp.Rational(1, 10) * detour_inner, sp.Rational(9, 10) * detour_lead):
     _both = [w.subs(_to_go, _a) for w in (_way_round(1, _to_go)[0] - _way_round(-1, _to_go)[0])]
     assert [sp.simplify(q) for q in _both] == [0, 0]
     assert _way_round(1, _to_go)[1].subs(_to_go, _a) == _way_round(-1, _to_go)[1].subs(_to_go, _a) == 0
-# In the inner cone the detour is the blended stand-off point of before, with its heading.
+# In the inner cone the detour is the blended stand-off point of before, with its heading, where it acts too.
 _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
-assert sp.simplify((detour_standoff_point - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
+assert sp.simplify((_detour_blend - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
 # Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
 for _sw in (sp.Rational(1, 3), -2):
     _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 0.3, kin.xi[1]: 0.4,
