@@ -1,9 +1,9 @@
 """Where the IMM's approach-angle error on a turning walker comes from: the turn rate or the state.
 
-Usage: python bench/turn_rate_diagnosis.py [--walker NAME] [--seeds N] [--first SEED] [--fade RATE]
-                                           [--processes N] [--json FILE]
+Usage: python bench/turn_rate_diagnosis.py [--walker NAME] [--model imm|imm3] [--seeds N] [--first SEED]
+                                           [--fade RATE] [--processes N] [--json FILE]
 
-Runs the readable closed loop (camera + ``TrackedIMM``, the continuous horizon, the fade
+Runs the readable closed loop (camera + ``TrackedIMM`` of ``--model``, the continuous horizon, the fade
 rate ``--fade``, ``ControllerConfig.turn_fade``) on Table I's walker ``--walker`` over
 seeds ``first .. first + N - 1``, six times on the same camera noise, the policy given:
 
@@ -77,9 +77,9 @@ class _Diagnosed(CameraEKF):
 
 
 def run(item):
-    walker_name, seed, fade, mode = item
+    walker_name, seed, fade, mode, model = item
     scenario = scenarios.get(walker_name).replace(seed=seed)
-    scenario = scenario.replace(estimation=scenario.estimation.replace(model="imm"))
+    scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
     config = scenario.controller.replace(horizon_mode="continuous", turn_fade=fade)
     sensing = _Diagnosed(scenario.estimation, seed, scenario.walker, mode)
     episode = simulation.simulate(scenario, config, sensing)
@@ -113,15 +113,16 @@ def summary(results):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--walker", default="circle", choices=scenarios.TABLE_I)
+    parser.add_argument("--model", default="imm", choices=("imm", "imm3"), help="the IMM's models")
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--fade", type=float, default=0.5, help="ControllerConfig.turn_fade, 1/s")
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args()
-    items = [(args.walker, s, args.fade, m) for m in MODES for s in range(args.first, args.first + args.seeds)]
+    items = [(args.walker, s, args.fade, m, args.model) for m in MODES for s in range(args.first, args.first + args.seeds)]
     s = summary(parallel_map(run, items, processes=args.processes, progress=True, label=args.walker))
-    print(f"{args.walker}, fade {args.fade:g} 1/s, seeds {args.first}-{args.first + args.seeds - 1}")
+    print(f"{args.walker}, {args.model}, fade {args.fade:g} 1/s, seeds {args.first}-{args.first + args.seeds - 1}")
     print("| policy given | mean angle error | success |\n|---|---|---|")
     for mode in MODES:
         angle = "-" if s[mode]["angle_deg"] is None else f"{s[mode]['angle_deg']:.1f} deg"
