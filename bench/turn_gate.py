@@ -17,6 +17,10 @@ sensing hands the policy (the filter itself runs unchanged):
   3 s (the fraction of the steps in which it had the sign of the moment, 1/2 -> 0, 1 -> 1);
 * ``imm3-agree``: the steady turn's rate in proportion to how far the turning model's (which
   follows a changing rate sooner) agrees with it, mu_ct omega_ct + mu_st omega_st clip(omega_ct / omega_st, 0, 1);
+* ``imm3-lr@W``: a likelihood ratio over the last W seconds (1 by default) of detections, the steady turn's
+  against the turning model's (the sum of the log-likelihoods of their innovations), r; the policy's rate
+  omega_st s + mu_ct omega_ct (1 - s), s = 1 / (1 + exp(-r)): the steady turn's rate where it explains the
+  last seconds better, the loop's turning model's share where not;
 * ``imm3-st-state``: the policy's velocity and position moved towards the steady turn's by its
   probability (x + mu_st (x_st - x)), the rate as the loop's;
 * ``imm3-st-sig-state``: the same by min(1, z_st / 2) in place of the probability, and the rate
@@ -35,7 +39,7 @@ from interception.simulation import scenarios, sensing, simulation
 
 FADE = 0.5
 WINDOW_S = 3.0
-VARIANTS = ("imm", "imm3", "imm-sig", "imm3-sig", "imm-persist", "imm3-agree", "imm3-st-state", "imm3-st-sig-state")
+VARIANTS = ("imm", "imm3", "imm-sig", "imm3-sig", "imm-persist", "imm3-agree", "imm3-lr@1", "imm3-st-state", "imm3-st-sig-state")
 MIN_DURATION = 12.0
 
 
@@ -50,11 +54,24 @@ class GatedIMM(TrackedIMM):
     def __init__(self, config, variant):
         super().__init__(config)
         self.variant = variant
-        self._history = []
+        name, _, window = variant.partition("@")
+        self.window = float(window) if window else 1.0
+        self._history, self._ratios, self._times, self._t = [], [], [], 0.0
 
     def reset(self):
         super().reset()
-        self._history = []
+        self._history, self._ratios, self._times, self._t = [], [], [], 0.0
+
+    def update(self, z, R=None):
+        result = super().update(z, R)
+        if result.status == "accepted" and self.imm._imm is not None and "st" in self.imm.config.models:
+            (ct, _), (st, _) = self._model("ct"), self._model("st")
+            self._ratios.append(float(st.log_likelihood - ct.log_likelihood))
+            self._times.append(self._t)
+            while self._times and self._times[0] < self._t - self.window:
+                self._times.pop(0)
+                self._ratios.pop(0)
+        return result
 
     def _model(self, name):
         k = self.imm.config.models.index(name)
@@ -76,6 +93,11 @@ class GatedIMM(TrackedIMM):
             signs = [np.sign(o) == np.sign(w) for o in self._history]
             share = np.mean(signs) if signs else 0.5
             return float(w * np.clip(2 * share - 1, 0.0, 1.0))
+        if self.variant.startswith("imm3-lr"):
+            st, _ = self._model("st")
+            r = float(np.clip(sum(self._ratios), -50, 50))
+            share = 1.0 / (1.0 + np.exp(-r))
+            return float(share * st.x[4, 0] + (1 - share) * mu_ct * ct.x[4, 0])
         if self.variant == "imm3-agree":
             st, mu_st = self._model("st")
             w_ct, w_st = ct.x[4, 0], st.x[4, 0]
@@ -85,6 +107,7 @@ class GatedIMM(TrackedIMM):
 
     def predict(self, v, omega, T):
         super().predict(v, omega, T)
+        self._t += T
         if self.imm.initialised and self.imm._imm is not None:
             self._history.append(self._model("ct")[0].x[4, 0])
             del self._history[:-int(round(WINDOW_S / T))]
