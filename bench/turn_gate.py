@@ -17,10 +17,10 @@ sensing hands the policy (the filter itself runs unchanged):
   3 s (the fraction of the steps in which it had the sign of the moment, 1/2 -> 0, 1 -> 1);
 * ``imm3-agree``: the steady turn's rate in proportion to how far the turning model's (which
   follows a changing rate sooner) agrees with it, mu_ct omega_ct + mu_st omega_st clip(omega_ct / omega_st, 0, 1);
-* ``imm3-lr@W``: a likelihood ratio over the last W seconds (1 by default) of detections, the steady turn's
-  against the turning model's (the sum of the log-likelihoods of their innovations), r; the policy's rate
-  omega_st s + mu_ct omega_ct (1 - s), s = 1 / (1 + exp(-r)): the steady turn's rate where it explains the
-  last seconds better, the loop's turning model's share where not;
+* ``imm3-lr@W``: a likelihood ratio of the steady turn against the turning model over the detections
+  of the last W seconds (1 by default), r, the sum of the differences of their innovations'
+  log-likelihoods; the policy's rate omega_st s + mu_ct omega_ct (1 - s), s = 1 / (1 + exp(-r)): the
+  steady turn's rate where it explains the last seconds better, the loop's turning model's share where not;
 * ``imm3-st-state``: the policy's velocity and position moved towards the steady turn's by its
   probability (x + mu_st (x_st - x)), the rate as the loop's;
 * ``imm3-st-sig-state``: the same by min(1, z_st / 2) in place of the probability, and the rate
