@@ -31,9 +31,7 @@ def tasks(model, fade, radius):
     out = []
 
     def add(group, scenario):
-        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
-        config = scenario.controller.replace(horizon_mode="continuous", turn_fade=fade, sight_radius=radius)
-        out.append((group, (scenario, config, False)))
+        out.append((group, fade_table.task(scenario, model, "continuous", fade, sight_radius=radius)))
 
     for walker in scenarios.TABLE_I:
         for seed in range(60):

@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from interception.comparison import experiments, oracle
+import fade_table
+from interception.comparison import experiments
 from interception.people import pedestrians
 from interception.simulation import scenarios
 
@@ -47,9 +48,7 @@ def tasks(model, fade, radius):
     out = []
 
     def add(group, scenario):
-        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
-        config = scenario.controller.replace(horizon_mode="continuous", turn_fade=fade, sight_radius=radius)
-        out.append((group, (scenario, config, False)))
+        out.append((group, fade_table.task(scenario, model, "continuous", fade, sight_radius=radius)))
 
     for walker in scenarios.TABLE_I:
         for suffix, seeds in SEEDS.items():
@@ -60,12 +59,6 @@ def tasks(model, fade, radius):
             for p in pedestrians.people(name, MIN_DURATION):
                 add(name + suffix, scenarios.recorded(name, p, seed=p + offset, min_duration=MIN_DURATION))
     return out
-
-
-def _over_oracle(walker, runs):
-    bound = oracle.solve(scenarios.get(walker))
-    times = [r["arrival_time_s"] for r in runs if r["arrived"]]
-    return float(np.mean(times) / bound.time_s) if bound.certified and times else None
 
 
 def measure(row, processes):
@@ -85,7 +78,7 @@ def measure(row, processes):
                           "outcomes": [bool(r["intercepted"]) for r in runs]}
         walker = group.split(" ")[0]
         if walker in scenarios.TABLE_I:
-            summary[group]["arrival_over_oracle"] = _over_oracle(walker, runs)
+            summary[group]["arrival_over_oracle"] = fade_table.over_oracle(walker, runs)
     moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
     summary["closest_moving_m"] = float(min(moving))
     summary["closest_m"] = float(min(r["min_distance_m"] for r in results))

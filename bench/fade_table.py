@@ -36,14 +36,19 @@ ROWS = {
 MIN_DURATION = 12.0
 
 
+def task(scenario, model, horizon, fade, **controller):
+    """The episode task of ``scenario`` with the sensing ``model``, the horizon, the fade
+    rate and any other controller settings."""
+    scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
+    return scenario, scenario.controller.replace(horizon_mode=horizon, turn_fade=fade, **controller), False
+
+
 def tasks(model, horizon, fade, seeds, first=0):
     """(group, task) of every episode of one row."""
     out = []
 
     def add(group, scenario):
-        scenario = scenario.replace(estimation=scenario.estimation.replace(model=model))
-        config = scenario.controller.replace(horizon_mode=horizon, turn_fade=fade)
-        out.append((group, (scenario, config, False)))
+        out.append((group, task(scenario, model, horizon, fade)))
 
     for walker in scenarios.TABLE_I:
         for seed in range(first, first + seeds):
@@ -74,14 +79,14 @@ def measure(row, seeds, processes, first=0):
         summary[group] = {"runs": len(runs), "intercepted": sum(bool(r["intercepted"]) for r in runs),
                           "angle_error_deg": float(np.mean(arrived)) if arrived else None}
         if group in scenarios.TABLE_I:
-            summary[group]["arrival_over_oracle"] = _over_oracle(group, runs)
+            summary[group]["arrival_over_oracle"] = over_oracle(group, runs)
     moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
     summary["closest_moving_m"] = min(moving)
     summary["blind_driving_s"] = max(r["blind_driving_s"] for r in results)
     return summary
 
 
-def _over_oracle(walker, runs):
+def over_oracle(walker, runs):
     """The mean arrival time over the oracle's minimum for ``walker`` (None without a certified oracle)."""
     bound = oracle.solve(scenarios.get(walker))
     times = [r["arrival_time_s"] for r in runs if r["arrived"]]
