@@ -6,6 +6,8 @@ frame: tau = n T as in the paper, or the time to go, the time a robot needs
 to get there.
 """
 
+import math
+
 import sympy as sp
 
 from . import kinematics as kin
@@ -336,7 +338,8 @@ for _a in (sp.Rational(1, 10) * detour_inner, sp.Rational(9, 10) * detour_lead):
 _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
 assert sp.simplify((_detour_blend - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
 # Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
-for _sw in (sp.Rational(1, 3), -2):
-    _far = {sigma_walk: _sw, sigma_sight: _sw + sp.Rational(5, 2) * detour_lead, kin.xi[0]: 0.3, kin.xi[1]: 0.4,
-            d_standoff: 1}
-    assert abs(sp.N(sp.exp(sp.I * (detour_turn - sp.Rational(3, 2) * detour_lead - sp.pi / 2)).subs(_far)) - 1) < 1e-12
+# (evaluated numerically: substituting into the Piecewise and its Min/Max takes seconds)
+_turn_at = sp.lambdify((sigma_walk, sigma_sight, kin.xi[0], kin.xi[1], d_standoff), detour_turn, "math")
+for _sw in (1 / 3, -2.0):
+    _far = _turn_at(_sw, _sw + 2.5 * float(detour_lead), 0.3, 0.4, 1.0) - 1.5 * float(detour_lead) - math.pi / 2
+    assert abs(complex(math.cos(_far), math.sin(_far)) - 1) < 1e-12
