@@ -8,6 +8,7 @@ import pytest
 
 from interception import ControllerConfig
 from interception.comparison import experiments
+from interception.simulation import scenarios
 from interception.cli import main
 
 SEEDS = 20
@@ -114,3 +115,35 @@ def test_success_with_prediction_holds_its_measured_rate(all_rows, walker):
     assert with_["success_rate"] >= MEASURED[walker] - MARGIN, with_["success_rate"]
     for row in (with_, without):
         assert row["min_distance_robot_moving_m"] >= ControllerConfig().d_stop, (row["prediction"], row)
+
+
+#: The same with the IMM (``--prediction-model imm``, the turn kept for ever, the
+#: continuous horizon; seeds 0-19), and its mean |approach-angle error| on the circle
+#: walker, deg: the one walker on which it gains clearly over the constant-velocity
+#: EKF (85 %, 13.5 deg). Measured at 100, 100, 65 and 95 %; 11.4 deg.
+MEASURED_IMM = {"straight": 1.0, "sine-low": 1.0, "sine-high": 0.65, "circle": 0.95}
+CIRCLE_ANGLE_IMM = 11.4
+
+
+@pytest.fixture(scope="module")
+def imm_runs():
+    walkers = sorted(MEASURED_IMM)
+    tasks = [(experiments._with_model(scenarios.get(w), "imm").replace(seed=seed), scenarios.get(w).controller, False)
+             for w in walkers for seed in range(SEEDS)]
+    results = experiments.run_tasks(tasks, progress=False)
+    return {w: results[i * SEEDS:(i + 1) * SEEDS] for i, w in enumerate(walkers)}
+
+
+@pytest.mark.parametrize("walker", sorted(MEASURED_IMM))
+def test_the_imm_holds_its_measured_rate(imm_runs, walker):
+    """With the IMM every run arrives, at no less than the measured success less one
+    seed, outside d_stop while moving; on the circle within a degree of its measured
+    mean angle error, below the constant-velocity EKF's."""
+    runs = imm_runs[walker]
+    assert sum(r["arrived"] for r in runs) == SEEDS
+    rate = sum(r["intercepted"] for r in runs) / SEEDS
+    assert rate >= MEASURED_IMM[walker] - MARGIN, rate
+    assert min(r["min_distance_robot_moving_m"] for r in runs) >= ControllerConfig().d_stop
+    if walker == "circle":
+        angle = sum(abs(r["approach_angle_error_deg"]) for r in runs) / SEEDS
+        assert angle <= CIRCLE_ANGLE_IMM + 1.0, angle
