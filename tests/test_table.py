@@ -8,7 +8,7 @@ import pytest
 
 from interception import ControllerConfig
 from interception.comparison import experiments
-from interception.simulation import scenarios
+from interception.comparison import compare
 from interception.cli import main
 
 SEEDS = 20
@@ -126,24 +126,20 @@ CIRCLE_ANGLE_IMM = 11.4
 
 
 @pytest.fixture(scope="module")
-def imm_runs():
-    walkers = sorted(MEASURED_IMM)
-    tasks = [(experiments._with_model(scenarios.get(w), "imm").replace(seed=seed), scenarios.get(w).controller, False)
-             for w in walkers for seed in range(SEEDS)]
-    results = experiments.run_tasks(tasks, progress=False)
-    return {w: results[i * SEEDS:(i + 1) * SEEDS] for i, w in enumerate(walkers)}
+def imm_rows():
+    # compare's rows: the same compiled episodes as test_batch_imm's compare test
+    rows = compare.compare(sorted(MEASURED_IMM), tracks=[], interceptor_names=["ours"], seeds=SEEDS, model="imm")
+    return {r["scenario"]: r for r in rows}
 
 
 @pytest.mark.parametrize("walker", sorted(MEASURED_IMM))
-def test_the_imm_holds_its_measured_rate(imm_runs, walker):
+def test_the_imm_holds_its_measured_rate(imm_rows, walker):
     """With the IMM every run arrives, at no less than the measured success less one
-    seed, outside d_stop while moving; on the circle within a degree of its measured
-    mean angle error, below the constant-velocity EKF's."""
-    runs = imm_runs[walker]
-    assert sum(r["arrived"] for r in runs) == SEEDS
-    rate = sum(r["intercepted"] for r in runs) / SEEDS
-    assert rate >= MEASURED_IMM[walker] - MARGIN, rate
-    assert min(r["min_distance_robot_moving_m"] for r in runs) >= ControllerConfig().d_stop
+    seed, never inside d_stop (the true distance); on the circle within a degree of its
+    measured mean angle error, below the constant-velocity EKF's."""
+    row = imm_rows[walker]
+    assert row["episodes"] == row["arrived"] == SEEDS
+    assert row["success_rate"] >= MEASURED_IMM[walker] - MARGIN, row["success_rate"]
+    assert row["min_distance_m"] >= ControllerConfig().d_stop
     if walker == "circle":
-        angle = sum(abs(r["approach_angle_error_deg"]) for r in runs) / SEEDS
-        assert angle <= CIRCLE_ANGLE_IMM + 1.0, angle
+        assert row["approach_angle_error_deg"] <= CIRCLE_ANGLE_IMM + 1.0, row["approach_angle_error_deg"]
