@@ -147,7 +147,7 @@ def build_parser():
                      help="approach angle in rad, in [-pi, pi]: 0 in front of the person facing them (default), "
                           "pi behind them facing their back; a robot on the far side goes round them at "
                           "2 (d_stop + stop_margin). Held within 15 deg for people walking at 0.4-0.6 m/s (perfect "
-                          "sensing; 86 % with the camera); "
+                          "sensing; 86 %% with the camera); "
                           "from behind a person walking away at about v_plan (0.8 m/s) it arrives about "
                           "20 deg off, and below 0.4 m/s the walking direction counts only in part")
     sim.add_argument("--horizon", type=_horizon,

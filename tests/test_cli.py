@@ -1,12 +1,13 @@
 """The command line: the default run, the JSON contract, and bad input."""
 
+import argparse
 import json
 import subprocess
 import sys
 
 import pytest
 
-from interception.cli import main
+from interception.cli import build_parser, main
 
 
 def test_simulate_json_contract(capsys):
@@ -157,3 +158,14 @@ def test_a_short_run_reports_nothing_undefined(capsys):
     assert report["estimation"]["mean_nis"] is None and not report["arrived"]
     assert main(["simulate", "--target", "stationary"]) == 0
     assert "facing error after the final turn" in capsys.readouterr().out
+
+
+def test_every_command_prints_its_help(capsys):
+    """``--help`` of the program and of each command exits 0 with a usage line: a stray
+    percent sign in a help text makes argparse raise instead."""
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for command in [None, *sub.choices]:
+        with pytest.raises(SystemExit) as ended:
+            main(([command] if command else []) + ["--help"])
+        assert ended.value.code == 0, command
+        assert capsys.readouterr().out.startswith("usage: interception"), command
