@@ -266,12 +266,13 @@ SPECS = SPECS + (
          "The stand-off point led round the person (near the person, on the circle of radius 2 d, "
          "pi/4 closer to the arrival ray than the robot, where the straight path to the ray's point "
          "at 2 d would cut inside that circle; the heading bent towards the person where it would "
-         "leave them more than pi/2 off), blended with the line "
+         "leave them more than view_limit / 2 off, pointing at them from about 3/4 view_limit: "
+         "3 pi/4 for view_limit = pi), blended with the line "
          "of sight's as blended_standoff_point; the desired heading of the blend, and the turn of the "
          "walking direction's heading towards the circle's tangent.",
          (RELATIVE[0], RELATIVE[1], _p("sigma_walk", prediction.sigma_walk, "rad"),
           _p("sigma_sight", prediction.sigma_sight, "rad"), _p("w", prediction.walk_weight_symbol, "1"),
-          _p("d_stop", prediction.d_standoff, "m")),
+          _p("d_stop", prediction.d_standoff, "m"), _p("view_limit", prediction.view_limit, "rad")),
          (_p("s1", prediction.detour_standoff_point[0], "m"), _p("s2", prediction.detour_standoff_point[1], "m"),
           _p("sigma", prediction.detour_heading, "rad"), _p("turn", prediction.detour_turn, "rad")), shared=True),
     Spec("reach_weight", "(8), (12), out of reach",

@@ -300,21 +300,56 @@ _turn_round = sp.atan2(detour_side * sp.sin(_turn_plus) + (1 - detour_side) * sp
 
 # The person kept in view. On the circle the tangent at the goal (pi/4 ahead) leaves the
 # person pi/4 off the heading; but while the robot is still outside it, or the person walks
-# on faster than it goes round, the tangent can point away from them, and a camera that has
-# to pan across the back loses them. Where the turned heading would leave the person more
-# than detour_view_bend off it, the heading is bent towards the line of sight, as a blend of
-# directions by a weight rising (in the cosine of that angle) from 0 at detour_view_bend to 1
-# at detour_view_full, times the detour's own weight: the person then stays within
-# detour_view_bend of the heading (for a camera seeing that far round: the default one, its
-# pan within +-170 deg and 30 deg of image beyond it, sees to pi).
+# on faster than it goes round, the tangent can point away from them, and a camera that
+# cannot see that far round loses them (the track gate then stands the robot). The camera
+# sees up to view_limit from the heading (camera.view_limit: pan limit + half the field of
+# view - one frame's turn at omega_max; pi for the default, panning within +-170 deg with
+# 30 deg of image beyond). Where the turned heading would leave the person more than
+# detour_view_bend = view_limit / 2 off it, the heading is bent towards the line of sight, as
+# a blend of directions by a weight rising in the cosine of that angle, from 0 at
+# detour_view_bend, with the slope sqrt(2) / sin^2(detour_view_bend) in cos: to 1 at
+# detour_view_full (3 pi/4 for view_limit = pi, 0.75-0.78 view_limit for any camera), times
+# the detour's own weight. Blending directions by w turns the person's angle off the heading,
+# to first order, by -w sin(angle); so at the bend's start the angle off the blended heading
+# changes at 1 - sin(bend) dw/dangle = 1 - sqrt(2) < 0 per radian of the turned heading's,
+# the same for every camera: it falls as soon as the bend acts, and (checked below over
+# view_limit in (0, pi]) never exceeds detour_view_bend over the ramp, nor beyond it (heading
+# at the person). Where the detour acts in full the person therefore stays within
+# view_limit / 2 of the desired heading; the other half of the view is the margin for the
+# robot's heading, which follows the desired one only at omega_max through eq. (14), and
+# for the estimate's bearing. cos(detour_view_bend) is written by the half-angle formula,
+# sqrt((1 + cos v) / 2) (cos(v / 2) >= 0 for v in (0, pi]), so that at view_limit = pi it
+# is exactly 0 in floating point (cos(pi) = -1), as sin(pi / 2) is exactly 1: the weight is
+# then -sqrt(2) cos(angle), the constant bend's (pi/2 to 3 pi/4), bit for bit.
+#: The angle from the heading up to which the camera sees the person, rad (the controller's view_limit).
+view_limit = sp.Symbol("view_limit", positive=True)
 #: From where the heading is bent towards the person, and where it points at them, rad.
-detour_view_bend = sp.pi / 2
-detour_view_full = sp.Rational(3, 4) * sp.pi
+detour_view_bend = view_limit / 2
+_cos_bend = sp.sqrt((1 + sp.cos(view_limit)) / 2)  # cos(detour_view_bend)
+_bend_width = sp.sin(view_limit / 2) ** 2 / sp.sqrt(2)  # the ramp's width in cos: sin^2(detour_view_bend) / sqrt(2)
+detour_view_full = sp.acos(_cos_bend - _bend_width)
+assert detour_view_full.subs(view_limit, sp.pi) == sp.Rational(3, 4) * sp.pi
+assert sp.simplify(_cos_bend.subs(view_limit, sp.pi)) == 0 and sp.simplify(_bend_width.subs(view_limit, sp.pi) - 1 / sp.sqrt(2)) == 0
 _off = sigma_sight - sigma_walk - _turn_round  # the person's angle from the turned heading
-_see = _near_person * sp.Min(sp.Max((sp.cos(detour_view_bend) - sp.cos(_off))
-                                    / (sp.cos(detour_view_bend) - sp.cos(detour_view_full)), 0), 1)
+_see = _near_person * sp.Min(sp.Max((_cos_bend - sp.cos(_off)) / _bend_width, 0), 1)
 detour_turn = sp.atan2((1 - _see) * sp.sin(_turn_round) + _see * sp.sin(sigma_sight - sigma_walk),
                        (1 - _see) * sp.cos(_turn_round) + _see * sp.cos(sigma_sight - sigma_walk))
+
+
+def _view_kept(limit, samples=4001):
+    """The largest angle of the person off the bent heading (detour in full), over the
+    turned heading's angle from detour_view_bend to pi, for view_limit = limit."""
+    cos_bend, width = (float(q.subs(view_limit, limit)) for q in (_cos_bend, _bend_width))
+    worst = 0.0
+    for i in range(samples):
+        angle = limit / 2 + (math.pi - limit / 2) * i / (samples - 1)
+        w = min(max((cos_bend - math.cos(angle)) / width, 0.0), 1.0)
+        worst = max(worst, abs(math.atan2((1 - w) * math.sin(angle), (1 - w) * math.cos(angle) + w)))
+    return worst
+
+
+for _limit in (0.05, 0.3, 0.69, 1.0, 1.5, 2.0, 2.5, 3.0, math.pi):
+    assert _view_kept(_limit) <= _limit / 2 + 1e-12
 _sight_point = kin.xi - d_standoff * sp.Matrix([sp.cos(sigma_sight), sp.sin(sigma_sight)])
 #: The goal led round the person (in full from w = 1, none up to w = 1/2), blended with the
 #: line of sight's stand-off point as blended_standoff_point blends (weight w of the walking direction).
@@ -339,7 +374,7 @@ _cone = {sigma_sight: sigma_walk + sp.Rational(1, 10) * detour_inner}
 assert sp.simplify((_detour_blend - blended_standoff_point).subs(_cone)) == sp.zeros(2, 1)
 # Beyond 2 detour_lead (and short of the tie) the heading is the tangent: a right angle from inwards.
 # (evaluated numerically: substituting into the Piecewise and its Min/Max takes seconds)
-_turn_at = sp.lambdify((sigma_walk, sigma_sight, kin.xi[0], kin.xi[1], d_standoff), detour_turn, "math")
+_turn_at = sp.lambdify((sigma_walk, sigma_sight, kin.xi[0], kin.xi[1], d_standoff, view_limit), detour_turn, "math")
 for _sw in (1 / 3, -2.0):
-    _far = _turn_at(_sw, _sw + 2.5 * float(detour_lead), 0.3, 0.4, 1.0) - 1.5 * float(detour_lead) - math.pi / 2
+    _far = _turn_at(_sw, _sw + 2.5 * float(detour_lead), 0.3, 0.4, 1.0, math.pi) - 1.5 * float(detour_lead) - math.pi / 2
     assert abs(complex(math.cos(_far), math.sin(_far)) - 1) < 1e-12

@@ -386,7 +386,8 @@ def test_the_fading_goal_is_the_spiral_at_its_horizon(horizon):
         _, bearing, _, sigma_walk, vt = (float(q) for q in G.error_coordinates(*xi, config.beta))
         if horizon == "continuous":
             weight = float(G.walking_weight(xi[2], xi[3], config.v_walk_min))
-            s = [float(q) for q in G.detour_standoff_point(xi[0], xi[1], sigma_walk, bearing, weight, d)[:2]]
+            s = [float(q) for q in G.detour_standoff_point(xi[0], xi[1], sigma_walk, bearing, weight, d,
+                                                                     config.view_limit)[:2]]
         else:
             sigma = bearing if vt < config.v_walk_min else sigma_walk
             s = [float(q) for q in G.standoff_point(xi[0], xi[1], sigma, d)]

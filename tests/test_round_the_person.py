@@ -60,12 +60,12 @@ def test_from_behind_the_straight_walker_from_every_start(perfect):
     assert min(r["min_distance_robot_moving_m"] for r in results) >= 1.0
 
 
-def _detour(phi, r=1.5, sigma_walk=0.4, w=1.0):
+def _detour(phi, r=1.5, sigma_walk=0.4, w=1.0, view=np.pi):
     """The generated point and headings for the robot at angle phi from the arrival ray,
-    seen from the person at distance r: the person at xi in F_R."""
+    seen from the person at distance r: the person at xi in F_R; a camera seeing to ``view``."""
     bearing = sigma_walk + phi  # the line of sight's direction: the robot at bearing + pi from the person
     xi = r * np.array([np.cos(bearing), np.sin(bearing)])
-    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D))
+    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D, view))
     return xi, np.array([s1, s2]), sigma, turn
 
 
@@ -170,7 +170,7 @@ def test_where_the_straight_path_clears_the_circle_it_is_the_stand_off_point_exa
     sigma_walk = 0.4
     bearing = sigma_walk + phi
     xi = r * np.array([np.cos(bearing), np.sin(bearing)])
-    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D))
+    s1, s2, sigma, turn = (float(o) for o in G.detour_standoff_point(*xi, sigma_walk, bearing, w, D, np.pi))
     b1, b2, b_sigma = (float(o) for o in G.blended_standoff_point(*xi, sigma_walk, bearing, w, D))
     assert (s1, s2, sigma, turn) == (b1, b2, b_sigma, 0.0)
 
@@ -203,3 +203,36 @@ def test_the_bend_towards_the_person_is_continuous():
     phis = np.linspace(0.5, np.pi - np.pi / 16, 4001)
     headings = [_detour(float(phi), r=2.6)[2] for phi in phis]
     assert np.max(np.abs(np.angle(np.exp(1j * np.diff(headings))))) < 0.01
+
+
+@settings(max_examples=examples(200), deadline=None)
+@given(r=st.floats(1.2, 2 * D), phi=st.floats(np.pi / 2, np.pi - np.pi / 16), side=st.sampled_from([-1, 1]),
+       sigma_walk=st.floats(-np.pi, np.pi), view=st.floats(0.05, np.pi))
+def test_going_round_the_person_keeps_them_within_half_the_view(r, phi, side, sigma_walk, view):
+    """The bend follows the camera (the controller's ``view_limit``): where the detour acts in full,
+    the desired heading keeps the person within view_limit / 2 of it (pi/2 for the default camera,
+    19.6 deg for a fixed camera of 90 deg), the other half being the margin for the robot's heading."""
+    _, _, sigma, _ = _detour(side * phi, r=r, sigma_walk=sigma_walk, view=view)
+    bearing = sigma_walk + side * phi
+    assert abs(float(np.angle(np.exp(1j * (bearing - sigma))))) <= view / 2 + 1e-9
+
+
+@pytest.mark.parametrize("view", [np.radians(39.3), 1.5, 2.5])
+def test_the_bend_for_a_narrow_camera_is_continuous(view):
+    """Along a ring just outside the circle, the heading moves little for a small step round."""
+    phis = np.linspace(0.5, np.pi - np.pi / 16, 4001)
+    headings = [_detour(float(phi), r=2.6, view=view)[2] for phi in phis]
+    assert np.max(np.abs(np.angle(np.exp(1j * np.diff(headings))))) < 0.01
+
+
+def test_the_default_camera_bends_as_the_constant_bend():
+    """At view_limit = pi (the default camera, and perfect sensing) the bend is the constant one it
+    replaces: from pi/2, in full at 3 pi/4, its cosine 0 and its width in cos 1/sqrt(2) exactly in
+    doubles too (the weight -sqrt(2) cos(angle) as before, bit for bit)."""
+    import math
+    import sympy as sp
+    from derivations import prediction as P
+    assert P.detour_view_bend.subs(P.view_limit, sp.pi) == sp.pi / 2
+    assert P.detour_view_full.subs(P.view_limit, sp.pi) == 3 * sp.pi / 4
+    cos_bend, width = (sp.lambdify(P.view_limit, q, "math")(math.pi) for q in (P._cos_bend, P._bend_width))
+    assert cos_bend == 0.0 and width == math.sqrt(2) / 2

@@ -106,7 +106,9 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     the stop band at the wrong angle: only where the straight path to the ray's
     point at 2 d would cut inside that circle (elsewhere the stand-off point bit
     for bit), with the heading bent towards the person where the circle's tangent
-    would leave them more than pi/2 off it.
+    would leave them more than ``view_limit / 2`` off it (pi/2 for a camera that
+    sees all round), pointing at them from about ``3/4 view_limit``: the robot
+    going round keeps the person in the camera's view.
     With ``sight_radius`` > 0 the line of sight of the point is also the desired
     heading where the point is within ``sight_radius`` of the robot, in reach or
     not, its weight falling to 0 at twice that (generated ``arrival_sight_weight``):
@@ -183,7 +185,8 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # goal at the person, which has no stand-off point to come round to)
         turn = 0
         if goal == "stand-off":
-            r1, r2, sigma_round, turn = G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal)
+            r1, r2, sigma_round, turn = G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, d_goal,
+                                                                  x["view_limit"])
             planned = x["tau_max"] > 0
             s1, s2, sigma_now = (ca.if_else(planned, a, b) for a, b in ((r1, s1), (r2, s2), (sigma_round, sigma_now)))
             turn = ca.if_else(planned, turn, 0)
@@ -218,7 +221,9 @@ def predicted_goal(x, labels="consistent", prediction="target", goal="stand-off"
         # can be met; and without prediction, tau_max = 0, where nothing is planned to be met)
         reach = G.out_of_reach_weight(s1, s2, vtx, vty, x["v_plan"], x["reach_width"], d)
         reach = ca.if_else(x["tau_max"] > 0, reach, 0)
-        if "sight_radius" in x:  # near the arrival: onto the point first (generated arrival_sight_weight)
+        # near the arrival: onto the point first (generated arrival_sight_weight); the impact-angle
+        # and MPC interceptors predict with their own inputs, without sight_radius
+        if "sight_radius" in x:
             reach = G.arrival_sight_weight(s1, s2, reach, x["sight_radius"])
         goal_point.update(walk=w, reach=reach, turn=turn)
         e, alpha, theta_e, sigma, vt = continuous_heading(coordinates, xs1, xs2, vtx, vty, x["beta"],

@@ -37,7 +37,7 @@ from .interface import interceptor
 @functools.cache
 def law():
     names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "v_max", "d_stop", "stop_margin", "v_walk_min", "v_plan",
-             "tau_max", "T", "reach_width")
+             "tau_max", "T", "reach_width", "view_limit")
     x = {n: ca.SX.sym(n) for n in names}
     g = _policy.predicted_goal(x)  # the same prediction as ours
     e, alpha, theta_e, sigma = g["e"], g["alpha"], g["theta_e"], g["sigma"]

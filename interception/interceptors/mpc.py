@@ -55,7 +55,8 @@ EVERY = 5
 def goal_function():
     """The goal (g1, g2) in F_R and the desired heading sigma, from the estimate:
     the same prediction as ours (module docstring)."""
-    names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "d_stop", "stop_margin", "v_walk_min", "v_plan", "tau_max", "reach_width")
+    names = ("xi1", "xi2", "vtx_R", "vty_R", "beta", "d_stop", "stop_margin", "v_walk_min", "v_plan", "tau_max", "reach_width",
+             "view_limit")
     x = {n: ca.SX.sym(n) for n in names}
     g = _policy.predicted_goal(x)
     g1, g2, sigma, bearing, sigma_now, vt_now = (g[n] for n in ("xs1", "xs2", "sigma", "bearing", "sigma_now",
