@@ -236,3 +236,60 @@ def test_the_default_camera_bends_as_the_constant_bend():
     assert P.detour_view_full.subs(P.view_limit, sp.pi) == 3 * sp.pi / 4
     cos_bend, width = (sp.lambdify(P.view_limit, q, "math")(math.pi) for q in (P._cos_bend, P._bend_width))
     assert cos_bend == 0.0 and width == math.sqrt(2) / 2
+
+
+# ---------------------------------------------------------------- a camera that does not see all round
+STARTS = [(0.0, 0.0, 0.0), (3.0, -2.0, 1.0), (12.0, 2.0, 2.5), (2.0, 9.0, -0.5)]
+
+
+def _narrow(fov_deg, speed, start, seed=0):
+    """The straight walker met at beta = pi (from behind) by a robot with a fixed camera of
+    ``fov_deg`` (no pan): view_limit = fov / 2 - one frame's turn, 39.3 deg for 90 deg."""
+    from interception.simulation.camera import CameraConfig
+    s = SCENARIOS["straight"].with_speed(speed).replace(robot_start=start, seed=seed)
+    s = s.replace(estimation=s.estimation.replace(camera=CameraConfig(pan_limit=0.0, fov=np.radians(fov_deg))))
+    return batch.Task(s, s.controller.replace(beta=np.pi), False)
+
+
+def _out_of_view_while_going_round(task, episode):
+    """Seconds in which the true bearing is beyond the controller's view_limit while the detour
+    acts (its turn non-zero on the estimate the controller gets), before the arrival."""
+    from interception.simulation.camera import view_limit
+    c = task.config
+    limit = min(c.view_limit, view_limit(task.scenario.estimation.camera, c.omega_max))
+    end = episode.arrival_index if episode.arrival_index is not None else len(episode.t)
+    out = 0
+    for k in range(end):
+        xi1, xi2, vx, vy = episode.estimate[k]
+        _, bearing, _, sigma_walk, _ = (float(q) for q in G.error_coordinates(xi1, xi2, vx, vy, c.beta))
+        w = float(G.walking_weight(vx, vy, c.v_walk_min))
+        turn = float(G.detour_standoff_point(xi1, xi2, sigma_walk, bearing, w, c.d_stop + c.stop_margin, limit)[3])
+        out += turn != 0 and abs(episode.bearing[k]) > limit
+    return out * c.T
+
+
+@pytest.mark.parametrize("fov", [90.0, 120.0])
+def test_a_narrow_camera_keeps_the_track_going_round(fov):
+    """A fixed camera of 90 or 120 deg, the straight walker at 0.4 and 0.6 m/s from four start poses,
+    met from behind: every episode arrives, the track is never lost (the track gate stands the robot
+    where the person's bearing leaves view_limit, one frame's turn inside the image) and the robot's
+    own motion keeps outside d_stop. Measured: 4 and 5 of 8 intercepted (10 and 11 of 16 over seeds
+    0 and 1; 8 of 8 and 14 of 16 with the default camera), the misses 100-145 deg off."""
+    tasks = [_narrow(fov, speed, start) for speed in (0.4, 0.6) for start in STARTS]
+    results = batch.run(tasks)
+    assert all(r["arrived"] for r in results), [r["failure"] for r in results]
+    assert all(r["track_lost_s"] == 0.0 for r in results)
+    assert min(r["min_distance_robot_moving_m"] for r in results) >= 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="open: going round with a fixed camera of 90 deg the person is beyond "
+                   "view_limit for 8.7 s in these 8 episodes (8.0 s with the bend at pi/2), 4 intercepted: "
+                   "the robot's heading follows its goal, pi/4 ahead on the circle, not the bent desired heading")
+def test_a_narrow_camera_keeps_the_person_in_view_going_round():
+    """The aim: while the detour acts the person's true bearing stays within view_limit, and the
+    episode intercepts (fixed camera of 90 deg, straight walker at 0.4 and 0.6 m/s, beta = pi)."""
+    tasks = [_narrow(90.0, speed, start) for speed in (0.4, 0.6) for start in STARTS]
+    episodes = batch.run_batch(tasks, rows=True)
+    results = batch.run(tasks)
+    assert all(r["intercepted"] for r in results)
+    assert all(_out_of_view_while_going_round(t, e) == 0.0 for t, e in zip(tasks, episodes))
