@@ -19,7 +19,6 @@ import argparse
 import json
 import time
 
-import numpy as np
 
 import fade_table
 from interception.comparison import experiments
@@ -66,23 +65,8 @@ def measure(row, processes):
     start = time.perf_counter()
     results = experiments.run_tasks([t for _, t in labelled], processes, row, progress=False)
     wall = time.perf_counter() - start
-    groups = {}
-    for (group, _), r in zip(labelled, results):
-        groups.setdefault(group, []).append(r)
-    summary = {}
-    for group, runs in groups.items():
-        arrived = [abs(r["approach_angle_error_deg"]) for r in runs
-                   if r["arrived"] and r["approach_angle_error_deg"] is not None]
-        summary[group] = {"runs": len(runs), "intercepted": sum(bool(r["intercepted"]) for r in runs),
-                          "angle_error_deg": float(np.mean(arrived)) if arrived else None,
-                          "outcomes": [bool(r["intercepted"]) for r in runs]}
-        walker = group.split(" ")[0]
-        if walker in scenarios.TABLE_I:
-            summary[group]["arrival_over_oracle"] = fade_table.over_oracle(walker, runs)
-    moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
-    summary["closest_moving_m"] = float(min(moving))
+    summary = fade_table.summarize(labelled, results, outcomes=True)
     summary["closest_m"] = float(min(r["min_distance_m"] for r in results))
-    summary["blind_driving_s"] = float(max(r["blind_driving_s"] for r in results))
     summary["wall_s"] = wall
     summary["episodes"] = len(results)
     return summary

@@ -69,6 +69,15 @@ def row_settings(row):
 def measure(row, seeds, processes, first=0):
     labelled = tasks(*row_settings(row), seeds, first)
     results = experiments.run_tasks([t for _, t in labelled], processes, row, progress=False)
+    return summarize(labelled, results)
+
+
+def summarize(labelled, results, outcomes=False):
+    """The summary of one row's runs: per group (of ``labelled``'s (group, task), in the order of
+    ``results``) the runs, those intercepted, the mean |approach-angle error| over the arrived ones
+    (with ``outcomes`` each run's intercepted too) and, for a group of a Table I walker (its name,
+    or its name, a space and a suffix), the mean arrival over the oracle's; over every run the
+    closest true distance while the robot moves towards the person and the longest blind driving."""
     groups = {}
     for (group, _), r in zip(labelled, results):
         groups.setdefault(group, []).append(r)
@@ -78,11 +87,14 @@ def measure(row, seeds, processes, first=0):
                    if r["arrived"] and r["approach_angle_error_deg"] is not None]
         summary[group] = {"runs": len(runs), "intercepted": sum(bool(r["intercepted"]) for r in runs),
                           "angle_error_deg": float(np.mean(arrived)) if arrived else None}
-        if group in scenarios.TABLE_I:
-            summary[group]["arrival_over_oracle"] = over_oracle(group, runs)
+        if outcomes:
+            summary[group]["outcomes"] = [bool(r["intercepted"]) for r in runs]
+        walker = group.split(" ")[0]
+        if walker in scenarios.TABLE_I:
+            summary[group]["arrival_over_oracle"] = over_oracle(walker, runs)
     moving = [r["min_distance_robot_moving_m"] for r in results if r["min_distance_robot_moving_m"] is not None]
-    summary["closest_moving_m"] = min(moving)
-    summary["blind_driving_s"] = max(r["blind_driving_s"] for r in results)
+    summary["closest_moving_m"] = float(min(moving))
+    summary["blind_driving_s"] = float(max(r["blind_driving_s"] for r in results))
     return summary
 
 
