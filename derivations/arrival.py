@@ -68,17 +68,47 @@ depth absorbs the error, and the allowance is ``stop_margin``. With one, it is
     m = max(stop_margin, k sigma_r),   k = 3                  (``braking_margin``)
 
 with sigma_r the standard deviation of the estimated distance along the line
-of sight; the track's sigma_pos (the square root of the largest eigenvalue of
-the position covariance) bounds it from above, so m covers at least k standard
-deviations. k = 3 is the Gaussian one-sided quantile 0.99865 (an estimate too
-long by more than 3 sigma_r once in 740 samples), about the chi-square
-quantile 0.99 of two degrees of freedom (sqrt(9.21) = 3.03): the braking is
-planned on the clearance less m, and the stop band is m deep too, so that the
-plan's speed, which is 0 where the clearance less m is used up, still reaches
-the band. If sigma_r does not grow from one sample to the next, a robot whose
-speed is within the stopping speed of the clearance less m stays within it
-(the property of ``stopping_speed``), and stands outside d_stop whenever the
-true distance is at most m shorter than the estimate.
+of sight (below; the track's sigma_pos, the square root of the largest
+eigenvalue of the position covariance, bounds it from above). k = 3 is the
+Gaussian one-sided quantile 0.99865 (an estimate too long by more than 3 sigma_r
+once in 740 samples), about the chi-square quantile 0.99 of two degrees of
+freedom (sqrt(9.21) = 3.03); measured on the recordings and Table I with the
+limits (camera + EKF, every sample within 3 m of the person while the robot
+drives towards them, 14921), the distance was too long by more than 3 sigma_r
+in none (largest 2.98 sigma_r). The braking is planned on the clearance less
+m, and the stop band is m deep too, so that the plan's speed, which is 0 where
+the clearance less m is used up, still reaches the band. If sigma_r does not
+grow from one sample to the next, a robot whose speed is within the stopping
+speed of the clearance less m stays within it (the property of
+``stopping_speed``), and stands outside d_stop whenever the true distance is at
+most m shorter than the estimate.
+
+**The closing speed's allowance.** The plan also uses the person's speed
+towards the robot, c_hat = -(xi . v_t^R) / |xi| of the estimate, and a person
+who turns into the robot's path closes faster than the filter yet follows. With
+a deceleration limit that binds within one sample the plan is made for
+
+    c = max(c_hat + k_c sigma_c, 0),   k_c = 2.2               (``planned_closing``)
+
+(max(c_hat, 0) otherwise, as before). k_c is measured, as the margin's k was
+checked: over the same 14921 samples the closing speed was faster than the
+estimate by more than k sigma_c in a fraction 0.00135 (the Gaussian one-sided
+tail at 3, the margin's) at k = 2.15 on the recordings (1.60 on Table I; largest
+2.87), so 2.2 covers the same one-sided probability; the Gaussian 3 would
+plan for a slower robot than the filter's errors call for (sigma_c is about
+0.29 m/s near the person, 3 sigma_c nearly a walker's speed).
+
+**The deviations along the line of sight.** To first order in the filter's
+error, a function f of the relative state z = (v_t^R, xi) (eq. 7's state) has
+the standard deviation sqrt(J P J^T), J = df/dz and P the filter's covariance
+of z. For the distance |xi|, J = (0, xi / |xi|): sigma_r^2 = xi^T P_xx xi /
+|xi|^2, the position covariance along the line of sight (at most its largest
+eigenvalue, sigma_pos^2). For the closing speed -(xi . v_t^R) / |xi|,
+J = (-xi / |xi|, w (xi2, -xi1) / |xi|^3) with w = xi1 v_ty^R - xi2 v_tx^R:
+the velocity's error along the line of sight and the position's across it,
+scaled by the tangential speed over the distance
+(``line_of_sight_deviation``; |xi|^2 at least 1e-18 m^2, where the line of
+sight has no direction).
 """
 
 import sympy as sp
@@ -245,6 +275,47 @@ RANGE_QUANTILE = 3
 #: standard deviations of the estimated distance.
 braking_margin = sp.Piecewise((stop_margin, a_max * T >= v_max),
                               (sp.Max(stop_margin, RANGE_QUANTILE * sigma_range), True))
+
+# ---------------------------------------------------------------- the line of sight's deviations
+#: The filter's covariance of its state [v_tx^R, v_ty^R, xi1, xi2] (eq. 7's order), in blocks:
+#: Pvv of the velocity, Pxx of the position, Pvx[i, j] = cov(v_i, xi_j).
+Pvv11, Pvv12, Pvv22 = sp.symbols("Pvv11 Pvv12 Pvv22", real=True)
+Pvx11, Pvx12, Pvx21, Pvx22 = sp.symbols("Pvx11 Pvx12 Pvx21 Pvx22", real=True)
+Pxx11, Pxx12, Pxx22 = sp.symbols("Pxx11 Pxx12 Pxx22", real=True)
+state_covariance = sp.Matrix([[Pvv11, Pvv12, Pvx11, Pvx12], [Pvv12, Pvv22, Pvx21, Pvx22],
+                              [Pvx11, Pvx21, Pxx11, Pxx12], [Pvx12, Pvx22, Pxx12, Pxx22]])
+_estimator_state = (qx, qy, px, py)
+#: The distance |xi| and the person's speed towards the robot -(xi . v_t^R) / |xi| (the c
+#: of ``stopping_speed`` before it is clipped at 0), functions of the relative state.
+line_of_sight = (_los_norm, -(px * qx + py * qy) / _los_norm)
+#: |xi|^2 is taken as at least LOS_GUARD^2 in the gradients (m): at the robot the line of
+#: sight has no direction; there the deviations stay finite (the distance's 0, the closing
+#: speed's large: the tangential velocity over |xi|), and both are used only at a distance.
+LOS_GUARD = sp.Rational(1, 10 ** 9)
+_guarded = {px ** 2 + py ** 2: sp.Max(px ** 2 + py ** 2, LOS_GUARD ** 2)}
+
+
+def _deviation(f):
+    """sqrt(J P J^T), J the gradient of f with respect to the estimator state (first order),
+    written J = K / |xi|: K P K^T / |xi|^2, with |xi|^2 at least LOS_GUARD^2."""
+    K = sp.Matrix([[sp.factor(sp.diff(f, s) * _los_norm) for s in _estimator_state]])
+    form = (K * state_covariance * K.T)[0] / (px ** 2 + py ** 2)
+    return sp.sqrt(sp.Max(form.xreplace(_guarded), 0))
+
+
+#: The standard deviations of the estimated distance (sigma_r) and of the estimated closing
+#: speed (sigma_c) along the line of sight, to first order in the filter's error.
+range_deviation, closing_deviation = (_deviation(f) for f in line_of_sight)
+
+sigma_closing = sp.Symbol("sigma_c", nonnegative=True)  # the estimated closing speed's standard deviation
+closing_estimate = sp.Symbol("c_hat", real=True)  # the estimated closing speed, negative when receding
+#: How many standard deviations of the estimated closing speed the braking plan adds to it.
+CLOSING_QUANTILE = sp.Rational(11, 5)
+#: The person's speed towards the robot the braking plan is made for (the c >= 0 of
+#: ``stopping_speed``): the estimate's, max(c_hat, 0), and with a deceleration limit that
+#: binds within one sample (a_max T < v_max) max(c_hat + k_c sigma_c, 0).
+planned_closing = sp.Piecewise((sp.Max(closing_estimate, 0), a_max * T >= v_max),
+                               (sp.Max(closing_estimate + CLOSING_QUANTILE * sigma_closing, 0), True))
 
 
 def stopping_speed_identity():

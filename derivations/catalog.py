@@ -430,6 +430,24 @@ SPECS = SPECS + (
          (_p("stop_margin", arrival.stop_margin, "m"), _p("sigma_r", arrival.sigma_range, "m"),
           _p("a_max", arrival.a_max, "m/s^2"), _p("T", T_sym, "s"), _p("v_max", v_max, "m/s")),
          (_p("margin", arrival.braking_margin, "m"),)),
+    Spec("line_of_sight_deviation", "deceleration limit: the estimate's error along the line of sight",
+         "The standard deviations of the estimated distance |xi| and of the estimated closing speed "
+         "-(xi . v_t^R) / |xi| (the person's speed towards the robot), sqrt(J P J^T) with J their gradients "
+         "with respect to the estimator state [v_tx^R, v_ty^R, xi1, xi2] and P its covariance (first order; "
+         "|xi|^2 taken as at least 1e-18 m^2). sigma_r <= sigma_pos.",
+         RELATIVE + tuple(_p(str(q), q, unit) for q, unit in (
+             (arrival.Pvv11, "m^2/s^2"), (arrival.Pvv12, "m^2/s^2"), (arrival.Pvv22, "m^2/s^2"),
+             (arrival.Pvx11, "m^2/s"), (arrival.Pvx12, "m^2/s"), (arrival.Pvx21, "m^2/s"), (arrival.Pvx22, "m^2/s"),
+             (arrival.Pxx11, "m^2"), (arrival.Pxx12, "m^2"), (arrival.Pxx22, "m^2"))),
+         (_p("sigma_r", arrival.range_deviation, "m"), _p("sigma_c", arrival.closing_deviation, "m/s"))),
+    Spec("planned_closing", "deceleration limit: the estimate's error of the closing speed",
+         "The person's speed towards the robot the braking plan is made for, from the estimated one c_hat "
+         "(negative when they walk away): max(c_hat, 0) where the robot halts from v_max within one sample "
+         "(a_max T >= v_max), else max(c_hat + 2.2 sigma_c, 0), sigma_c the estimated closing speed's "
+         "standard deviation.",
+         (_p("c_hat", arrival.closing_estimate, "m/s"), _p("sigma_c", arrival.sigma_closing, "m/s"),
+          _p("a_max", arrival.a_max, "m/s^2"), _p("T", T_sym, "s"), _p("v_max", v_max, "m/s")),
+         (_p("c_plan", arrival.planned_closing, "m/s"),)),
 )
 
 BY_NAME = {s.name: s for s in SPECS}
