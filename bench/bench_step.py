@@ -108,10 +108,10 @@ class FastTargetEKFBefore(TargetEKF):
     def _track_call(self):
         f = self._fast_track
         f()
-        return f.res[0][0], f.res[1][0], f.res[2][0]
+        return f.res[0][0], f.res[1][0], f.res[2][0], f.res[3][0], f.res[4][0]
 
     def track(self):
-        bearing, held_bearing, sigma = self._track_call()
+        bearing, held_bearing, sigma, sigma_r, sigma_c = self._track_call()
         has_track, since, window = self.has_track, self.since_accepted, self.config.confirm_window
         holding = self._moments.holding
         if (has_track and since <= window) or (self.initialised and not holding):
@@ -120,7 +120,9 @@ class FastTargetEKFBefore(TargetEKF):
             aim = float(held_bearing) if holding else NO_TRACK
         confirmed = has_track and self.hits >= self.config.confirm_hits and since <= window
         return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
-                "sigma_pos": float(sigma) if self.initialised else NO_TRACK, "reacquire_bearing": aim}
+                "sigma_pos": float(sigma) if self.initialised else NO_TRACK,
+                "sigma_r": float(sigma_r) if self.initialised else NO_TRACK,
+                "sigma_c": float(sigma_c) if self.initialised else NO_TRACK, "reacquire_bearing": aim}
 
     _checked_z = FastTargetEKF._checked_z
 

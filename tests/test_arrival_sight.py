@@ -132,7 +132,8 @@ def test_the_stop_and_the_speed_limit_hold_with_the_arrival_onto_the_point(radiu
             "vty_R": speed * np.sin(heading), "v_prev": np.zeros(n), "omega_prev": np.zeros(n), "stopped": latched}
     args = {k: v.reshape(1, -1) for k, v in args.items()}
     args.update({name: value for name, value in zip(P.PARAMETERS, InterceptionController(cfg).parameters)})
-    args.update(track_age=0.0, track_confirmed=1.0, sigma_pos=0.05, reacquire_bearing=10.0, omega_t=0.0)
+    args.update(track_age=0.0, track_confirmed=1.0, sigma_pos=0.05, sigma_r=0.05, sigma_c=0.1, reacquire_bearing=10.0,
+                omega_t=0.0)
     v = np.asarray(fn.map(n)(**args)["v"]).ravel()
     limit = np.minimum(cfg.v_max, np.maximum(cfg.brake * (dist - cfg.d_stop), 1e-9))
     assert not np.any(((dist <= D) | (latched > 0)) & (v != 0))

@@ -162,7 +162,7 @@ def test_fresh_track_is_one_constant():
     assert simulation.PerfectSensing().track() == controller.FRESH_TRACK
     scenario = scenarios.get("straight").replace(duration=0.2)
     [episode] = batch.run_batch([(scenario, None, True)], rows=True)
-    fresh = [controller.FRESH_TRACK[n] for n in ("track_age", "track_confirmed", "sigma_pos")]
+    fresh = [controller.FRESH_TRACK[n] for n in ("track_age", "track_confirmed", "sigma_pos", "sigma_r", "sigma_c")]
     assert (episode.track == fresh).all()
 
 

@@ -26,7 +26,7 @@ step = st.tuples(signed, signed, st.one_of(st.sampled_from([0.0, -0.0]), st.floa
                  st.one_of(st.sampled_from([0.0, -0.0]), st.floats(-2.0, 2.0)), st.floats(0.0, 1.0),
                  st.booleans(), st.floats(0.0, 1.5),
                  st.one_of(st.just(1e9), st.sampled_from([0.0, -0.0]), st.floats(-math.pi, math.pi)),
-                 st.one_of(st.sampled_from([0.0, -0.0]), st.floats(-1.0, 1.0)))
+                 st.one_of(st.sampled_from([0.0, -0.0]), st.floats(-1.0, 1.0)), st.floats(0.0, 0.5), st.floats(0.0, 1.0))
 
 
 def reference(config):
@@ -36,10 +36,10 @@ def reference(config):
     parameters = InterceptionController(config).parameters
     last, stopped = (0.0, 0.0), 0.0
 
-    def call(xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t):
+    def call(xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t, sigma_r, sigma_c):
         nonlocal last, stopped
         out = [float(o) for o in function(xi1, xi2, vx, vy, *last, stopped, age, float(confirmed), sigma_pos,
-                                          *parameters, aim, omega_t)]
+                                          sigma_r, sigma_c, *parameters, aim, omega_t)]
         last, stopped = (out[0], out[1]), float(out[2] == policy.STOP)
         return out
     return call
@@ -57,10 +57,10 @@ def same(a, b):
 def test_call_is_the_policy_bit_for_bit(engine, config, steps):
     controller = InterceptionController(config, engine=engine)
     want = reference(config)
-    for xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t in steps:
+    for xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t, sigma_r, sigma_c in steps:
         cmd = controller(xi1, xi2, vx, vy, track_age=age, track_confirmed=confirmed, sigma_pos=sigma_pos,
-                         reacquire_bearing=aim, omega_t=omega_t)
-        out = want(xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t)
+                         reacquire_bearing=aim, omega_t=omega_t, sigma_r=sigma_r, sigma_c=sigma_c)
+        out = want(xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, omega_t, sigma_r, sigma_c)
         assert type(cmd) is Command
         assert cmd.mode == policy.MODES[int(out[2])]
         assert same([cmd.v, cmd.omega, *cmd[3:]], [out[0], out[1], *out[3:]])
@@ -87,7 +87,8 @@ def test_the_policy_without_the_turn_is_the_full_policy_at_zero_turn_rate_bit_fo
     every output, bit for bit (the sign of a zero too), at inputs with zeros of both signs."""
     full, straight = policy.policy(*variant), policy.policy(*variant, turning=False)
     parameters = InterceptionController(ControllerConfig()).parameters
-    for xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, _ in steps:
-        args = (xi1, xi2, vx, vy, 0.3, -0.0, 0.0, age, float(confirmed), sigma_pos, *parameters, aim)
+    for xi1, xi2, vx, vy, age, confirmed, sigma_pos, aim, _, sigma_r, sigma_c in steps:
+        args = (xi1, xi2, vx, vy, 0.3, -0.0, 0.0, age, float(confirmed), sigma_pos, sigma_r, sigma_c, *parameters,
+                aim)
         want = [float(o) for o in full(*args, zero)]
         assert same([float(o) for o in straight(*args, 0.7)], want)  # its omega_t ignored

@@ -231,7 +231,7 @@ def test_the_held_predict_is_the_readable_filter_in_any_order_of_use(ops, measur
             assert np.max(np.abs(slow.P - fast.P)) <= TOLERANCE
             assert np.allclose(slow.estimate(), fast.estimate(), rtol=0, atol=TOLERANCE)
         assert slow.track() == pytest.approx(fast.track(), abs=TOLERANCE)
-        for name in ("bearing", "confirmed_bearing", "reacquire_bearing", "sigma_pos"):
+        for name in ("bearing", "confirmed_bearing", "reacquire_bearing", "sigma_pos", "line_of_sight_deviation"):
             if slow.initialised or name != "bearing":
                 assert getattr(slow, name) == pytest.approx(getattr(fast, name), abs=TOLERANCE), name
         held = slow.confirmed_position, fast.confirmed_position

@@ -258,7 +258,8 @@ def test_camera_sensing_with_the_imm_gives_the_turn_rate():
         p, u = walker.state(k * T)
         sensing.estimate(k * T, (0.0, 0.0, 0.0), tuple(p), tuple(u), (0.0, 0.0), T)
     track = sensing.track()
-    assert set(track) == {"track_age", "track_confirmed", "sigma_pos", "reacquire_bearing", "omega_t"}
+    assert set(track) == {"track_age", "track_confirmed", "sigma_pos", "sigma_r", "sigma_c", "reacquire_bearing",
+                          "omega_t"}
     imm = sensing.ekf.imm
     w = imm.filters[1].x[4, 0]
     assert w == pytest.approx(1.2 / 4.0, rel=0.25)  # the turning model's rate

@@ -41,7 +41,7 @@ def test_policy_through_the_interface_is_the_policy(name):
 
 
 #: A fresh, confirmed track, known to the centimetre.
-FRESH = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.01}
+FRESH = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.01, "sigma_r": 0.01, "sigma_c": 0.01}
 
 
 @settings(max_examples=examples(200))
@@ -75,7 +75,7 @@ def test_envelope_bounds_any_command(xi1, xi2, vx, vy, v_raw, omega_raw, stopped
     c = scenarios.get("straight").controller
     x = {"xi1": xi1, "xi2": xi2, "vtx_R": vx, "vty_R": vy, "v_prev": 0.0, "omega_prev": 0.0,
          "stopped": float(stopped), "track_age": age, "track_confirmed": float(confirmed), "sigma_pos": 0.01,
-         **_parameters(c)}
+         "sigma_r": 0.01, "sigma_c": 0.01, **_parameters(c)}
     out = interface.envelope_function().call({**x, "v_raw": v_raw, "omega_raw": omega_raw,
                                               "mode_raw": policy.APPROACH})
     v, omega, mode = (float(out[n]) for n in ("v", "omega", "mode"))

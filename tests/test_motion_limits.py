@@ -166,26 +166,35 @@ def test_hotel_closest_while_driving_is_the_estimate_error_not_the_robots_motion
     assert wider.metrics["min_distance_robot_moving_m"] >= config.d_stop
 
 
-def _approach_with_biased_distance(d0, c, excess, sigma_pos, a_max=1.0, seconds=12.0):
+def _approach_with_biased_distance(d0, c, excess, sigma_r, a_max=1.0, seconds=12.0, slower=0.0, sigma_c=0.0,
+                                   sigma_pos=None, commands=None):
     """The closest true distance while driving of a limited robot facing a person d0 away,
-    who walks straight at it at c (m/s, known exactly), and whose estimated distance is
-    ``excess`` too long, with the track's ``sigma_pos`` given to the controller. The robot
-    starts at the largest speed the policy allows on that estimate (which it may have after
-    a sample of the unlimited law): min(v_max, brake x, v_stop(x - braking margin, c)), x
-    the estimated clearance; at rest where d0 is beyond 2 m."""
+    who walks straight at it at c (m/s), whose estimated distance is ``excess`` too long
+    and whose estimated speed towards the robot is ``slower`` (m/s) too slow, with the
+    track's ``sigma_r`` and ``sigma_c`` (and ``sigma_pos``, by default sigma_r) given to the
+    controller. The robot starts at the largest speed the policy allows on that estimate
+    (which it may have after a sample of the unlimited law): min(v_max, brake x,
+    v_stop(x - braking margin, planned closing speed)), x the estimated clearance; at rest
+    where d0 is beyond 2 m. ``commands``: a list to append each (v, omega) to."""
     config = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False)
     ctrl = InterceptionController(config)
+    sigma_pos = sigma_r if sigma_pos is None else sigma_pos
     x = d0 + excess - config.d_stop
-    margin = float(G.braking_margin(config.stop_margin, sigma_pos, a_max, config.T, config.v_max))
-    v0 = min(config.v_max, config.brake * x, float(G.stopping_speed(max(x - margin, 0.0), c, config.T, a_max)))
+    margin = float(G.braking_margin(config.stop_margin, sigma_r, a_max, config.T, config.v_max))
+    planned = float(G.planned_closing(c - slower, sigma_c, a_max, config.T, config.v_max))
+    v0 = min(config.v_max, config.brake * x, float(G.stopping_speed(max(x - margin, 0.0), planned, config.T, a_max)))
     ctrl._last = (v0 if d0 <= 2.0 else 0.0, 0.0)
     pose, person = np.zeros(3), np.array([d0, 0.0])
     velocity = np.array([-c, 0.0])
     closest = np.inf
     for _ in range(int(seconds / config.T)):
         xi1, xi2, vtx, vty = (float(o) for o in G.relative_state(*pose, *person, *velocity))
-        scale = 1.0 + excess / np.hypot(xi1, xi2)
-        cmd = ctrl(xi1 * scale, xi2 * scale, vtx, vty, sigma_pos=sigma_pos)
+        d = np.hypot(xi1, xi2)
+        scale = 1.0 + excess / d
+        cmd = ctrl(xi1 * scale, xi2 * scale, vtx + slower * xi1 / d, vty + slower * xi2 / d, sigma_pos=sigma_pos,
+                   sigma_r=sigma_r, sigma_c=sigma_c)
+        if commands is not None:
+            commands.append((cmd.v, cmd.omega))
         if cmd.v * np.cos(cmd.bearing) > 0:
             closest = min(closest, float(np.hypot(*(person - pose[:2]))))
         if cmd.v == 0 and cmd.mode == "stop":
@@ -201,25 +210,26 @@ def test_a_distance_too_long_beyond_stop_margin_brings_the_limited_robot_inside_
     """The mechanism of the recorded incursions with the limits (ETH hotel person 139,
     0.953 m before the goal was led round: the estimate 0.157 m too long, 2.7 sigma_pos):
     braking planned on a clearance less only stop_margin (0.1 m) spends the rest of the
-    estimate's error inside d_stop; planned less 3 sigma_pos (the track's), it does not."""
+    estimate's error inside d_stop; planned less 3 sigma_r (the track's deviation of the
+    distance along the line of sight), it does not."""
     excess = 0.157
-    unaware, config = _approach_with_biased_distance(1.4, 0.0, excess, sigma_pos=0.0)
+    unaware, config = _approach_with_biased_distance(1.4, 0.0, excess, sigma_r=0.0)
     assert unaware < config.d_stop - 0.02, unaware  # 0.057 m of error beyond the margin, less what braking spares
-    aware, _ = _approach_with_biased_distance(1.4, 0.0, excess, sigma_pos=excess / 2.7)
+    aware, _ = _approach_with_biased_distance(1.4, 0.0, excess, sigma_r=excess / 2.7)
     assert aware >= config.d_stop, aware
 
 
 @settings(max_examples=examples(40), deadline=None)
 @given(d0=st.floats(1.2, 3.0), c=st.floats(0.0, 0.8), share=st.floats(0.0, 1.0),
-       sigma_pos=st.floats(0.0, 0.1), a_max=st.floats(0.5, 3.0))
+       sigma_r=st.floats(0.0, 0.1), a_max=st.floats(0.5, 3.0))
 def test_the_limited_robot_stands_outside_d_stop_while_the_distance_error_is_within_3_sigma(
-        d0, c, share, sigma_pos, a_max):
-    """With the distance estimated too long by up to 3 sigma_pos (the generated
+        d0, c, share, sigma_r, a_max):
+    """With the distance estimated too long by up to 3 sigma_r (the generated
     braking_margin's k), or up to stop_margin, whichever is larger, and the person's
     velocity known, the robot braking at a_max stays outside d_stop on the true distance."""
     config = ControllerConfig(a_max=a_max, alpha_max=2.0, allow_reverse=False)
-    excess = share * float(G.braking_margin(config.stop_margin, sigma_pos, a_max, config.T, config.v_max))
-    closest, _ = _approach_with_biased_distance(d0, c, excess, sigma_pos, a_max=a_max)
+    excess = share * float(G.braking_margin(config.stop_margin, sigma_r, a_max, config.T, config.v_max))
+    closest, _ = _approach_with_biased_distance(d0, c, excess, sigma_r, a_max=a_max)
     assert closest >= config.d_stop - 1e-9, (closest, excess)
 
 
@@ -230,7 +240,7 @@ def test_the_braking_margins_plan_stays_feasible_from_sample_to_sample(x, c, a_m
     """From any v within the stopping speed of the estimated clearance x less the braking
     margin, one sample at v (the person closing at c) leaves x' = x - (v + c) T, and the speed
     the rate limit forces next, v - a_max T, is still within the stopping speed of x' less the
-    margin, for a sigma_pos that does not grow (the filter's covariance shrinks at a detection)."""
+    margin, for a sigma_r that does not grow (the filter's covariance shrinks at a detection)."""
     config = ControllerConfig(a_max=a_max)
     T, m = config.T, float(G.braking_margin(config.stop_margin, sigma, a_max, config.T, config.v_max))
     later = float(G.braking_margin(config.stop_margin, shrink * sigma, a_max, config.T, config.v_max))
@@ -248,46 +258,107 @@ def test_the_braking_margins_plan_stays_feasible_from_sample_to_sample(x, c, a_m
 def test_the_braking_margin_is_stop_margin_where_the_robot_halts_within_a_sample(stop_margin, sigma, a_max, T,
                                                                                    v_max):
     """stop_margin where a_max T >= v_max (no limit: the default's NO_LIMIT among them), else
-    max(stop_margin, 3 sigma): the default controller is the same whatever sigma_pos."""
+    max(stop_margin, 3 sigma): the default controller is the same whatever sigma_r."""
     m = float(G.braking_margin(stop_margin, sigma, a_max, T, v_max))
     want = stop_margin if a_max * T >= v_max else max(stop_margin, 3.0 * sigma)
     assert m == pytest.approx(want, abs=1e-12)
 
 
-def test_without_limits_sigma_pos_changes_no_command_near_the_person():
+@pytest.mark.parametrize("c", [0.0, 0.6])
+def test_without_limits_the_deviations_change_no_command_near_the_person(c):
     """The default (no limits): the speed limit and the stop band are the same for any
-    trusted sigma_pos, sample by sample on an approach to a person standing 3 m away."""
-    commands = []
-    for sigma_pos in (0.0, 0.2):
-        closest, _ = _approach_with_biased_distance(3.0, 0.0, 0.0, sigma_pos, a_max=np.inf)
-        commands.append(closest)
-    assert commands[0] == commands[1]
+    trusted sigma_pos, sigma_r and sigma_c, sample by sample, bit for bit, on an approach
+    to a person 3 m away, standing or walking towards the robot."""
+    runs = []
+    for sigma_r, sigma_c in ((0.0, 0.0), (0.2, 0.0), (0.0, 0.5), (0.2, 0.5)):
+        commands = []
+        closest, _ = _approach_with_biased_distance(3.0, c, 0.0, sigma_r, a_max=np.inf, sigma_c=sigma_c,
+                                                    commands=commands)
+        runs.append((closest, commands))
+    assert all(run == runs[0] for run in runs[1:])
+    assert len(runs[0][1]) > 10
 
 
-def test_zara01_person_34_inside_d_stop_is_the_closing_speed_estimate_not_the_distance():
+def test_zara01_person_34_stays_outside_d_stop_with_the_closing_speeds_allowance():
     """UCY zara01 person 34 with the limits and the camera + EKF: the one recorded person
-    the limited robot still comes inside d_stop of (0.927 m; 0.892 m with braking planned
-    on stop_margin alone). With the true state it stays outside; the estimated distance
-    stays within the braking margin while the robot closes, so what the plan misses is the
-    person's speed towards the robot: they turn into its path (0.6 m/s towards it) while
-    the estimate still has them crossing (under 0.3 m/s)."""
+    the limited robot came inside d_stop of while moving (0.927 m; 0.892 m with braking
+    planned on stop_margin alone), before the goal was led round the person. With the true
+    state it stayed outside; the estimated distance stayed within the braking margin while
+    the robot closed, so what the plan missed was the person's speed towards the robot:
+    they turn into its path (0.63 m/s towards it) while the estimate still had them
+    crossing (under 0.28 m/s). Since the goal is led round the person the episode keeps
+    1.047 m; with the braking plan also made for the estimated closing speed plus 2.2
+    sigma_c (generated ``planned_closing``), 1.138 m."""
     scenario = scenarios.recorded("ucy_zara01", 34, seed=34, min_duration=12.0)
     config = scenario.controller.replace(**LIMITS)
     exact = simulation.simulate(scenario, config, sensing=scenario.sensing(True))
     assert exact.metrics["min_distance_robot_moving_m"] >= config.d_stop
     ep = simulation.simulate(scenario, config, sensing=scenario.sensing())
-    closest = ep.metrics["min_distance_robot_moving_m"]
-    if closest >= config.d_stop:
-        return
-    stop = int(np.argmax(ep.mode == "stop"))
-    estimated = np.hypot(ep.estimate[:stop, 0], ep.estimate[:stop, 1])
-    sigma = ep.track[:stop, 2]
-    near = ep.distance[:stop] < 3.0
-    margin = np.array([float(G.braking_margin(config.stop_margin, s, config.a_max, config.T, config.v_max))
-                       for s in sigma[near]])
-    assert np.all(estimated[near] - ep.distance[:stop][near] <= margin)
-    rel = ep.person[:stop] - ep.pose[:stop, :2]
-    towards = -np.sum(ep.person_velocity[:stop] * rel, axis=1) / np.hypot(*rel.T)
-    towards_estimated = np.maximum(-np.sum(ep.estimate[:stop, :2] * ep.estimate[:stop, 2:], axis=1) / estimated, 0)
-    last = slice(stop - int(0.5 / config.T), stop)
-    assert (towards[last] - towards_estimated[last]).max() > 0.3, (towards[last], towards_estimated[last])
+    assert ep.metrics["min_distance_robot_moving_m"] >= config.d_stop, ep.metrics["min_distance_robot_moving_m"]
+
+
+def test_a_closing_speed_too_slow_beyond_the_allowance_brings_the_limited_robot_inside_d_stop():
+    """The mechanism of zara01 person 34's incursion: a person walking at the robot at
+    0.63 m/s whose estimated speed towards it is 0.35 m/s too slow. Braking planned on the
+    estimate alone (sigma_c = 0) comes inside d_stop; planned on the estimate plus 2.2
+    sigma_c (the error 2.1 sigma_c), it does not."""
+    unaware, config = _approach_with_biased_distance(2.0, 0.63, 0.0, 0.0, slower=0.35, sigma_c=0.0)
+    assert unaware < config.d_stop - 0.1, unaware
+    aware, _ = _approach_with_biased_distance(2.0, 0.63, 0.0, 0.0, slower=0.35, sigma_c=0.35 / 2.1)
+    assert aware >= config.d_stop, aware
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(d0=st.floats(1.2, 3.0), c=st.floats(0.0, 0.8), share=st.floats(0.0, 1.0), sigma_c=st.floats(0.0, 0.3),
+       a_max=st.floats(0.5, 3.0))
+def test_the_limited_robot_stands_outside_d_stop_while_the_closing_speed_error_is_within_3_sigma(
+        d0, c, share, sigma_c, a_max):
+    """With the person's speed towards the robot estimated too slow by up to 2.2 sigma_c (the
+    generated planned_closing's k_c) and the distance known, the robot braking at a_max
+    stays outside d_stop on the true distance."""
+    slower = share * 2.2 * sigma_c
+    closest, config = _approach_with_biased_distance(d0, c, 0.0, 0.0, a_max=a_max, slower=slower, sigma_c=sigma_c)
+    assert closest >= config.d_stop - 1e-9, (closest, slower)
+
+
+def _line_of_sight(z):
+    """(|xi|, -(xi . v) / |xi|) of z = [vtx_R, vty_R, xi1, xi2]."""
+    r = np.hypot(z[2], z[3])
+    return np.array([r, -(z[2] * z[0] + z[3] * z[1]) / r])
+
+
+@settings(max_examples=examples(200), deadline=None)
+@given(xi=st.tuples(st.floats(-8, 8), st.floats(-8, 8)).filter(lambda q: np.hypot(*q) > 0.3),
+       v=st.tuples(st.floats(-2, 2), st.floats(-2, 2)),
+       A=st.lists(st.floats(-0.5, 0.5), min_size=16, max_size=16))
+def test_line_of_sight_deviation_is_the_first_order_spread_by_finite_differences(xi, v, A):
+    """The generated line_of_sight_deviation against an independent computation: the
+    gradients of the distance and of the closing speed by central differences, J P J^T
+    with P = A A^T (any covariance), and sigma_r <= sigma_pos (the bound it replaces)."""
+    z = np.array([v[0], v[1], xi[0], xi[1]])
+    A = np.reshape(A, (4, 4))
+    P = A @ A.T
+    h = 1e-6
+    J = np.column_stack([(_line_of_sight(z + h * e) - _line_of_sight(z - h * e)) / (2 * h) for e in np.eye(4)])
+    want = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", J, P, J), 0.0))
+    from interception.estimation import ekf_step
+    got = np.array([float(o) for o in ekf_step.line_of_sight_deviation(z, P)])
+    scale = np.sqrt(np.abs(J) @ np.abs(P) @ np.abs(J).T).diagonal()
+    assert np.all(np.abs(got - want) <= 1e-6 * (1 + scale)), (got, want)
+    sigma_pos = float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
+    assert got[0] <= sigma_pos * (1 + 1e-12) + 1e-15
+
+
+def test_line_of_sight_deviation_is_the_spread_of_the_sampled_estimates():
+    """A Monte-Carlo of the estimate's error: the standard deviations of the distance and
+    of the closing speed over 200 000 states drawn from N(z, P), against the generated
+    ones, for a covariance small against the distance (where first order holds)."""
+    rng = np.random.default_rng(3)
+    z = np.array([-0.4, 0.9, 2.5, 1.2])
+    A = rng.normal(0.0, 0.04, (4, 4))
+    P = A @ A.T
+    samples = rng.multivariate_normal(z, P, 200_000)
+    spread = np.std(_line_of_sight(samples.T), axis=1)
+    from interception.estimation import ekf_step
+    got = np.array([float(o) for o in ekf_step.line_of_sight_deviation(z, P)])
+    np.testing.assert_allclose(got, spread, rtol=0.03)

@@ -429,8 +429,8 @@ def test_a_fresh_filter_has_no_track():
     ekf = interception.TargetEKF()
     assert ekf.estimate() is None
     assert not ekf.lost and not ekf.has_track and not ekf.confirmed
-    assert ekf.track() == {"track_age": NO_TRACK, "track_confirmed": 0.0, "sigma_pos": NO_TRACK,
-                           "reacquire_bearing": NO_TRACK}
+    assert ekf.track() == {"track_age": NO_TRACK, "track_confirmed": 0.0, "sigma_pos": NO_TRACK, "sigma_r": NO_TRACK,
+                           "sigma_c": NO_TRACK, "reacquire_bearing": NO_TRACK}
     assert InterceptionController()(6.0, 3.0, 0.0, -1.2, **ekf.track()).v == 0
     assert interception.FilterConfig is FilterConfig
 

@@ -138,7 +138,7 @@ PARAMETERS = Layout(*((n, 1) for n in _policy.PARAMETERS), *((n, 1) for n in CAM
 #: One row of the episode, as :class:`~interception.simulation.simulation.Episode` stores it, and whether the row exists.
 ROW = Layout(("t", 1), ("pose", 3), ("person", 2), ("person_velocity", 2), ("estimate", 4), ("command", 2),
              ("mode", 1), ("errors", 4), ("V", 1), ("distance", 1), ("bearing", 1), ("saturation", 1),
-             ("tracked", 1), ("active", 1), ("track", 3))
+             ("tracked", 1), ("active", 1), ("track", len(_policy.TRACK)))
 #: "camera-imm": the camera with the tracked IMM (:mod:`~interception.batch.imm_step`) of the sensing models "imm" and "ct";
 #: "camera-imm3": with the IMM of three models (the sensing model "imm3").
 SENSING = ("camera-ekf", "perfect", "camera-ekf-latency", "camera-imm", "camera-imm3")
@@ -233,6 +233,17 @@ NO_TRACK = 1e9
 FILTER_PARAMETERS = Layout(("T", 1), *((n, 1) for n in FILTER))
 
 
+def track_vector(tracked, since, confirmed, acquired, x, P):
+    """The controller's track inputs (``policy.TRACK``) of a filter, as TargetEKF.track gives
+    them: the age (``NO_TRACK`` without a track), whether it is confirmed, and of the state x
+    and its covariance P (eq. 7's order) sigma_pos, sigma_r and sigma_c (``NO_TRACK`` before
+    the first detection): the generated ``position_deviation`` and ``line_of_sight_deviation``."""
+    sigma_pos = G.position_deviation(P[2, 2], P[2, 3], P[3, 3])
+    sigma_r, sigma_c = ekf_step.line_of_sight_deviation(x, P)
+    return ca.vertcat(_where(tracked, since, NO_TRACK), confirmed,
+                      *(_where(acquired, s, NO_TRACK) for s in (sigma_pos, sigma_r, sigma_c)))
+
+
 def _held(f, applied, p):
     """The last confirmed position after the predict over the last step: a point
     at rest in F_W seen from the moving robot (TargetEKF.predict)."""
@@ -260,7 +271,7 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     the last step (once acquired); then, with a detection, initialise (the
     first one, and after a loss) or gate and update. Returns the filter's next
     state, the estimate (xi1, xi2, vtx_R, vty_R), whether it tracks, the
-    track (age, confirmed, sigma_pos) and the re-acquire bearing as TargetEKF.track gives them."""
+    track (``policy.TRACK``) and the re-acquire bearing as TargetEKF.track gives them."""
     acquired = f["acquired"]
     P = ca.reshape(f["P"], 4, 4)
     since = _where(acquired, f["since"] + p["T"], f["since"])  # the predict's bookkeeping
@@ -286,8 +297,7 @@ def _filter(f, z_depth, z_bearing, detected, applied, p, process, measurement):
     acquired = ca.logic_or(acquired, initialise)
     tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, rejections, hits, p)))
     confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
-    sigma_pos = _where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), NO_TRACK)
-    track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
+    track = track_vector(tracked, since, confirmed, acquired, x, P)
     # the last confirmed position: a confirmed track's at each detection it takes, else moved with the robot
     confirmed_xy = _where(ca.logic_and(fresh, confirmed), x[2:4], _held(f, applied, p))
     # where the re-acquire turn aims (TargetEKF.reacquire_bearing): a fresh track's bearing, else that position's
@@ -318,14 +328,13 @@ def filter_function(process="derived", measurement="range-bearing"):
 
 
 def _track_outputs(f, p):
-    """The estimate, tracked, track (age, confirmed, sigma_pos) and re-acquire
+    """The estimate, tracked, track (``policy.TRACK``) and re-acquire
     bearing of a filter state, as TargetEKF.track gives them (the tail of :func:`_filter`)."""
     acquired, since, hits, x = f["acquired"], f["since"], f["hits"], f["x"]
     P = ca.reshape(f["P"], 4, 4)
     tracked = ca.logic_and(acquired, ca.logic_not(_lost(since, f["rejections"], hits, p)))
     confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
-    sigma_pos = _where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), NO_TRACK)
-    track = ca.vertcat(_where(tracked, since, NO_TRACK), confirmed, sigma_pos)
+    track = track_vector(tracked, since, confirmed, acquired, x, P)
     held = _where(acquired, G.measure_range_bearing(0, 0, f["confirmed_xy"][0], f["confirmed_xy"][1])[1], NO_TRACK)
     recent = ca.logic_and(tracked, since <= p["confirm_window"])
     aim = _where(recent, G.measure_range_bearing(*ca.vertsplit(x))[1], held)
@@ -517,8 +526,8 @@ def _perfect(s, person, velocity):
 # ---------------------------------------------------------------- control
 def _control(estimate, last, arrived, track, p, labels, prediction, goal, horizon, controller=None, aim=NO_TRACK,
              omega_t=0):
-    """InterceptionController on the estimate and the track (age, confirmed,
-    sigma_pos; the last confirmed bearing ``aim``): the policy's outputs, its
+    """InterceptionController on the estimate and the track (``policy.TRACK``; the last
+    confirmed bearing ``aim``): the policy's outputs, its
     stop latched once the episode has arrived.
     ``controller``: another interceptor's casadi Function instead of the policy
     (``interception.interceptors.interceptor``: the policy's inputs by name,
@@ -546,13 +555,13 @@ def control_function(labels="consistent", prediction="target", goal="stand-off",
     last, arrived, parameters, track, reacquire_bearing) -> (command, mode,
     last_next)``: the command applied (v, omega), the mode (``policy.MODES``),
     and the policy's own output (for the paper's prediction at the next step);
-    ``track`` is (track_age, track_confirmed, sigma_pos), ``policy.TRACK``;
+    ``track`` is ``policy.TRACK`` (track_age, track_confirmed, sigma_pos, sigma_r, sigma_c);
     ``reacquire_bearing`` as ``policy.AIM``. ``controller``: an interceptor's
     casadi Function instead of the policy (see ``_control``). ``turning``: one more
     input, ``omega_t``, the person's turn rate (rad/s) a turning walker's filter
     gives (``imm_step.filter_function``); without it the goal is predicted straight."""
     estimate, last, arrived = ca.SX.sym("estimate", 4), ca.SX.sym("last", 2), ca.SX.sym("arrived")
-    parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", 3)
+    parameters, track = ca.SX.sym("parameters", CONTROL_PARAMETERS.size), ca.SX.sym("track", len(_policy.TRACK))
     aim = ca.SX.sym("reacquire_bearing")
     omega_t = ca.SX.sym("omega_t") if turning else 0
     out = _control(estimate, last, arrived, track, CONTROL_PARAMETERS.split(parameters), labels, prediction,

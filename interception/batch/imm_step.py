@@ -266,7 +266,7 @@ def filter_step(f, z_depth, z_bearing, detected, applied, p, measurement, predic
     IMM): from the predicted model states ``prediction`` (:func:`predicted`),
     with a detection initialise (the first one, and after a loss) or gate and
     update. Returns the filter's next state, the estimate (xi1, xi2, vtx_R,
-    vty_R), whether it tracks, the track (age, confirmed, sigma_pos), the
+    vty_R), whether it tracks, the track (``policy.TRACK``), the
     re-acquire bearing and ``omega_t`` (``TrackedIMM.track``)."""
     acquired = f["acquired"]
     since = es._where(acquired, f["since"] + p["T"], f["since"])
@@ -303,8 +303,7 @@ def filter_step(f, z_depth, z_bearing, detected, applied, p, measurement, predic
     acquired = ca.logic_or(acquired, initialise)
     tracked = ca.logic_and(acquired, ca.logic_not(es._lost(since, rejections, hits, p)))
     confirmed = ca.logic_and(tracked, ca.logic_and(hits >= p["confirm_hits"], since <= p["confirm_window"]))
-    sigma_pos = es._where(acquired, G.position_deviation(P[2, 2], P[2, 3], P[3, 3]), es.NO_TRACK)
-    track = ca.vertcat(es._where(tracked, since, es.NO_TRACK), confirmed, sigma_pos)
+    track = es.track_vector(tracked, since, confirmed, acquired, x, P)
     confirmed_xy = es._where(ca.logic_and(fresh, confirmed), x[2:4], es._held(f, applied, p))
     held = es._where(acquired, G.measure_range_bearing(0, 0, confirmed_xy[0], confirmed_xy[1])[1], es.NO_TRACK)
     recent = ca.logic_and(tracked, since <= p["confirm_window"])

@@ -40,7 +40,7 @@ import numpy as np
 from interception.batch import episode_step
 from interception import generated as G
 from interception.control import policy as _policy
-from interception.control.controller import ControllerConfig, InterceptionController
+from interception.control.controller import FRESH_TRACK, ControllerConfig, InterceptionController
 from interception.estimation.ekf import FilterConfig
 from interception.estimation.ekf_step import NumpyFunction
 
@@ -51,6 +51,8 @@ ESTIMATE = ("xi1", "xi2", "vtx_R", "vty_R")
 TRACK = _policy.TRACK
 AIM = _policy.AIM
 ERRORS = ("e", "alpha", "theta_e")
+#: Where the controller's inputs hold the re-acquire bearing: after the estimate and the track.
+_AIM = len(ESTIMATE) + len(TRACK)
 
 
 def _timebase(dt):
@@ -116,7 +118,7 @@ def sensing(name="sensing"):
     relative = NumpyFunction(G.load("relative_state"))
 
     def output(t, x, u, params):
-        return np.concatenate([np.ravel(o) for o in relative(*u)] + [[0.0, 1.0, 0.0, episode_step.NO_TRACK]])
+        return np.concatenate([np.ravel(o) for o in relative(*u)] + [[FRESH_TRACK[n] for n in TRACK], [episode_step.NO_TRACK]])
 
     return ct.nlsys(None, output, inputs=POSE + PERSON, outputs=ESTIMATE + TRACK + AIM, dt=None, name=name)
 
@@ -142,7 +144,8 @@ def estimator(config=None, dt=0.02, name="estimator"):
     time since the last accepted detection, rejections in a row, initialised)
     and the command applied over the last step, with which the next step's
     prediction runs. Outputs: the estimate, ``tracked`` and the track
-    (``track_age``, ``track_confirmed``, ``sigma_pos``) and ``reacquire_bearing``. The first
+    (``TRACK``: ``track_age``, ``track_confirmed``, ``sigma_pos``, ``sigma_r``, ``sigma_c``) and
+    ``reacquire_bearing``. The first
     detection initialises the filter; before it, the estimate is a placeholder.
     """
     config = config or FilterConfig()
@@ -193,12 +196,12 @@ def controller(config=None, name="controller"):
     parameters = np.array(InterceptionController(config).parameters, float)
 
     def output(t, x, u, params):
-        command, mode, _ = f(u[:4], x[:2], x[2], parameters, u[4:7], u[7])
+        command, mode, _ = f(u[:4], x[:2], x[2], parameters, u[4:_AIM], u[_AIM])
         mode = mode.item()
         return np.array([*command.ravel(), mode, float(mode == _policy.STOP)])
 
     def update(t, x, u, params):
-        _, mode, last = f(u[:4], x[:2], x[2], parameters, u[4:7], u[7])
+        _, mode, last = f(u[:4], x[:2], x[2], parameters, u[4:_AIM], u[_AIM])
         return np.array([*last.ravel(), float(bool(x[2]) or mode.item() == _policy.STOP)])
 
     return ct.nlsys(update, output, inputs=ESTIMATE + TRACK + AIM, outputs=COMMAND + ("mode", "stop"),

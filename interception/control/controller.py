@@ -115,8 +115,9 @@ class ControllerConfig:
     brake: float = 3.0  #: near the person |v| <= brake (distance - d_stop), 1/s; brake T < 1
     #: allowance for the error of the estimated distance, m: the stop acts this much early
     #: (about 3 standard deviations of the estimate at the stand-off; 0 for exact sensing).
-    #: Where a_max T < v_max (a deceleration limit that binds), at least 3 sigma_pos of the
-    #: track, for the braking plan and the stop band (generated ``braking_margin``)
+    #: Where a_max T < v_max (a deceleration limit that binds), at least 3 sigma_r of the
+    #: track (the estimated distance's standard deviation along the line of sight), for the
+    #: braking plan and the stop band (generated ``braking_margin``)
     stop_margin: float = 0.1
     e_switch: float = 0.05  #: below this distance to the goal the switch law replaces eq. (14), m
     #: slower targets are approached along the line of sight (with the continuous horizon,
@@ -247,7 +248,8 @@ class Command(NamedTuple):
 NO_BEARING = 1e9
 #: The track where a caller gives none, and perfect sensing's: fresh, confirmed, exact,
 #: with no re-acquire aim (the policy's ``TRACK`` and ``AIM`` inputs, by name).
-FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "reacquire_bearing": NO_BEARING}
+FRESH_TRACK = {"track_age": 0.0, "track_confirmed": 1.0, "sigma_pos": 0.0, "sigma_r": 0.0, "sigma_c": 0.0,
+               "reacquire_bearing": NO_BEARING}
 #: The largest |xi1|, |xi2| the controller takes, m: far beyond any camera's range, far
 #: below where squares of positions overflow.
 MAX_POSITION = 1e4
@@ -277,6 +279,14 @@ class InterceptionController:
     whose bearing is within ``view_limit``; otherwise it stands and turns
     towards the estimated bearing (mode ``"reacquire"``). See
     :func:`~interception.control.policy.policy`.
+
+    With a deceleration limit that binds within one sample (``a_max T < v_max``) the
+    robot cannot halt at once: near the person its speed is at most the one from which
+    braking at ``a_max`` stands outside d_stop, planned on the estimated clearance less
+    3 ``sigma_r`` (at least ``stop_margin``) against the person's estimated speed towards
+    the robot plus 2.2 ``sigma_c``: the track's standard deviations of the distance and of
+    that speed along the line of sight (``TargetEKF.track`` gives them). Without such a
+    limit neither changes any command.
 
     Examples
     --------
@@ -325,11 +335,15 @@ class InterceptionController:
 
     def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=FRESH_TRACK["track_age"],
                  track_confirmed=FRESH_TRACK["track_confirmed"], sigma_pos=FRESH_TRACK["sigma_pos"],
-                 reacquire_bearing=FRESH_TRACK["reacquire_bearing"], omega_t=0.0):
+                 reacquire_bearing=FRESH_TRACK["reacquire_bearing"], omega_t=0.0, sigma_r=FRESH_TRACK["sigma_r"],
+                 sigma_c=FRESH_TRACK["sigma_c"]):
         """The command for the target at (xi1, xi2) m moving at (vtx_R, vty_R) m/s in F_R.
 
         ``track_age`` (s since the last accepted detection, >= 0), ``track_confirmed``,
-        ``sigma_pos`` (m, >= 0) and ``reacquire_bearing`` (rad in F_R, where the
+        ``sigma_pos`` (m, >= 0), ``sigma_r`` (m, >= 0) and ``sigma_c`` (m/s, >= 0; the
+        standard deviations of the estimated distance and of the person's estimated speed
+        towards the robot along the line of sight, generated ``line_of_sight_deviation``,
+        which the braking plan allows for where ``a_max`` binds) and ``reacquire_bearing`` (rad in F_R, where the
         re-acquire turn aims: a fresh track's bearing, else the last confirmed one;
         beyond +-pi: none, the estimate's) describe the track, as
         :meth:`~interception.estimation.ekf.TargetEKF.track` gives them; the defaults are a fresh confirmed track
@@ -347,18 +361,20 @@ class InterceptionController:
         """
         try:  # the plain case in one test; anything else through the checks that name it
             x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
-                 float(reacquire_bearing), float(omega_t))
+                 float(reacquire_bearing), float(omega_t), float(sigma_r), float(sigma_c))
         except (TypeError, ValueError):
             x = None
         if x is None or not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
                              and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
-                             and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
-            x = self._checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t)
+                             and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE
+                             and 0.0 <= x[8] < math.inf and 0.0 <= x[9] < math.inf):
+            x = self._checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t, sigma_r,
+                              sigma_c)
         last = self._last
         fast = self._straight if x[7] == 0.0 else self._fast
         # the inputs written in place, the parameters being there already (_Buffered.__call__, inline)
         fast.pack(fast.bytes, 0, x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
-                  float(bool(track_confirmed)), x[5], x[6], x[7])
+                  float(bool(track_confirmed)), x[5], x[8], x[9], x[6], x[7])
         fast.evaluate()
         out = fast.res.tolist()
         self._last = (out[0], out[1])
@@ -367,14 +383,16 @@ class InterceptionController:
         return _command(out)
 
     @staticmethod
-    def _checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t):
+    def _checked(xi1, xi2, vtx_R, vty_R, track_age, sigma_pos, reacquire_bearing, omega_t, sigma_r=0.0,
+                 sigma_c=0.0):
         """The inputs as floats, or the ValueError that names the first one out of its range."""
         state = [_bounded(n, x, b, unit) for n, x, b, unit in (
             ("xi1", xi1, MAX_POSITION, "m"), ("xi2", xi2, MAX_POSITION, "m"),
             ("vtx_R", vtx_R, MAX_SPEED, "m/s"), ("vty_R", vty_R, MAX_SPEED, "m/s"))]
         age, sigma = check.number("track_age", track_age, low=0.0), check.number("sigma_pos", sigma_pos, low=0.0)
         aim = check.number("reacquire_bearing", reacquire_bearing)
-        return (*state, age, sigma, aim, _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s"))
+        deviations = (check.number("sigma_r", sigma_r, low=0.0), check.number("sigma_c", sigma_c, low=0.0))
+        return (*state, age, sigma, aim, _bounded("omega_t", omega_t, MAX_TURN_RATE, "rad/s"), *deviations)
 
 
 _MODES = _policy.MODES

@@ -20,7 +20,7 @@ PARAMETERS = ("beta", "tau", "k1", "k2", "v_max", "omega_max", "d_stop", "e_swit
               "a_max", "alpha_max", "allow_reverse", "v_person_max", "unseen_after", "turn_fade", "reach_width",
               "sight_radius")
 #: The track's state, inputs of the policy after ``stopped``.
-TRACK = ("track_age", "track_confirmed", "sigma_pos")
+TRACK = ("track_age", "track_confirmed", "sigma_pos", "sigma_r", "sigma_c")
 #: Inputs of the policy after the parameters: where the re-acquire turn aims, rad
 #: in F_R: the estimate's bearing while the track is fresh, else the bearing of
 #: the last confirmed detection (``TargetEKF.reacquire_bearing``), never a coasting
@@ -56,7 +56,10 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     command (v_prev, omega_prev; used only by the paper's prediction), the
     latched stop, the track's state (``TRACK``: the time since its last
     accepted detection, s; 1 if it is confirmed, else 0; its position's
-    standard deviation along the worst direction, m), the parameters
+    standard deviation along the worst direction, m; the standard deviations
+    along the line of sight of the estimated distance, m, and of the estimated
+    speed of the person towards the robot, m/s, generated
+    ``line_of_sight_deviation``), the parameters
     named in ``PARAMETERS``, ``AIM``, then the person's estimated turn rate
     ``omega_t`` (rad/s; with 0 the goal is eq. 8's; otherwise, with the
     derived prediction, it is predicted along the arc, see
@@ -116,7 +119,7 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     state = [ca.SX.sym(n) for n in ("xi1", "xi2", "vtx_R", "vty_R")]
     previous = [ca.SX.sym(n) for n in ("v_prev", "omega_prev")]
     latched = ca.SX.sym("stopped")
-    track_age, confirmed, sigma_pos = (ca.SX.sym(n) for n in TRACK)
+    track = {n: ca.SX.sym(n) for n in TRACK}
     p = {n: ca.SX.sym(n) for n in PARAMETERS}
     aim = {n: ca.SX.sym(n) for n in AIM}
     omega_t = ca.SX.sym("omega_t")
@@ -141,14 +144,14 @@ def policy(labels="consistent", prediction="target", goal="stand-off", horizon="
     omega_face = G.switch_law(bearing, sigma, vt, p["k1"])
     mode = ca.if_else(e < p["e_switch"], SETTLE, APPROACH)
     x = {"xi1": xi1, "xi2": xi2, "vtx_R": vtx, "vty_R": vty, "v_prev": previous[0], "omega_prev": previous[1],
-         "stopped": latched, "track_age": track_age, "track_confirmed": confirmed, "sigma_pos": sigma_pos, **p,
+         "stopped": latched, **track, **p,
          **aim}
     v, omega, mode, lam = envelope(x, v, omega, mode, omega_face, tau)
 
     outputs = [v, omega, mode, e, alpha, theta_e, sigma, vt, distance, bearing, lam, tau]
     return ca.Function(
         f"policy_{labels}_{prediction}_{goal}_{horizon}".replace("-", "_"),
-        [*state, *previous, latched, track_age, confirmed, sigma_pos, *p.values(), *aim.values(), omega_t], outputs,
+        [*state, *previous, latched, *track.values(), *p.values(), *aim.values(), omega_t], outputs,
         ["xi1", "xi2", "vtx_R", "vty_R", "v_prev", "omega_prev", "stopped", *TRACK, *PARAMETERS, *AIM, *TURN],
         list(OUTPUTS),
     )
@@ -340,9 +343,12 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     speed limit near the person includes the generated ``stopping_speed``, from
     which braking at ``a_max`` still stops outside d_stop, planned on the clearance
     less the generated ``braking_margin``: ``stop_margin``, and where the deceleration
-    limit binds within one sample (a_max T < v_max) at least 3 ``sigma_pos``, the
-    estimate's error of the distance to a Gaussian one-sided quantile of 0.99865; the
-    stop band is as deep. Both act on the
+    limit binds within one sample (a_max T < v_max) at least 3 ``sigma_r``, the
+    estimate's error of the distance along the line of sight to a Gaussian one-sided
+    quantile of 0.99865; the stop band is as deep. There the person's speed towards
+    the robot is planned as the estimate's plus 2.2 ``sigma_c`` (generated
+    ``planned_closing``), its standard deviation along the line of sight: the measured
+    errors of that speed exceed 2.2 sigma_c as rarely as a Gaussian's exceed 3. Both act on the
     generated ``unseen_clearance`` (``derivations/unseen.py``): the clearance a
     person last seen ``track_age`` s ago may have left, had they closed on the
     robot at up to ``v_person_max`` faster than estimated while unseen beyond
@@ -351,6 +357,7 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     """
     p = x  # the parameters among them, by name
     latched, track_age, confirmed, sigma_pos = x["stopped"], x["track_age"], x["track_confirmed"], x["sigma_pos"]
+    sigma_r, sigma_c = x["sigma_r"], x["sigma_c"]
     distance, bearing, _, sigma_now, vt_now = G.error_coordinates(x["xi1"], x["xi2"], x["vtx_R"], x["vty_R"],
                                                                   p["beta"])
     if_reverse = p["allow_reverse"] > 0.5
@@ -375,9 +382,9 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
                                   p["e_switch"], p["k2"], p["d_stop"], p["v_plan"])
     # The stop band is as deep as the braking plan's margin (generated braking_margin:
     # stop_margin, and with a deceleration limit that binds within one sample at least
-    # 3 sigma_pos, which bounds the estimated distance's standard deviation), so that the
-    # plan, which stands where the clearance less that margin is used up, reaches it.
-    margin = G.braking_margin(p["stop_margin"], sigma_pos, p["a_max"], p["T"], p["v_max"])
+    # 3 sigma_r, the estimated distance's standard deviation along the line of sight), so
+    # that the plan, which stands where the clearance less that margin is used up, reaches it.
+    margin = G.braking_margin(p["stop_margin"], sigma_r, p["a_max"], p["T"], p["v_max"])
     near = distance <= p["d_stop"] + margin + p["e_switch"] + p["v_max"] * p["T"] + widening
     # Once stopped, the stop is latched: a noisy estimate that puts the person
     # back outside the band must not creep the robot closer. It is entered only
@@ -397,10 +404,12 @@ def envelope(x, v, omega, mode, omega_face, horizon=0.0):
     # closed on the robot at up to v_person_max faster than estimated while unseen
     # (generated unseen_clearance; d - d_stop on a fresh track).
     clearance = G.unseen_clearance(distance, p["d_stop"], track_age, p["v_person_max"], p["unseen_after"])
-    approach = ca.fmax(-(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9), 0)
+    approach = -(x["xi1"] * x["vtx_R"] + x["xi2"] * x["vty_R"]) / ca.fmax(distance, 1e-9)
     # (the clearance less the braking margin, the allowance for the estimate's error: braking
-    # is planned on the estimated distance, which may be that much too long)
-    v_stop = G.stopping_speed(ca.fmax(clearance - margin, 0), approach, p["T"], p["a_max"])
+    # is planned on the estimated distance, which may be that much too long; and with a
+    # deceleration limit, against a person closing 2.2 sigma_c faster than estimated)
+    closing = G.planned_closing(approach, sigma_c, p["a_max"], p["T"], p["v_max"])
+    v_stop = G.stopping_speed(ca.fmax(clearance - margin, 0), closing, p["T"], p["a_max"])
     room = ca.fmin(p["brake"] * clearance, v_stop)
     v_limit = ca.fmin(p["v_max"], ca.fmax(room, 1e-9))
     # One common factor keeps V_dot <= 0 (eq. 18 is linear in v and omega); it

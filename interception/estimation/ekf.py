@@ -29,7 +29,8 @@ Robustness, as a detector needs it:
   confirmation and must earn it again. A tentative track that gets no
   detection within ``confirm_window`` dies. Only a confirmed track should
   drive anything (:attr:`TargetEKF.confirmed`, :attr:`TargetEKF.track_age`,
-  :attr:`TargetEKF.sigma_pos` are the controller's track inputs);
+  :attr:`TargetEKF.sigma_pos`, :attr:`TargetEKF.sigma_r` and :attr:`TargetEKF.sigma_c` are the
+  controller's track inputs);
 * loss: after ``reinit_after`` seconds without an accepted detection, or
   ``max_rejections`` (3) rejections in a row (the person did something the
   model did not expect: stopped, turned), or a tentative track's death, the
@@ -58,6 +59,8 @@ from interception import generated as G
 from interception import validation as check
 
 STATE = ("vtx_R", "vty_R", "xi1", "xi2")
+#: Where a fused step's report (``ekf_step.FUSED_INFO``) holds the update's NIS, acceptance, definiteness.
+_NIS, _ACCEPTED, _DEFINITE = (ekf_step.FUSED_INFO.index(n) for n in ("nis", "accepted", "definite"))
 #: The track age (s) and position uncertainty (m) reported when there is no track.
 NO_TRACK = 1e9
 
@@ -340,6 +343,28 @@ class TargetEKF(TrackMemory):
         P = self._kf.P
         return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
 
+    @property
+    def line_of_sight_deviation(self):
+        """(sigma_r, sigma_c): the standard deviations of the estimated distance, m, and of
+        the person's estimated speed towards the robot, m/s, along the line of sight (the
+        generated ``line_of_sight_deviation``, first order in P); ``NO_TRACK`` before the
+        first detection."""
+        if not self.initialised:
+            return NO_TRACK, NO_TRACK
+        return tuple(float(o) for o in ekf_step.line_of_sight_deviation(self._kf.x[:, 0], self._kf.P))
+
+    @property
+    def sigma_r(self):
+        """The estimated distance's standard deviation along the line of sight, m
+        (:attr:`line_of_sight_deviation`; at most :attr:`sigma_pos`)."""
+        return self.line_of_sight_deviation[0]
+
+    @property
+    def sigma_c(self):
+        """The standard deviation of the person's estimated speed towards the robot, m/s
+        (:attr:`line_of_sight_deviation`)."""
+        return self.line_of_sight_deviation[1]
+
     def confirm(self):
         """Confirm the track now: for a detection known to be the person's, such as
         a detector's lock-on (which is never false), not for what a camera reports."""
@@ -350,9 +375,11 @@ class TargetEKF(TrackMemory):
 
     def track(self):
         """The controller's track inputs: ``{"track_age", "track_confirmed", "sigma_pos",
-        "reacquire_bearing"}`` (the last, where the re-acquire turn aims: ``reacquire_bearing``)."""
+        "sigma_r", "sigma_c", "reacquire_bearing"}`` (the last, where the re-acquire turn aims:
+        ``reacquire_bearing``)."""
+        sigma_r, sigma_c = self.line_of_sight_deviation
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
-                "reacquire_bearing": self.reacquire_bearing}
+                "sigma_r": sigma_r, "sigma_c": sigma_c, "reacquire_bearing": self.reacquire_bearing}
 
     def estimate(self):
         """(xi1, xi2, vtx_R, vty_R): the estimate in the controller's order, or None
@@ -652,15 +679,16 @@ class FastTargetEKF(TargetEKF):
         return (x1, x2, vx, vy)
 
     def _track_info(self):
-        """(bearing, held_bearing, sigma_pos) of the current state: from the last call, or computed."""
+        """(bearing, held_bearing, sigma_pos, sigma_r, sigma_c) of the current state: from the
+        last call, or computed."""
         if self._pending:
             self._settle()
         info = self._info
         if info is None:
             f = self._fast_track
             f()
-            return f.res[0][0], f.res[1][0], f.res[2][0]
-        return info[0], info[1], info[2]
+            return f.res[0][0], f.res[1][0], f.res[2][0], f.res[3][0], f.res[4][0]
+        return info[0], info[1], info[2], info[3], info[4]
 
     @property
     def bearing(self):
@@ -674,9 +702,16 @@ class FastTargetEKF(TargetEKF):
     def sigma_pos(self):
         return float(self._track_info()[2]) if self.initialised else NO_TRACK
 
+    @property
+    def line_of_sight_deviation(self):
+        if not self.initialised:
+            return NO_TRACK, NO_TRACK
+        info = self._track_info()
+        return float(info[3]), float(info[4])
+
     def track(self):
-        """:meth:`TargetEKF.track`, the bearings and sigma_pos from the last call."""
-        bearing, held_bearing, sigma = self._track_info()
+        """:meth:`TargetEKF.track`, the bearings and the deviations from the last call."""
+        bearing, held_bearing, sigma, sigma_r, sigma_c = self._track_info()
         has_track = self.has_track
         since = self.since_accepted
         window = self.config.confirm_window
@@ -686,10 +721,11 @@ class FastTargetEKF(TargetEKF):
         else:
             aim = float(held_bearing) if holding else NO_TRACK
         if not self.initialised:
-            sigma = NO_TRACK
+            sigma = sigma_r = sigma_c = NO_TRACK
         confirmed = has_track and self.hits >= self.config.confirm_hits and since <= window
         return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
-                "sigma_pos": float(sigma), "reacquire_bearing": aim}
+                "sigma_pos": float(sigma), "sigma_r": float(sigma_r), "sigma_c": float(sigma_c),
+                "reacquire_bearing": aim}
 
     # ------------------------------------------------------------ filter steps
     def predict(self, v, omega, T):
@@ -737,11 +773,11 @@ class FastTargetEKF(TargetEKF):
         m.flat[:] = f.res[0]
         info = f.res[1]
         self._info, self._pending = info, False
-        nis = float(info[3])
-        if not info[5]:
+        nis = float(info[_NIS])
+        if not info[_ACCEPTED]:
             self.rejections += 1
             return Update("rejected", nis)
-        if not info[6]:  # cannot happen with R > 0 (Joseph form); never keep such a P
+        if not info[_DEFINITE]:  # cannot happen with R > 0 (Joseph form); never keep such a P
             raise ValueError("the update would make P indefinite; it was not applied")
         self.hits = hits
         self.since_accepted, self.rejections = 0.0, 0

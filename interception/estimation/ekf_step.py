@@ -126,15 +126,26 @@ def coast_function(process="derived"):
 @functools.cache
 def track_function():
     """What the controller's track inputs need of a filter, in one call:
-    (x, P, held) -> (bearing, held_bearing, sigma_pos): the estimate's bearing
+    (x, P, held) -> (bearing, held_bearing, sigma_pos, sigma_r, sigma_c): the estimate's bearing
     and that of the point ``held`` (the generated ``measure_range_bearing``),
-    and the position's deviation along its worst direction (``position_deviation``)."""
+    the position's deviation along its worst direction (``position_deviation``), and
+    the deviations of the distance and of the closing speed along the line of sight
+    (:func:`line_of_sight_deviation`)."""
     x, P, held = ca.SX.sym("x", 4), ca.SX.sym("P", 4, 4), ca.SX.sym("held", 2)
     bearing = G.measure_range_bearing(*ca.vertsplit(x))[1]
     held_bearing = G.measure_range_bearing(0, 0, held[0], held[1])[1]
     sigma_pos = G.position_deviation(P[2, 2], P[2, 3], P[3, 3])
-    return _function("ekf_track", [x, P, held], [bearing, held_bearing, sigma_pos], ["x", "P", "held"],
-                     ["bearing", "held_bearing", "sigma_pos"])
+    sigma_r, sigma_c = line_of_sight_deviation(x, P)
+    return _function("ekf_track", [x, P, held], [bearing, held_bearing, sigma_pos, sigma_r, sigma_c],
+                     ["x", "P", "held"], ["bearing", "held_bearing", "sigma_pos", "sigma_r", "sigma_c"])
+
+
+def line_of_sight_deviation(x, P):
+    """(sigma_r, sigma_c) of a state x = [vtx_R, vty_R, xi1, xi2] and its covariance P (4 x 4,
+    casadi or numpy): the generated ``line_of_sight_deviation``, the standard deviations of
+    the estimated distance and of the estimated closing speed along the line of sight."""
+    return G.line_of_sight_deviation(x[2], x[3], x[0], x[1], P[0, 0], P[0, 1], P[1, 1], P[0, 2], P[0, 3],
+                                     P[1, 2], P[1, 3], P[2, 2], P[2, 3], P[3, 3])
 
 
 def _leading_minors_positive(M):
@@ -175,11 +186,12 @@ def update_function(measurement="range-bearing"):
 #: The state a fused step reads and writes, one flat vector: x (4), P (16, column-major), and
 #: ``held`` (2), the last confirmed position in F_R (TrackMemory.confirmed_position).
 FUSED_STATE = 22
-#: What a fused step reports beside the state: the track's ``bearing``, ``held_bearing`` and
-#: ``sigma_pos`` at the new state (:func:`track_function`); then, of an update, ``nis``,
+#: What a fused step reports beside the state: the track's ``bearing``, ``held_bearing``,
+#: ``sigma_pos``, ``sigma_r`` and ``sigma_c`` at the new state (:func:`track_function`); then, of an update, ``nis``,
 #: ``log_det_S``, ``accepted`` (1: the detection passes the gate and the clutter test) and
 #: ``definite`` (1: the posterior P is positive definite).
-FUSED_INFO = ("bearing", "held_bearing", "sigma_pos", "nis", "log_det_S", "accepted", "definite")
+FUSED_INFO = ("bearing", "held_bearing", "sigma_pos", "sigma_r", "sigma_c", "nis", "log_det_S", "accepted",
+              "definite")
 
 
 def _split_state(s):
@@ -194,7 +206,7 @@ def _track_info(x, P, held):
 def fused_coast_function(process="derived"):
     """TargetEKF.predict as one call on the flat state (``FUSED_STATE``):
     (s, command = (v, omega, T), q) -> (s_next, info), :func:`coast_function`
-    and, at the predicted state, :func:`track_function` (the first three of
+    and, at the predicted state, :func:`track_function` (the first five of
     ``FUSED_INFO``)."""
     s, command, q = ca.SX.sym("s", FUSED_STATE), ca.SX.sym("command", 3), ca.SX.sym("q")
     x, P, held = _split_state(s)

@@ -364,7 +364,7 @@ class TrackedIMM(TrackMemory):
     >>> t.update([4.0, 1.0]).status, t.confirmed
     ('initialised', False)
     >>> sorted(t.track())
-    ['omega_t', 'reacquire_bearing', 'sigma_pos', 'track_age', 'track_confirmed']
+    ['omega_t', 'reacquire_bearing', 'sigma_c', 'sigma_pos', 'sigma_r', 'track_age', 'track_confirmed']
     """
 
     def __init__(self, config=None):
@@ -436,6 +436,14 @@ class TrackedIMM(TrackMemory):
         P = self.imm.P
         return float(G.position_deviation(P[2, 2], P[2, 3], P[3, 3]))
 
+    @property
+    def line_of_sight_deviation(self):
+        """(sigma_r, sigma_c) of the combined estimate and covariance (the spread of the models'
+        means included): ``ekf_step.line_of_sight_deviation``; ``NO_TRACK`` without a track."""
+        if not self.imm.initialised:
+            return NO_TRACK, NO_TRACK
+        return tuple(float(o) for o in ekf_step.line_of_sight_deviation(self.x, self.P))
+
     def confirm(self):
         if not self.has_track:
             raise ValueError("confirm: there is no track to confirm (update with a detection first)")
@@ -444,9 +452,11 @@ class TrackedIMM(TrackMemory):
 
     def track(self):
         """The controller's track inputs and the turn rate: ``{"track_age", "track_confirmed",
-        "sigma_pos", "reacquire_bearing", "omega_t"}``."""
+        "sigma_pos", "sigma_r", "sigma_c", "reacquire_bearing", "omega_t"}``."""
+        sigma_r, sigma_c = self.line_of_sight_deviation
         return {"track_age": self.track_age, "track_confirmed": float(self.confirmed), "sigma_pos": self.sigma_pos,
-                "reacquire_bearing": self.reacquire_bearing, "omega_t": self.omega_t if self.has_track else 0.0}
+                "sigma_r": sigma_r, "sigma_c": sigma_c, "reacquire_bearing": self.reacquire_bearing,
+                "omega_t": self.omega_t if self.has_track else 0.0}
 
     def estimate(self):
         return self.imm.estimate() if self.imm.initialised else None

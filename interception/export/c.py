@@ -93,7 +93,7 @@ DOCS = {
     "v_plan": "speed assumed for the time to go, m/s",
     "tau_max": "longest prediction, s (0: no prediction)",
     "brake": "near the person |v| <= brake (distance - d_stop), 1/s; brake T < 1",
-    "stop_margin": "allowance for the error of the estimated distance, m (with a binding a_max, at least 3 sigma_pos)",
+    "stop_margin": "allowance for the error of the estimated distance, m (with a binding a_max, at least 3 sigma_r)",
     "v_person_max": "fastest a person may close beyond their estimate while unseen, m/s",
     "unseen_after": "nominal interval between detections, s",
     "reach_width": "out of reach: the heading turns to the goal's line of sight over this ratio of speeds",

@@ -114,7 +114,7 @@ class CameraEKF:
         self._acquired = False
         self._steps = deque()
         self._rows = {k: [] for k in ("t", "estimate", "variance", "truth", "nees", "tracked", "event",
-                                      "track_age", "confirmed", "sigma_pos")}
+                                      "track_age", "confirmed", "sigma_pos", "sigma_r", "sigma_c")}
         self._events = []  # (status, nis, outlier) per detection, when first used
 
     # ------------------------------------------------------------ the loop
@@ -157,7 +157,7 @@ class CameraEKF:
 
     def track(self):
         """The track's state for the controller (:meth:`~interception.estimation.ekf.TargetEKF.track`):
-        ``{"track_age", "track_confirmed", "sigma_pos", "reacquire_bearing"}``."""
+        ``{"track_age", "track_confirmed", "sigma_pos", "sigma_r", "sigma_c", "reacquire_bearing"}``."""
         return self.ekf.track()
 
     def view_limit(self, omega_max):
@@ -217,6 +217,9 @@ class CameraEKF:
         rows["track_age"].append(self.ekf.track_age)
         rows["confirmed"].append(self.ekf.confirmed)
         rows["sigma_pos"].append(self.ekf.sigma_pos)
+        sigma_r, sigma_c = self.ekf.line_of_sight_deviation
+        rows["sigma_r"].append(sigma_r)
+        rows["sigma_c"].append(sigma_c)
 
     # ------------------------------------------------------------ results
     @property
@@ -225,7 +228,7 @@ class CameraEKF:
         and ``truth`` as N x 4 in the state order [vtx_R, vty_R, xi1, xi2];
         ``nees``; ``tracked`` (False while the track is lost); ``event`` (what
         the step's detection did: none, initialised, accepted, rejected, ...);
-        ``track_age``, ``confirmed``, ``sigma_pos`` (the controller's track inputs)."""
+        ``track_age``, ``confirmed``, ``sigma_pos``, ``sigma_r``, ``sigma_c`` (the controller's track inputs)."""
         out = {k: np.array(v) for k, v in self._rows.items()}
         for k in ("estimate", "variance", "truth"):
             out[k] = out[k].reshape(-1, 4)

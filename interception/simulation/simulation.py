@@ -64,7 +64,8 @@ class Episode:
     arrival_index: int | None
     sensing: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
-    #: the track given to the controller: (track_age s, track_confirmed 0/1, sigma_pos m) per step
+    #: the track given to the controller: (track_age s, track_confirmed 0/1, sigma_pos m, sigma_r m,
+    #: sigma_c m/s) per step
     track: np.ndarray = None
 
 
@@ -138,7 +139,8 @@ def simulate(scenario, config=None, sensing=None, duration=None, controller=None
         V = float(G.lyapunov(cmd.e, cmd.alpha, cmd.theta_e, cmd.v, cmd.omega)[0])
         rows.append((t, *pose, *position, *velocity, *estimate, cmd.v, cmd.omega, cmd.mode,
                      cmd.e, cmd.alpha, cmd.theta_e, cmd.sigma, V, distance, bearing, cmd.saturation,
-                     track["track_age"], float(track["track_confirmed"]), track["sigma_pos"]))
+                     track["track_age"], float(track["track_confirmed"]), track["sigma_pos"], track["sigma_r"],
+                     track["sigma_c"]))
         if arrival is None and cmd.mode == "stop":
             arrival, halted_at = k, position
         if arrival is not None and (abs(bearing) < FACING_TOLERANCE or t - arrival * T >= FINAL_TURN_TIMEOUT):
@@ -160,7 +162,7 @@ def _episode(scenario, config, rows, arrival, sensing):
         estimate=block(8, 12), command=block(12, 14), mode=np.array(columns[14]),
         errors=block(15, 19), V=np.array(columns[19]), distance=np.array(columns[20]),
         bearing=np.array(columns[21]), saturation=np.array(columns[22]),
-        arrival_index=arrival, sensing=sensing.summary(), track=block(23, 26),
+        arrival_index=arrival, sensing=sensing.summary(), track=block(23, 28),
     )
     episode.metrics = metrics.summarize(episode)
     return episode
