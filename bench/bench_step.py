@@ -170,16 +170,16 @@ class ControllerBefore:
         self._last, self._stopped = (0.0, 0.0), False
 
     def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 reacquire_bearing=NO_BEARING, omega_t=0.0):
+                 reacquire_bearing=NO_BEARING, omega_t=0.0, sigma_r=0.0, sigma_c=0.0):
         x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
-             float(reacquire_bearing), float(omega_t))
+             float(reacquire_bearing), float(omega_t), float(sigma_r), float(sigma_c))
         if not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
                 and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
                 and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
             raise ValueError("out of range")
         last = self._last
         self._args[self._free] = (x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
-                                  float(bool(track_confirmed)), x[5], x[6], x[7])
+                                  float(bool(track_confirmed)), x[5], x[8], x[9], x[6], x[7])
         self._evaluate()
         out = self._res.tolist()
         cmd = Command(out[0], out[1], MODES[int(out[2])], *out[3:])
@@ -253,8 +253,8 @@ def c_step_time(directory):
 def main():
     controller = InterceptionController(ControllerConfig())
     policy = controller._function
-    # estimate, last, stopped, track; then (after the parameters) the re-acquire bearing and the turn rate
-    head, after = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0), (0.46, 0.0)
+    # estimate, last, stopped, track (policy.TRACK); then (after the parameters) the re-acquire bearing and the turn rate
+    head, after = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0), (0.46, 0.0)
     args = (*head, *controller.parameters, *after)
 
     def plain_call():  # the call as it was: casadi converts every scalar argument

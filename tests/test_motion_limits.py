@@ -288,7 +288,7 @@ def test_zara01_person_34_stays_outside_d_stop_with_the_closing_speeds_allowance
     they turn into its path (0.63 m/s towards it) while the estimate still had them
     crossing (under 0.28 m/s). Since the goal is led round the person the episode keeps
     1.047 m; with the braking plan also made for the estimated closing speed plus 2.2
-    sigma_c (generated ``planned_closing``), 1.138 m."""
+    sigma_c (generated ``planned_closing``), 1.121 m."""
     scenario = scenarios.recorded("ucy_zara01", 34, seed=34, min_duration=12.0)
     config = scenario.controller.replace(**LIMITS)
     exact = simulation.simulate(scenario, config, sensing=scenario.sensing(True))

@@ -9,7 +9,8 @@ camera does not chase a coasting prediction), or sweeps it from there while
 there is no track, first towards where the person was last seen going;
 takes the camera's detections, updates the filter and returns (xi1, xi2,
 vtx_R, vty_R); :meth:`CameraEKF.track` then gives the track's state (age,
-confirmation, position uncertainty, the last confirmed bearing), which the
+confirmation, position uncertainty, the deviations of the distance and of the
+closing speed along the line of sight, the last confirmed bearing), which the
 controller takes with the estimate. The true state it is given is used by
 the camera to take its pictures and, separately, to score the estimate (NEES,
 RMS errors); the estimate itself sees the truth only through detections.
