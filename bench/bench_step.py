@@ -108,10 +108,10 @@ class FastTargetEKFBefore(TargetEKF):
     def _track_call(self):
         f = self._fast_track
         f()
-        return f.res[0][0], f.res[1][0], f.res[2][0]
+        return f.res[0][0], f.res[1][0], f.res[2][0], f.res[3][0], f.res[4][0]
 
     def track(self):
-        bearing, held_bearing, sigma = self._track_call()
+        bearing, held_bearing, sigma, sigma_r, sigma_c = self._track_call()
         has_track, since, window = self.has_track, self.since_accepted, self.config.confirm_window
         holding = self._moments.holding
         if (has_track and since <= window) or (self.initialised and not holding):
@@ -120,7 +120,9 @@ class FastTargetEKFBefore(TargetEKF):
             aim = float(held_bearing) if holding else NO_TRACK
         confirmed = has_track and self.hits >= self.config.confirm_hits and since <= window
         return {"track_age": float(since) if has_track else NO_TRACK, "track_confirmed": float(confirmed),
-                "sigma_pos": float(sigma) if self.initialised else NO_TRACK, "reacquire_bearing": aim}
+                "sigma_pos": float(sigma) if self.initialised else NO_TRACK,
+                "sigma_r": float(sigma_r) if self.initialised else NO_TRACK,
+                "sigma_c": float(sigma_c) if self.initialised else NO_TRACK, "reacquire_bearing": aim}
 
     _checked_z = FastTargetEKF._checked_z
 
@@ -168,16 +170,16 @@ class ControllerBefore:
         self._last, self._stopped = (0.0, 0.0), False
 
     def __call__(self, xi1, xi2, vtx_R, vty_R, track_age=0.0, track_confirmed=True, sigma_pos=0.0,
-                 reacquire_bearing=NO_BEARING, omega_t=0.0):
+                 reacquire_bearing=NO_BEARING, omega_t=0.0, sigma_r=0.0, sigma_c=0.0):
         x = (float(xi1), float(xi2), float(vtx_R), float(vty_R), float(track_age), float(sigma_pos),
-             float(reacquire_bearing), float(omega_t))
+             float(reacquire_bearing), float(omega_t), float(sigma_r), float(sigma_c))
         if not (abs(x[0]) <= MAX_POSITION and abs(x[1]) <= MAX_POSITION and abs(x[2]) <= MAX_SPEED
                 and abs(x[3]) <= MAX_SPEED and 0.0 <= x[4] < math.inf and 0.0 <= x[5] < math.inf
                 and abs(x[6]) < math.inf and abs(x[7]) <= MAX_TURN_RATE):
             raise ValueError("out of range")
         last = self._last
         self._args[self._free] = (x[0], x[1], x[2], x[3], last[0], last[1], float(self._stopped), x[4],
-                                  float(bool(track_confirmed)), x[5], x[6], x[7])
+                                  float(bool(track_confirmed)), x[5], x[8], x[9], x[6], x[7])
         self._evaluate()
         out = self._res.tolist()
         cmd = Command(out[0], out[1], MODES[int(out[2])], *out[3:])
@@ -251,8 +253,8 @@ def c_step_time(directory):
 def main():
     controller = InterceptionController(ControllerConfig())
     policy = controller._function
-    # estimate, last, stopped, track; then (after the parameters) the re-acquire bearing and the turn rate
-    head, after = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0), (0.46, 0.0)
+    # estimate, last, stopped, track (policy.TRACK); then (after the parameters) the re-acquire bearing and the turn rate
+    head, after = (6.0, 3.0, 0.0, -1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0), (0.46, 0.0)
     args = (*head, *controller.parameters, *after)
 
     def plain_call():  # the call as it was: casadi converts every scalar argument
