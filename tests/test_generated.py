@@ -8,12 +8,14 @@ Input ranges follow from each port: its unit (angles in [-pi, pi]) and its
 symbol's sign assumptions (distances >= 0, gains and limits > 0).
 """
 
+import functools
 import math
 
 import casadi as ca
 import mpmath
 import pytest
 import sympy as sp
+from sympy.printing.pycode import MpmathPrinter
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from conftest import examples
@@ -92,13 +94,85 @@ def _atan2(y_, x_):
     return mpmath.atan2(y_, x_)
 
 
+MODULES = [{"atan2": _atan2}, "mpmath"]
+
+
 def reference(spec):
-    """(value, magnitude) mpmath functions per output. sympy's sinc prints as
-    sin(x)/x with its value 1 at 0, which mpmath evaluates as is (checked below)."""
+    """(value, magnitude) mpmath functions per output, each its own lambdify of
+    the whole tree. sympy's sinc prints as sin(x)/x with its value 1 at 0, which
+    mpmath evaluates as is (checked below). ``SharedReference`` computes the same."""
     symbols = [p.expr for p in spec.inputs]
-    modules = [{"atan2": _atan2}, "mpmath"]
-    return [(sp.lambdify(symbols, p.expr, modules=modules), sp.lambdify(symbols, magnitude(p.expr), modules=modules))
+    return [(sp.lambdify(symbols, p.expr, modules=MODULES), sp.lambdify(symbols, magnitude(p.expr), modules=MODULES))
             for p in spec.outputs]
+
+
+class _SharedPrinter(MpmathPrinter):
+    """lambdify's mpmath printer, with each shared subtree printed as a call of its own
+    function (``_s<k>(_m, _x)``, its value kept in the memo ``_m``) and the inputs as ``_x[i]``."""
+
+    def __init__(self, inputs, shared):
+        super().__init__({"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True,
+                          "user_functions": {k: k for k in MODULES[0]}})
+        self.inputs = {s: i for i, s in enumerate(inputs)}
+        self.shared = shared
+        self.names = {}
+        self.top = None
+
+    def _print(self, expr, **kwargs):
+        if isinstance(expr, sp.Basic) and expr in self.shared and not (hash(expr) == hash(self.top) and expr == self.top):
+            return f"_s{self.names.setdefault(expr, len(self.names))}(_m, _x)"
+        return super()._print(expr, **kwargs)
+
+    def _print_Symbol(self, expr):
+        if expr in self.inputs:
+            return f"_x[{self.inputs[expr]}]"
+        return super()._print_Symbol(expr)
+
+    def body(self, expr):
+        self.top = expr
+        return self.doprint(expr)
+
+
+def _shared_subtrees(exprs):
+    """The subtrees (not atoms) that occur more than once in the trees of ``exprs``."""
+    seen, shared, stack = set(), set(), list(exprs)
+    while stack:
+        node = stack.pop()
+        if node.is_Atom:
+            continue
+        if node in seen:
+            shared.add(node)
+            continue
+        seen.add(node)
+        stack.extend(node.args)
+    return shared
+
+
+class SharedReference:
+    """What ``reference`` computes, each subtree that recurs (in the outputs and their
+    magnitudes) evaluated once per point: printed as lambdify prints it for mpmath, as a
+    function of its own whose value is kept for the point. Every subtree is evaluated
+    only where the whole tree's printed form evaluates it (a Piecewise's branch only
+    where its condition holds), in the same order, so a pole or an atan2(0, 0) raises
+    where and as it does there."""
+
+    def __init__(self, spec):
+        values = [p.expr for p in spec.outputs]
+        sizes = [magnitude(v) for v in values]
+        printer = _SharedPrinter([p.expr for p in spec.inputs], _shared_subtrees(values + sizes))
+        lines = [f"def _value{i}(_m, _x):\n    return {printer.body(v)}\n" for i, v in enumerate(values)]
+        lines += [f"def _size{i}(_m, _x):\n    return {printer.body(v)}\n" for i, v in enumerate(sizes)]
+        done = 0
+        while done < len(printer.names):  # the functions of the shared subtrees, as they are called
+            node = list(printer.names)[done]
+            lines.append(f"def _s{done}(_m, _x):\n    if {done} in _m:\n        return _m[{done}]\n"
+                         f"    _v = _m[{done}] = {printer.body(node)}\n    return _v\n")
+            done += 1
+        namespace = dict(sp.lambdify([], 0, modules=MODULES).__globals__)
+        exec(compile("\n".join(lines), f"<reference of {spec.name}>", "exec"), namespace)
+        self.values = [namespace[f"_value{i}"] for i in range(len(values))]
+        self.sizes = [namespace[f"_size{i}"] for i in range(len(values))]
+        self.shared = len(printer.names)
 
 
 def test_mpmath_reference_handles_sinc():
@@ -112,6 +186,11 @@ def test_mpmath_reference_handles_sinc():
 EPS = 2.0 ** -53  # unit roundoff of a double
 
 
+#: Build an expression as written: sympy's automatic simplification off.
+AS_WRITTEN = sp.evaluate(False)
+
+
+@functools.cache
 def magnitude(expr):
     """A sympy expression bounding the rounding error of ``expr`` in doubles, in units of EPS.
 
@@ -122,40 +201,56 @@ def magnitude(expr):
     division amplifies the relative error of the divisor. Where nothing
     cancels this is a few times |expr|; where terms cancel to ~0 it is the size
     of the terms, which is the error any evaluation in doubles can have.
+
+    The rule of a subtree depends on the subtree alone: it is computed once per
+    subtree (a tree that nests one many times is a small graph). The bound is
+    built as written (``AS_WRITTEN``, sympy's evaluation off): the same value as
+    sympy's simplified form, without its searches through large terms (a Max's
+    pairwise comparisons, an Abs's walk of its argument).
     """
     if expr.is_Atom:
         return sp.Abs(expr)
     args = expr.args
-    if expr.is_Add:
-        return sp.Add(*(magnitude(a) for a in args))
-    if expr.is_Mul:
-        return sp.Mul(*(magnitude(a) for a in args))
+    if expr.is_Add or expr.is_Mul or isinstance(expr, (sp.Max, sp.Min)):
+        terms = [magnitude(a) for a in args]
+        with AS_WRITTEN:
+            return (sp.Mul if expr.is_Mul else sp.Max if isinstance(expr, (sp.Max, sp.Min)) else sp.Add)(*terms)
     if expr.is_Pow and args[1].is_Number:
         base, power = args
+        m = magnitude(base)
         if power.is_integer and power > 0:
-            return magnitude(base) ** power
+            with AS_WRITTEN:
+                return m ** power
         if power == sp.S.Half:
             # An error d of the argument moves sqrt by d / (2 sqrt|u|), or by
             # sqrt(d) when |u| is itself at the rounding level (a double root).
-            m = magnitude(base)
-            return sp.Abs(expr) + m / (2 * sp.sqrt(sp.Max(sp.Abs(base), EPS * m, UNDERFLOW)))
-        return sp.Abs(expr) * (1 + abs(power) * magnitude(base) / sp.Abs(base))
+            with AS_WRITTEN:
+                return sp.Abs(expr) + m / (2 * sp.sqrt(sp.Max(sp.Abs(base), EPS * m, UNDERFLOW)))
+        slope = abs(power)
+        with AS_WRITTEN:
+            return sp.Abs(expr) * (1 + slope * m / sp.Abs(base))
     if isinstance(expr, sp.atan2):
         y_, x_ = args
-        return sp.Abs(expr) + (magnitude(y_) + magnitude(x_)) / sp.sqrt(x_ ** 2 + y_ ** 2)
+        my, mx = magnitude(y_), magnitude(x_)
+        with AS_WRITTEN:
+            return sp.Abs(expr) + (my + mx) / sp.sqrt(x_ ** 2 + y_ ** 2)
     if isinstance(expr, sp.Abs):
         return magnitude(args[0])
-    if isinstance(expr, (sp.Max, sp.Min)):
-        return sp.Max(*(magnitude(a) for a in args))
     if isinstance(expr, sp.sign):
         return sp.S.Zero
     if isinstance(expr, sp.Piecewise):
-        return sp.Piecewise(*((magnitude(val), cond) for val, cond in args))
+        branches = [(magnitude(val), cond) for val, cond in args]
+        with AS_WRITTEN:
+            return sp.Piecewise(*branches)
     if isinstance(expr, sp.exp):
-        return sp.Abs(expr) * (1 + magnitude(args[0]))
+        m = magnitude(args[0])
+        with AS_WRITTEN:
+            return sp.Abs(expr) * (1 + m)
     if isinstance(expr, (sp.sin, sp.cos, sp.sinc)) or len(args) == 1:
         # Slope at most 1 (sin, cos, sinc; assumed for any other one-argument function).
-        return sp.Abs(expr) + magnitude(args[0])
+        m = magnitude(args[0])
+        with AS_WRITTEN:
+            return sp.Abs(expr) + m
     raise NotImplementedError(f"no rounding rule for {type(expr).__name__}")
 
 
@@ -194,25 +289,32 @@ def test_generated_matches_sympy(spec):
     fn = G.load(spec.name)
     assert fn.name_in() == [p.name for p in spec.inputs]
     assert fn.name_out() == [p.name for p in spec.outputs]
-    refs = reference(spec)
-    counts = {"examples": 0, "compared": [0] * len(refs), "poles": 0}
+    matches_reference(spec, fn)
+
+
+def matches_reference(spec, fn):
+    """Assert that the casadi function ``fn`` computes ``spec``'s outputs: at the edge
+    rows and at EXAMPLES drawn inputs, within ``close`` of the mpmath reference."""
+    ref = SharedReference(spec)
+    counts = {"examples": 0, "compared": [0] * len(spec.outputs), "poles": 0}
 
     def compare(args):
         out = fn(*args)
         out = out if isinstance(out, tuple) else (out,)
         with mpmath.workdps(DPS):
             exact = [mpmath.mpf(a) for a in args]
-            for i, (port, (value, size), got) in enumerate(zip(spec.outputs, refs, out)):
+            memo = {}  # the shared subtrees' values at this point
+            for i, (port, value, size, got) in enumerate(zip(spec.outputs, ref.values, ref.sizes, out)):
                 got = float(got)
                 try:
-                    want = value(*exact)
+                    want = value(memo, exact)
                 except Undefined:  # a convention (atan2(0, 0)), but a finite one
                     assert math.isfinite(got), (port.name, args)
                     continue
                 except ZeroDivisionError:  # a pole of the expression: no value to compare
                     counts["poles"] += 1
                     continue
-                bound = size(*exact)
+                bound = size(memo, exact)
                 assert math.isfinite(got), (port.name, args)
                 assert close(port, got, want, bound), (port.name, args, got, float(want), float(bound))
                 counts["compared"][i] += 1
@@ -232,6 +334,53 @@ def test_generated_matches_sympy(spec):
     # often: up to a fifth of the rows for theta_e) are not comparisons of
     # that output; most rows still are.
     assert min(counts["compared"]) >= EXAMPLES / 2, counts
+
+
+@pytest.mark.parametrize("name", ["time_to_go", "arrival_trailing", "fade_predict", "turn_step_jacobian"])
+def test_shared_reference_is_the_whole_tree_evaluated(name):
+    """SharedReference gives, at 40 digits, the values and bounds of each output's
+    whole tree lambdified alone, and raises where it raises (Piecewise, atan2, poles)."""
+    spec = catalog.BY_NAME[name]
+    plain, shared = reference(spec), SharedReference(spec)
+    rows = edge_rows(spec) + [tuple(low + (high - low) * ((k * 0.618034 + j * 0.414214) % 1)
+                                    for j, (low, high, _) in enumerate(domain(p, spec) for p in spec.inputs))
+                              for k in range(30)]
+
+    def outcome(f, *args):
+        try:
+            return f(*args)
+        except Undefined:
+            return "undefined"
+        except ZeroDivisionError:
+            return "pole"
+
+    for row in rows:
+        with mpmath.workdps(DPS):
+            exact, memo = [mpmath.mpf(a) for a in row], {}
+            for (value, size), shared_value, shared_size in zip(plain, shared.values, shared.sizes):
+                want, got = outcome(value, *exact), outcome(shared_value, memo, exact)
+                if isinstance(want, str) or isinstance(got, str):
+                    assert want == got, (name, row)
+                    continue
+                for w, g in ((want, got), (size(*exact), shared_size(memo, exact))):
+                    assert abs(g - w) <= mpmath.mpf(10) ** (-DPS + 8) * abs(w), (name, row, g, w)
+
+
+def _off_by(fn, delta):
+    """``fn`` with its first output moved by delta (1 + |value|)."""
+    args = [ca.SX.sym(n) for n in fn.name_in()]
+    outs = fn(*args)
+    outs = list(outs) if isinstance(outs, tuple) else [outs]
+    outs[0] = outs[0] + delta * (1 + ca.fabs(outs[0]))
+    return ca.Function(fn.name() + "_wrong", args, outs, fn.name_in(), fn.name_out())
+
+
+@pytest.mark.parametrize("name", ["detour_standoff_point", "arrival_widening"])
+def test_a_wrong_function_fails_the_comparison(name):
+    """The comparison catches a generated function off by a micrometre."""
+    spec = catalog.BY_NAME[name]
+    with pytest.raises(AssertionError, match=spec.outputs[0].name):
+        matches_reference(spec, _off_by(G.load(name), 1e-6))
 
 
 # ------------------------------------------- finite everywhere in the domain
