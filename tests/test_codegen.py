@@ -5,10 +5,13 @@ the functions lambdify would print as Python control flow evaluate right.
 """
 
 import dataclasses
+import fcntl
 import hashlib
 import inspect
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 
@@ -40,10 +43,53 @@ def _read(folder):
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
-def test_generation_is_deterministic(tmp_path):
-    # This process twice into one folder, and the committed files (written by
-    # another process, and up to date by the test above): the same bytes.
-    codegen.write(tmp_path)
+@pytest.fixture(scope="session")
+def generation(tmp_path_factory):
+    """One fresh generation (``codegen.write``) for the session: its folder (which the
+    tests copy, never change), the source of every function lambdify built for it
+    (with its spec's name), and the id of the process that made it.
+
+    Test processes (pytest-xdist) share it: the first to take the lock generates."""
+    root = tmp_path_factory.getbasetemp().parent
+    folder, sources = root / "generation", root / "generation-lambdify.json"
+    with open(root / "generation.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not sources.exists():
+            recorded, real, build_one = [], codegen.sp.lambdify, codegen.to_casadi
+            current = [None]
+
+            def recording(*args, **kwargs):
+                fn = real(*args, **kwargs)
+                recorded.append((current[0], inspect.getsource(fn)))
+                return fn
+
+            def named(spec):
+                current[0] = spec.name
+                try:
+                    return build_one(spec)
+                finally:
+                    current[0] = None
+
+            codegen.sp.lambdify, codegen.to_casadi = recording, named
+            try:
+                codegen.write(folder)
+            finally:
+                codegen.sp.lambdify, codegen.to_casadi = real, build_one
+            sources.write_text(json.dumps({"pid": os.getpid(), "lambdify": recorded}))
+    made = json.loads(sources.read_text())
+    return folder, made["lambdify"], made["pid"]
+
+
+def test_generation_is_deterministic(generation, tmp_path):
+    # This process twice into one folder (the session's generation, if this
+    # process made it, then again over a copy of it), and the committed files
+    # (written by another process, and up to date by the test above): the same bytes.
+    folder, _, made_by = generation
+    if made_by == os.getpid():
+        shutil.copytree(folder, tmp_path, dirs_exist_ok=True)
+    else:  # another test process made the session's: this one's first is here
+        codegen.write(tmp_path)
+        assert _read(tmp_path) == _read(folder)
     first = _read(tmp_path)
     codegen.write(tmp_path)
     assert _read(tmp_path) == first
@@ -51,13 +97,13 @@ def test_generation_is_deterministic(tmp_path):
     assert [name for name, data in first.items() if (GENERATED / name).read_bytes() != data] == []
 
 
-def test_bytes_do_not_depend_on_sympy_state():
+def test_bytes_do_not_depend_on_sympy_state(generation):
     # sympy names Dummies _Dummy_<count> and sorts them by that name, so their
     # order flips when the count gains a digit (_Dummy_10000 < _Dummy_9999):
     # generated terms must not be ordered by Dummies. Build each function with
     # the count just before such a crossing (moved forward only, so no two
     # Dummies share a number), and compare with a build away from one.
-    normal = [codegen.to_casadi(spec).serialize() for spec in catalog.SPECS]
+    normal = [(generation[0] / f"{spec.name}.casadi").read_text() for spec in catalog.SPECS]
     digits = len(str(sp.Dummy._count)) + 1
     straddling = []
     for k, spec in enumerate(catalog.SPECS):
@@ -67,10 +113,10 @@ def test_bytes_do_not_depend_on_sympy_state():
 
 
 @pytest.fixture
-def copy(tmp_path):
-    """A fresh generation in a temporary folder, with check() clean on it."""
+def copy(generation, tmp_path):
+    """A fresh generation in a temporary folder (a copy of the session's), with check() clean on it."""
     out = tmp_path / "generated"
-    codegen.write(out)
+    shutil.copytree(generation[0], out)
     assert codegen.check(out) == []
     return out
 
@@ -211,23 +257,15 @@ def test_sinc_value_and_derivatives_near_zero():
             assert abs(got[2] - want[2]) <= 1e-11
 
 
-def test_no_math_qualified_calls(monkeypatch):
+def test_no_math_qualified_calls(generation):
     # Every function of the catalog goes through lambdify with the printer; a
     # ``math.cos`` of an SX is nan without an error, so it must never appear.
-    sources = []
-    real = codegen.sp.lambdify
-
-    def recording(*args, **kwargs):
-        fn = real(*args, **kwargs)
-        sources.append(inspect.getsource(fn))
-        return fn
-
-    monkeypatch.setattr(codegen.sp, "lambdify", recording)
-    for spec in catalog.SPECS:
-        before = len(sources)
-        codegen.to_casadi(spec)
-        # one lambdify for the outputs, and one per common subexpression of a shared spec
-        assert len(sources) > before, spec.name
+    # (The sources lambdify printed for the session's generation, spec by spec.)
+    recorded = generation[1]
+    # one lambdify for the outputs, and one per common subexpression of a shared spec
+    assert [name for name, _ in recorded if name is not None] == [name for name, _ in recorded]
+    assert {name for name, _ in recorded} == {spec.name for spec in catalog.SPECS}
+    sources = [source for _, source in recorded]
     for source in sources:
         for module in ("math.", "numpy.", "mpmath.", "sympy.", "cmath."):
             assert module not in source, source
