@@ -60,6 +60,29 @@ def test_from_behind_the_straight_walker_from_every_start(perfect):
     assert min(r["min_distance_robot_moving_m"] for r in results) >= 1.0
 
 
+def test_a_slow_walker_met_from_behind_fails_where_the_walking_weight_fades():
+    """The straight walker at 0.4 m/s, exactly 2 v_walk_min, where the walking direction's
+    weight reaches 1, from the four starts, beta = pi, camera seeds 0-9: the camera's noise in
+    the estimated speed dips it below, and the goal blends towards the line of sight's stand-off
+    point, in front of a person approached from the front. Measured: 31 of 40, every miss more
+    than 120 deg off; with v_walk_min = 0.15 (0.4 m/s at 2.7 v_walk_min) 39 of 40."""
+    starts = [(0.0, 0.0, 0.0), (3.0, -2.0, 1.0), (12.0, 2.0, 2.5), (2.0, 9.0, -0.5)]
+    met = {}
+    for v_walk_min in (0.2, 0.15):
+        tasks = []
+        for seed in range(10):
+            for start in starts:
+                s = SCENARIOS["straight"].with_speed(0.4).replace(robot_start=start, seed=seed)
+                tasks.append(batch.Task(s, s.controller.replace(beta=np.pi, v_walk_min=v_walk_min), False))
+        results = batch.run(tasks)
+        assert min(r["min_distance_robot_moving_m"] for r in results) >= 1.0
+        met[v_walk_min] = [r for r in results if r["intercepted"]]
+        misses = [r for r in results if not r["intercepted"]]
+        if v_walk_min == 0.2:
+            assert misses and all(abs(r["approach_angle_error_deg"]) > 120 for r in misses), misses
+    assert len(met[0.15]) >= len(met[0.2]) + 5, (len(met[0.15]), len(met[0.2]))
+
+
 def _detour(phi, r=1.5, sigma_walk=0.4, w=1.0, view=np.pi):
     """The generated point and headings for the robot at angle phi from the arrival ray,
     seen from the person at distance r: the person at xi in F_R; a camera seeing to ``view``."""
